@@ -1,0 +1,1 @@
+"""Shared pieces of the ebooster packages: typed parameter specs, scenarios, node helpers."""

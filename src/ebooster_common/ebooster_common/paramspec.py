@@ -1,0 +1,198 @@
+"""Typed, unit-carrying parameter sets built from frozen dataclasses (no ROS imports).
+
+A parameter set is a frozen dataclass whose fields are declared with :func:`param`; nested
+dataclasses make dotted names (``motor.resistance``), the same names a ROS 2 params file gives
+when its YAML is nested. One definition serves three readers: the node declares a ROS parameter
+per field (type, description with the unit, range), the offline runner reads the same YAML file,
+and tests build sets from plain dicts. No field has a default: a missing key is an error that
+names the key, never a silent fallback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar, get_type_hints
+
+import yaml
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A parameter set is incomplete or a value is out of its range."""
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldSpec:
+    """Description of one scalar or list parameter."""
+
+    name: str
+    kind: type
+    unit: str
+    description: str
+    lo: float
+    hi: float
+    read_only: bool
+
+
+def param(
+    unit: str,
+    description: str,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    read_only: bool = True,
+) -> Any:
+    """Declare a dataclass field as a parameter with a unit, a description and a range."""
+    return dataclasses.field(
+        metadata={"unit": unit, "description": description, "lo": lo, "hi": hi, "ro": read_only}
+    )
+
+
+def _kind(tp: Any) -> type:
+    if tp in (float, int, bool, str):
+        return tp  # type: ignore[no-any-return]
+    origin = getattr(tp, "__origin__", None)
+    if origin is tuple:
+        return tuple
+    raise TypeError(f"unsupported parameter type {tp!r}")
+
+
+def field_specs(cls: type, prefix: str = "") -> list[FieldSpec]:
+    """All parameters of ``cls`` (recursing into nested sets) with dotted names."""
+    out: list[FieldSpec] = []
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        name = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(tp):
+            out.extend(field_specs(tp, name + "."))  # type: ignore[arg-type]
+            continue
+        md = f.metadata
+        if "unit" not in md:
+            raise TypeError(f"{cls.__name__}.{f.name} is not declared with param()")
+        out.append(
+            FieldSpec(name, _kind(tp), md["unit"], md["description"], md["lo"], md["hi"], md["ro"])
+        )
+    return out
+
+
+def _coerce(spec: FieldSpec, value: Any) -> Any:
+    if spec.kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{spec.name}: expected true/false, got {value!r}")
+        return value
+    if spec.kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{spec.name}: expected a string, got {value!r}")
+        return value
+    if spec.kind is tuple:
+        if not isinstance(value, (list, tuple)) or not value:
+            raise ConfigError(f"{spec.name}: expected a non-empty list of numbers, got {value!r}")
+        items = tuple(_check_number(spec, v) for v in value)
+        return items
+    if spec.kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{spec.name}: expected an integer, got {value!r}")
+        _check_range(spec, float(value))
+        return value
+    return _check_number(spec, value)
+
+
+def _check_number(spec: FieldSpec, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{spec.name}: expected a number [{spec.unit}], got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(f"{spec.name}: {v} is not finite")
+    _check_range(spec, v)
+    return v
+
+
+def _check_range(spec: FieldSpec, v: float) -> None:
+    if not spec.lo <= v <= spec.hi:
+        raise ConfigError(
+            f"{spec.name} = {v} [{spec.unit}] is outside its range [{spec.lo}, {spec.hi}]"
+        )
+
+
+def from_flat(cls: type[T], flat: Mapping[str, Any], prefix: str = "") -> T:
+    """Build a parameter set from dotted keys; every field is required and checked."""
+    missing = [s.name for s in field_specs(cls, prefix) if s.name not in flat]
+    if missing:
+        raise ConfigError(f"{cls.__name__}: missing parameter(s): {', '.join(missing)}")
+    return _build(cls, flat, prefix)
+
+
+def _build(cls: type[T], flat: Mapping[str, Any], prefix: str) -> T:
+    hints = get_type_hints(cls)
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        tp = hints[f.name]
+        name = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(tp):
+            kwargs[f.name] = _build(tp, flat, name + ".")  # type: ignore[arg-type]
+        else:
+            spec = next(s for s in field_specs(cls, prefix) if s.name == name)
+            kwargs[f.name] = _coerce(spec, flat[name])
+    obj = cls(**kwargs)
+    check = getattr(obj, "validate", None)
+    if check is not None:
+        check()
+    return obj
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mapping -> dotted keys, as ROS 2 does with a nested params file."""
+    out: dict[str, Any] = {}
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def to_flat(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """A parameter set -> dotted keys (the inverse of :func:`from_flat`)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            out.update(to_flat(v, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = list(v) if isinstance(v, tuple) else v
+    return out
+
+
+def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
+    """The flat parameters of ``node_name`` in a ROS 2 params file (``/**`` merged first)."""
+    data = yaml.safe_load(Path(path).read_text())
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: not a ROS 2 params file")
+    flat: dict[str, Any] = {}
+    for key in ("/**", node_name, f"/{node_name}"):
+        section = data.get(key)
+        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
+            flat.update(flatten(section["ros__parameters"]))
+    if not flat:
+        raise ConfigError(f"{path}: no '{node_name}: ros__parameters:' section")
+    return flat
+
+
+def load(cls: type[T], path: str | Path, node_name: str, prefix: str = "") -> T:
+    """Read a parameter set of ``cls`` for ``node_name`` from a params file."""
+    return from_flat(cls, read_params_file(path, node_name), prefix)
+
+
+def replace_flat(obj: T, changes: Mapping[str, Any]) -> T:
+    """A copy of ``obj`` with dotted-key changes applied and checked."""
+    flat = to_flat(obj)
+    unknown = [k for k in changes if k not in flat]
+    if unknown:
+        raise ConfigError(f"unknown parameter(s): {', '.join(unknown)}")
+    flat.update(changes)
+    return from_flat(type(obj), flat)

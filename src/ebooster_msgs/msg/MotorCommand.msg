@@ -1,0 +1,27 @@
+# q-axis current reference from the pressure controller to the motor drive (topic
+# /ebooster/motor_cmd), with the parts of the cascade that make it:
+#   current_ref = current_inertia + current_feedback + current_friction + current_load
+# (paper: I* = i_qc1 + i_qref + i_qef; the hydraulic-load part is kept apart here).
+
+uint8 MODE_IDLE=0         # released, no braking
+uint8 MODE_ACTIVE=1       # active braking (ADAS request)
+uint8 MODE_PASSIVE=2      # passive braking (driver pedal, boost characteristic)
+uint8 MODE_BLENDED=3      # driver and ADAS both request; the stronger wins
+uint8 MODE_ABS=4          # HCU's ABS is active: the booster holds, it does not fight the valves
+uint8 MODE_HOLD=5         # standstill hold
+uint8 MODE_FAULT=6        # controller detected a fault: zero current, HCU backup takes over
+
+std_msgs/Header header
+builtin_interfaces/Time state_stamp  # stamp of the /ebooster/state sample this answers
+uint32 state_seq          # sequence number of that sample
+float64 current_ref       # I*, q-axis current reference [A]; > 0 pushes the output rod forward
+float64 current_inertia   # i_qc1, inertia compensation [A]
+float64 current_feedback  # i_qref, output of the speed loop [A]
+float64 current_friction  # i_qef, load-dependent friction compensation [A]
+float64 current_load      # hydraulic load compensation (pressure x piston area) [A]
+float64 pressure_ref      # pressure being tracked after rate limiting [Pa]
+float64 position_ref      # output-rod travel reference [m], from the PV feed-forward + PID
+float64 position_ff       # feed-forward part of position_ref (nominal PV curve) [m]
+float64 speed_ref         # motor speed reference [rad/s]
+uint8 mode                # one of MODE_*
+bool saturated            # true when the current limit clipped current_ref
