@@ -1,0 +1,1 @@
+"""Inverse brake model and cascaded pressure-position controller (ROS-free cores + nodes)."""

@@ -1,0 +1,332 @@
+"""Cascaded pressure-position controller of the booster (paper Fig. 4-6), one core object.
+
+Stepped at the /ebooster/state rate (1 kHz) with the sensor sample; returns a frozen result.
+
+    p_ref  = rate-limited target (ADAS request, driver's boost demand, hold), max of them
+    y_ff   = PV_nom^-1(p_ref)                                   nominal PV curve, feed-forward
+    y_ref  = y_ff + PID_inc(p_ref - p_meas) * C(p_ref)          eq. (1), scheduled by C = dy/dp
+    w_ref  = N [ k_y(p) (y_ref - y) + dy_ff/dt ]                 position P loop (+ speed ff)
+    i_qref = PI_w(p)(w_ref - w)                                  speed PI loop, scheduled
+    i_qc1  = J_nom dw_ff/dt / K_t                                inertia compensation
+    i_qef  = tanh(w_ref / w_eps) (F_c + mu_l p A) / (N K_t)       load-dependent friction comp.
+    i_load = (p A + F_spring(y)) / (N K_t)                        hydraulic load compensation
+    I*     = clamp(i_qc1 + i_qref + i_qef + i_load)
+
+Gain scheduling: the pressure PID's output is travel, so its gain is scaled by the nominal
+compliance dy/dp at the operating point (the hydraulic stiffness grows about tenfold from 2 to
+100 bar); the position and speed loop gains follow tables over pressure (``schedule_*``).
+Every integrator has anti-windup (back-calculation in the PIs, the velocity form's clamp in the
+PID). ``features`` switch each technique off for the baseline (plain cascaded PI: no
+feed-forward, no friction/load/inertia compensation, no scheduling).
+
+Modes: ABS active -> the booster holds its travel and freezes the pressure PID (the HCU
+modulates; the booster must not fight it). Drive faulted -> zero current (the HCU backup
+brakes). Released at rest -> a small negative current keeps the rod on its stop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from ebooster_common.paramspec import ConfigError, param
+
+from ebooster_control.pid import IncrementalPid, PiController, rate_limit
+
+MODE_IDLE, MODE_ACTIVE, MODE_PASSIVE, MODE_BLENDED, MODE_ABS, MODE_HOLD, MODE_FAULT = range(7)
+TARGET_RELEASE, TARGET_ACTIVE, TARGET_HOLD, TARGET_FALLBACK = range(4)
+DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """The controller's own model of the booster (not the plant's truth)."""
+
+    torque_constant: float = param("N m/A", "nominal K_t", 1e-3, 1.0)
+    gear_ratio: float = param("-", "nominal gear ratio k_i", 1.0, 20.0)
+    screw_lead: float = param("m", "nominal ball-screw lead", 1e-3, 0.05)
+    rotor_inertia: float = param("kg m^2", "nominal rotor inertia", 1e-7, 1e-2)
+    moving_mass: float = param("kg", "nominal moving mass", 0.0, 10.0)
+    piston_area: float = param("m^2", "nominal master-cylinder piston area", 1e-5, 1e-2)
+    coulomb_friction: float = param("N", "nominal load-free friction", 0.0, 500.0)
+    load_friction: float = param("-", "nominal friction per N of rod load", 0.0, 0.5)
+    spring_rate: float = param("N/m", "nominal return-spring rate", 0.0, 1e5)
+    spring_preload: float = param("N", "nominal return-spring preload", 0.0, 500.0)
+    pv_travel: tuple[float, ...] = param("m", "nominal PV curve: rod travel points")
+    pv_pressure: tuple[float, ...] = param("Pa", "nominal PV curve: pressure at each point")
+
+    @property
+    def ratio(self) -> float:
+        return 2.0 * math.pi * self.gear_ratio / self.screw_lead
+
+    def validate(self) -> None:
+        if len(self.pv_travel) != len(self.pv_pressure) or len(self.pv_travel) < 3:
+            raise ConfigError("nominal.pv_travel and pv_pressure need the same length, >= 3")
+        if any(b <= a for a, b in zip(self.pv_pressure, self.pv_pressure[1:])) or any(
+            b <= a for a, b in zip(self.pv_travel, self.pv_travel[1:])
+        ):
+            raise ConfigError("nominal PV curve must increase strictly in travel and pressure")
+
+
+@dataclass(frozen=True)
+class Gains:
+    pressure_kp: float = param("-", "pressure PID gain (travel per compliance x error)", 0, 10)
+    pressure_ti: float = param("s", "pressure PID integral time T_i", 1e-3, 10)
+    pressure_td: float = param("s", "pressure PID derivative time T_d", 0, 1)
+    pressure_trim: float = param("m", "largest travel correction of the PID", 0, 0.02)
+    baseline_compliance_pressure: float = param("Pa", "fixed compliance point w/o scheduling", 0, 2e7)
+    position_kp: float = param("1/s", "position loop gain k_y", 0, 1000)
+    speed_kp: float = param("A s/rad", "speed PI gain", 0, 10)
+    speed_ki: float = param("A/rad", "speed PI integral gain", 0, 1000)
+    tracking_time: float = param("s", "anti-windup tracking time of the speed PI", 1e-4, 1)
+    schedule_pressure: tuple[float, ...] = param("Pa", "gain-schedule points")
+    schedule_position: tuple[float, ...] = param("-", "position gain scale at each point")
+    schedule_speed: tuple[float, ...] = param("-", "speed gain scale at each point")
+
+    def validate(self) -> None:
+        n = len(self.schedule_pressure)
+        if len(self.schedule_position) != n or len(self.schedule_speed) != n:
+            raise ConfigError("gains.schedule_* must have the same length")
+
+
+@dataclass(frozen=True)
+class Limits:
+    current: float = param("A", "I* limit (below the drive's own)", 1, 500)
+    speed: float = param("rad/s", "motor speed reference limit", 1, 2000)
+    pressure_max: float = param("Pa", "largest pressure the controller will target", 1e5, 3e7)
+    pressure_rate_up: float = param("Pa/s", "pressure reference rise rate limit", 1e5, 1e9)
+    pressure_rate_down: float = param("Pa/s", "pressure reference fall rate limit", 1e5, 1e9)
+    rest_current: float = param("A", "current holding the rod on its rest stop", 0, 20)
+    rest_travel: float = param("m", "travel below which the released rod is at rest", 0, 0.005)
+    friction_speed: float = param("rad/s", "speed scale of the friction-comp sign", 0.1, 100)
+
+
+@dataclass(frozen=True)
+class Features:
+    feedforward: bool = param("-", "PV-curve position feed-forward and speed feed-forward")
+    friction_compensation: bool = param("-", "load-dependent friction compensation i_qef")
+    load_compensation: bool = param("-", "hydraulic load compensation")
+    inertia_compensation: bool = param("-", "inertia compensation i_qc1")
+    gain_scheduling: bool = param("-", "gain scheduling over pressure")
+
+
+@dataclass(frozen=True)
+class Passive:
+    """Passive braking: the booster keeps the input rod's travel relative to the servo body
+    (the reaction disc's deflection) at ``relative_travel_target``; the boost ratio is then
+    set by the disc's area ratio, as in an iBooster-type EBB."""
+
+    pedal_threshold: float = param("m", "pedal travel that starts passive braking", 0, 0.02)
+    relative_travel_gain: float = param("Pa/m", "pressure demand per m of relative travel", 0, 1e11)
+    relative_travel_target: float = param("m", "relative travel held while boosting", 0, 0.005)
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    nominal: NominalModel
+    gains: Gains
+    limits: Limits
+    features: Features
+    passive: Passive
+
+
+@dataclass(frozen=True)
+class ControllerInput:
+    target_pressure: float  # [Pa]
+    target_mode: int  # PressureTarget.MODE_*
+    mc_pressure: float  # sensor [Pa]
+    motor_angle: float  # sensor [rad]
+    motor_speed: float  # sensor [rad/s]
+    pedal_travel: float  # sensor [m]
+    rod_travel: float  # sensor [m]
+    abs_active: bool
+    drive_state: int
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    current_ref: float
+    current_inertia: float
+    current_feedback: float
+    current_friction: float
+    current_load: float
+    pressure_ref: float
+    position_ref: float
+    position_ff: float
+    speed_ref: float
+    mode: int
+    saturated: bool
+    fault: str
+
+
+class PressureController:
+    def __init__(self, p: ControllerParams) -> None:
+        self.configure(p)
+        self.p_ref = 0.0
+        self._y_ff_prev = 0.0
+        self._w_ff = 0.0
+        self._alpha_ff = 0.0
+        self._y_hold: float | None = None
+        self._last: ControllerOutput | None = None
+
+    def configure(self, p: ControllerParams) -> None:
+        """Swap in a (validated) parameter set; loop states are kept."""
+        self.p = p
+        n = p.nominal
+        self.n = n.ratio
+        self.j_eq = n.rotor_inertia + n.moving_mass / self.n**2  # at the motor [kg m^2]
+        self._pv_y = np.asarray(n.pv_travel)
+        self._pv_p = np.asarray(n.pv_pressure)
+        g, lim = p.gains, p.limits
+        old = getattr(self, "pid", None)
+        old_pi = getattr(self, "speed_pi", None)
+        # With feed-forward the PID only trims the travel; without (baseline) it is all of it.
+        lo, hi = (-g.pressure_trim, g.pressure_trim) if p.features.feedforward else (
+            0.0, n.pv_travel[-1])
+        self.pid = IncrementalPid(g.pressure_kp, g.pressure_ti, g.pressure_td, lo, hi)
+        self.speed_pi = PiController(g.speed_kp, g.speed_ki, -lim.current, lim.current,
+                                     g.tracking_time)
+        if old is not None and old_pi is not None:
+            self.pid.output = min(max(old.output, lo), hi)
+            self.speed_pi.integral = old_pi.integral
+
+    # --- nominal model ------------------------------------------------------------------------
+    def travel_for(self, pressure: float) -> float:
+        return float(np.interp(pressure, self._pv_p, self._pv_y))
+
+    def pressure_for(self, travel: float) -> float:
+        return float(np.interp(travel, self._pv_y, self._pv_p))
+
+    def compliance(self, pressure: float) -> float:
+        """dy/dp of the nominal PV curve at ``pressure`` [m/Pa] (piecewise linear)."""
+        i = int(np.searchsorted(self._pv_p, pressure)) - 1
+        i = min(max(i, 0), len(self._pv_p) - 2)
+        return float((self._pv_y[i + 1] - self._pv_y[i]) / (self._pv_p[i + 1] - self._pv_p[i]))
+
+    def driver_demand(self, pedal_travel: float, rod_travel: float, p_meas: float) -> float:
+        """Pressure the driver asks for through the reaction disc [Pa]."""
+        pas = self.p.passive
+        if pedal_travel <= pas.pedal_threshold:
+            return 0.0
+        rel = pedal_travel - rod_travel - pas.relative_travel_target
+        return max(0.0, p_meas + pas.relative_travel_gain * rel)
+
+    def _schedule(self, pressure: float) -> tuple[float, float]:
+        g = self.p.gains
+        if not self.p.features.gain_scheduling:
+            return 1.0, 1.0
+        sp = g.schedule_pressure
+        return (float(np.interp(pressure, sp, g.schedule_position)),
+                float(np.interp(pressure, sp, g.schedule_speed)))
+
+    # --- the step -----------------------------------------------------------------------------
+    def step(self, dt: float, u: ControllerInput) -> ControllerOutput:
+        if dt < 0.0:
+            raise ValueError(f"dt must be >= 0, got {dt}")
+        if dt == 0.0 and self._last is not None:
+            return self._last
+        p, feat, lim, g, nom = self.p, self.p.features, self.p.limits, self.p.gains, self.p.nominal
+        bad = [k for k, v in (("target_pressure", u.target_pressure), ("mc_pressure", u.mc_pressure),
+                              ("motor_angle", u.motor_angle), ("motor_speed", u.motor_speed),
+                              ("pedal_travel", u.pedal_travel),
+                              ("rod_travel", u.rod_travel)) if not math.isfinite(v)]
+        if bad:
+            return self._fault(f"non-finite input: {', '.join(bad)}")
+        if u.drive_state == DRIVE_FAULT:
+            return self._fault("motor drive faulted: HCU backup brakes")
+        y = u.motor_angle / self.n
+        w = u.motor_speed
+        p_meas = u.mc_pressure
+        # Requests: ADAS target, driver's boost demand; the stronger wins (driver override).
+        p_adas = 0.0 if u.target_mode == TARGET_RELEASE else min(u.target_pressure, lim.pressure_max)
+        p_drv = min(self.driver_demand(u.pedal_travel, u.rod_travel, u.mc_pressure),
+                    lim.pressure_max)
+        p_target = max(p_adas, p_drv, 0.0)
+        if p_drv > 0.0 and p_adas > 0.0:
+            mode = MODE_BLENDED
+        elif p_drv > 0.0:
+            mode = MODE_PASSIVE
+        elif u.target_mode == TARGET_HOLD and p_adas > 0.0:
+            mode = MODE_HOLD
+        elif p_adas > 0.0:
+            mode = MODE_ACTIVE
+        else:
+            mode = MODE_IDLE
+        self.p_ref = rate_limit(self.p_ref, p_target, lim.pressure_rate_up,
+                                lim.pressure_rate_down, dt)
+        p_ref = self.p_ref
+        if mode == MODE_IDLE and p_ref <= 0.0 and y < lim.rest_travel:
+            # Released and at rest: hold the rod on its stop, keep the loops unwound.
+            self.pid.reset()
+            self.speed_pi.reset()
+            self._y_ff_prev = self._w_ff = self._alpha_ff = 0.0
+            self._y_hold = None
+            i = -lim.rest_current
+            return self._out(i, 0.0, i, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_IDLE, False, "")
+        # Pressure -> position.
+        # Feed-forward travel, rate-limited to what the rod can do (speed limit, 90 %).
+        y_ff = 0.0
+        if feat.feedforward:
+            v_ff = 0.9 * lim.speed / self.n
+            y_goal = self.travel_for(p_ref)
+            y_ff = rate_limit(self._y_ff_prev, y_goal, v_ff, v_ff, dt)
+            # The pressure the nominal model expects at the feed-forward travel: comparing the
+            # sensor with it (not with the step) makes the PID see model error, not lag.
+            if abs(y_goal - y_ff) > 1e-9:
+                p_ref = self.pressure_for(y_ff)
+        c_pt = p_ref if feat.gain_scheduling else g.baseline_compliance_pressure
+        comp = self.compliance(c_pt)
+        if u.abs_active:
+            mode = MODE_ABS
+            if self._y_hold is None:
+                self._y_hold = y
+            # Hold the travel, but follow a falling request down (release is always allowed).
+            y_ref = min(self._y_hold, y_ff + self.pid.output)
+            y_ff = min(y_ff, self._y_hold)
+        else:
+            self._y_hold = None
+            # Conditional integration: no trimming while the rod lags its reference (the
+            # pressure error then says nothing about the model).
+            lagging = feat.feedforward and abs(y_ff + self.pid.output - y) > 3e-4
+            trim = self.pid.step(dt, (p_ref - p_meas) * comp, hold=lagging)
+            y_ref = y_ff + trim
+        y_ref = min(max(y_ref, 0.0), nom.pv_travel[-1])
+        # Position -> speed (P with speed feed-forward from the feed-forward travel).
+        ky_scale, kw_scale = self._schedule(p_ref)
+        w_ff_new = self.n * (y_ff - self._y_ff_prev) / dt if feat.feedforward else 0.0
+        self._y_ff_prev = y_ff
+        a_ff = (w_ff_new - self._w_ff) / dt
+        self._alpha_ff += min(1.0, dt / 0.005) * (a_ff - self._alpha_ff)
+        self._w_ff = w_ff_new
+        w_ref = self.n * g.position_kp * ky_scale * (y_ref - y) + w_ff_new
+        w_ref = min(max(w_ref, -lim.speed), lim.speed)
+        # Compensations.
+        kt_n = nom.torque_constant * self.n
+        load_force = max(p_meas, 0.0) * nom.piston_area
+        i_load = 0.0
+        if feat.load_compensation:
+            i_load = (load_force + nom.spring_preload + nom.spring_rate * y) / kt_n
+        i_fric = 0.0
+        if feat.friction_compensation:
+            i_fric = math.tanh(w_ref / lim.friction_speed) * (
+                nom.coulomb_friction + nom.load_friction * load_force) / kt_n
+        i_in = self.j_eq * self._alpha_ff / nom.torque_constant if feat.inertia_compensation else 0.0
+        ff = i_load + i_fric + i_in
+        # Speed -> current: the PI sees the saturation of the total I* (anti-windup).
+        self.speed_pi.lo, self.speed_pi.hi = -lim.current, lim.current
+        total = self.speed_pi.step(dt, w_ref - w, kw_scale, ff)
+        i_fb = total - ff
+        return self._out(total, i_in, i_fb, i_fric, i_load, p_ref, y_ref, y_ff, w_ref, mode,
+                         self.speed_pi.saturated, "")
+
+    def _fault(self, why: str) -> ControllerOutput:
+        self.pid.reset()
+        self.speed_pi.reset()
+        self.p_ref = 0.0
+        return self._out(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_FAULT, False, why)
+
+    def _out(self, *args: object) -> ControllerOutput:
+        out = ControllerOutput(*args)  # type: ignore[arg-type]
+        self._last = out
+        return out

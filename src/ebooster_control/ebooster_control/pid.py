@@ -1,0 +1,101 @@
+"""PI and incremental PID building blocks with named anti-windup (no ROS).
+
+Semantics (after control_toolbox): the output is clamped; ``dt == 0`` returns the last output;
+``dt < 0`` raises; a non-finite input raises ``ValueError`` (the caller reports it, nothing is
+absorbed silently).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def _check(dt: float, *values: float) -> None:
+    if dt < 0.0:
+        raise ValueError(f"dt must be >= 0, got {dt}")
+    for v in values:
+        if not math.isfinite(v):
+            raise ValueError(f"non-finite controller input {v}")
+
+
+@dataclass
+class PiController:
+    """u = kp e + ki integral(e), clamped to [lo, hi].
+
+    Anti-windup by back-calculation: the integrator is driven by ``(u_sat - u) / tracking_time``
+    besides ``ki e``, so it unwinds with the tracking time constant whenever the output clips;
+    ``tracking_time <= dt`` makes it exact clamping.
+    """
+
+    kp: float
+    ki: float
+    lo: float
+    hi: float
+    tracking_time: float
+    integral: float = 0.0
+    output: float = 0.0
+    saturated: bool = False
+
+    def step(self, dt: float, error: float, gain_scale: float = 1.0, ff: float = 0.0) -> float:
+        _check(dt, error, gain_scale, ff)
+        if dt == 0.0:
+            return self.output
+        u = ff + gain_scale * self.kp * error + self.integral
+        u_sat = min(max(u, self.lo), self.hi)
+        tt = max(self.tracking_time, dt)
+        self.integral += dt * (gain_scale * self.ki * error + (u_sat - u) / tt)
+        self.saturated = u_sat != u
+        self.output = u_sat
+        return u_sat
+
+    def reset(self, integral: float = 0.0) -> None:
+        self.integral = integral
+        self.output = 0.0
+        self.saturated = False
+
+
+@dataclass
+class IncrementalPid:
+    """The paper's eq. (1) in velocity form, with the output clamped to [lo, hi].
+
+    du(n) = kp [e(n) - e(n-1)] + kp T/Ti e(n) + kp Td/T [e(n) - 2 e(n-1) + e(n-2)]
+    u(n) = clamp(u(n-1) + du(n))
+    Summing the increments gives eq. (1); clamping the sum is the velocity form's natural
+    anti-windup (there is no separate integrator to wind up).
+    """
+
+    kp: float
+    ti: float
+    td: float
+    lo: float
+    hi: float
+    output: float = 0.0
+    e1: float = 0.0
+    e2: float = 0.0
+
+    def step(self, dt: float, error: float, gain_scale: float = 1.0, hold: bool = False) -> float:
+        """One sample; ``hold`` freezes the output (conditional integration) but tracks e."""
+        _check(dt, error, gain_scale)
+        if dt == 0.0:
+            return self.output
+        if hold:
+            self.e2, self.e1 = self.e1, error
+            return self.output
+        kp = self.kp * gain_scale
+        du = kp * (error - self.e1) + kp * dt / self.ti * error
+        du += kp * self.td / dt * (error - 2.0 * self.e1 + self.e2)
+        self.output = min(max(self.output + du, self.lo), self.hi)
+        self.e2, self.e1 = self.e1, error
+        return self.output
+
+    def reset(self, output: float = 0.0) -> None:
+        self.output = output
+        self.e1 = self.e2 = 0.0
+
+
+def rate_limit(current: float, target: float, up: float, down: float, dt: float) -> float:
+    """Move ``current`` towards ``target`` at most ``up``/``down`` per second."""
+    if target > current:
+        return min(target, current + up * dt)
+    return max(target, current - down * dt)

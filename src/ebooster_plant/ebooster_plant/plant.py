@@ -1,0 +1,318 @@
+"""The whole plant in one fixed-step integrator: drive + PMSM, booster, hydraulics/HCU,
+vehicle and world. ``tick()`` advances one sensor period and returns what the sensors saw and
+the truth; inputs are the motor drive's current reference, the powertrain's torque request and
+the ESC's brake request (its backup path).
+
+Order within a step (dt = ``sim.step``): motor drive and windings (with the rod speed of the last
+step), rod mechanics (with the MC pressure of the last step), hydraulic network (with the new
+rod speed, implicit), vehicle (with the new wheel pressures), other vehicles. The ESC logic runs
+every ``abs.period``. Sim time ``t`` counts from 0 at the start; the node adds its epoch.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ebooster_common.scenario import Scenario
+
+from ebooster_plant.booster import Booster
+from ebooster_plant.hcu import Hcu
+from ebooster_plant.hydraulics import Hydraulics
+from ebooster_plant.motor import MotorDrive
+from ebooster_plant.params import PlantParams
+from ebooster_plant.sensors import Delay, NoiseSource, quantise
+from ebooster_plant.vehicle import Vehicle
+from ebooster_plant.world import OtherVehicle, Profile, RadarSample, World
+
+DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
+
+#: Injectable faults (PlantTruth.fault codes).
+FAULTS = {
+    "none": 0,
+    "booster_failed": 1,  # motor drive dead: no boost, the HCU backup must brake
+    "pressure_sensor_stuck": 2,  # MC pressure sensor frozen at its last value
+    "pressure_sensor_dropout": 3,  # MC pressure sensor reads 0
+    "pressure_sensor_drift": 4,  # MC pressure sensor drifts +20 bar/s
+    "angle_sensor": 5,  # rotor angle sensor frozen
+    "phase_loss": 6,  # one motor phase open: about half the torque
+    "inlet_valve_stuck": 7,  # FL inlet valve stuck closed
+    "pump_failed": 8,  # HCU return pump dead
+}
+
+
+@dataclass(frozen=True)
+class BoosterSample:
+    seq: int
+    motor_angle: float
+    motor_speed: float
+    current_q: float
+    current_d: float
+    rod_travel: float
+    pedal_travel: float
+    mc_pressure: float
+    bus_voltage: float
+    drive_state: int
+    abs_active: bool
+    backup_active: bool
+
+
+@dataclass(frozen=True)
+class VehicleSample:
+    speed: float
+    acceleration: float
+    grade: float
+    wheel_speed: tuple[float, float, float, float]
+    drive_torque: float
+    standstill: bool
+
+
+@dataclass(frozen=True)
+class Truth:
+    wheel_pressure: tuple[float, ...]
+    mc_pressure: float
+    circuit_pressure: tuple[float, float]
+    rod_position: float
+    rod_speed: float
+    motor_speed: float
+    current_q: float
+    current_d: float
+    voltage_q: float
+    voltage_d: float
+    motor_torque: float
+    friction_force: float
+    hydraulic_force: float
+    pedal_force: float
+    wheel_slip: tuple[float, ...]
+    brake_torque: tuple[float, ...]
+    tyre_force: tuple[float, ...]
+    inlet_closed: tuple[bool, ...]
+    outlet_open: tuple[bool, ...]
+    accumulator_volume: tuple[float, float]
+    pump_on: bool
+    vehicle_speed: float
+    vehicle_acceleration: float
+    vehicle_position: float
+    lead_position: float
+    lead_speed: float
+    gap: float
+    road_mu: float
+    grade: float
+    electrical_energy: float
+    fault: int
+
+
+@dataclass(frozen=True)
+class TickOutput:
+    t: float
+    booster: BoosterSample
+    truth: Truth
+    vehicle: VehicleSample | None
+    radar: RadarSample | None
+
+
+class Plant:
+    def __init__(self, params: PlantParams, scenario: Scenario) -> None:
+        self.params = params
+        self.scenario = scenario
+        sim = params.sim
+        self.dt = sim.step
+        self.steps_per_tick = round(sim.state_period / sim.step)
+        self._vehicle_every = round(sim.vehicle_period / sim.state_period)
+        self._radar_every = round(sim.radar_period / sim.state_period)
+        self._abs_every = max(1, round(params.abs.period / sim.step))
+        self.drive = MotorDrive(params.motor)
+        self.booster = Booster(params.transmission, params.motor, params.pedal)
+        self.hyd = Hydraulics(params.hydraulics)
+        self.vehicle = Vehicle(params.vehicle, params.brakes, scenario.ego_speed)
+        self.vehicle.mu = scenario.road_mu
+        self.vehicle.grade = scenario.road_grade
+        self.hcu = Hcu(params.abs, self.hyd, params.vehicle.wheel_radius)
+        others = [
+            OtherVehicle(v.id, v.gap, Profile(v.speed), v.in_lane[0], v.in_lane[1])
+            for v in scenario.vehicles
+        ]
+        self.world = World(others, params.sensors)
+        self.pedal = Profile(scenario.pedal) if scenario.pedal else None
+        self._faults = sorted(scenario.faults)
+        self.fault = 0
+        self.t = 0.0
+        self.ticks = 0
+        self._steps = 0
+        self.current_ref = 0.0
+        self._last_cmd_t = -math.inf
+        self.energy_in = 0.0
+        self._noise = NoiseSource(params.sensors.seed)
+        self._delay = Delay(params.sensors.delay_samples)
+        self._angle_prev = 0.0
+        self._speed_filt = 0.0
+        self._p_sensor_hold = 0.0
+        self._p_drift = 0.0
+        self._angle_hold = 0.0
+
+    # --- inputs -------------------------------------------------------------------------------
+    def command_current(self, i_ref: float) -> None:
+        """q-axis current reference I* [A] from the pressure controller (feeds the watchdog)."""
+        if math.isfinite(i_ref):
+            self.current_ref = i_ref
+            self._last_cmd_t = self.t
+
+    def command_drive(self, torque: float) -> None:
+        if math.isfinite(torque):
+            self.vehicle.drive_request = torque
+
+    def request_pressure(self, pressure: float) -> None:
+        """The brake request the ESC receives (used by its backup path) [Pa]."""
+        if math.isfinite(pressure):
+            self.hcu.backup_request = max(0.0, pressure)
+
+    def inject_fault(self, name: str) -> None:
+        if name not in FAULTS:
+            raise ValueError(f"unknown fault {name!r}; known: {', '.join(FAULTS)}")
+        self.fault = FAULTS[name]
+        self.drive.enabled = self.fault != FAULTS["booster_failed"]
+        self.drive.phase_loss = self.fault == FAULTS["phase_loss"]
+        self.hyd.pump_failed = self.fault == FAULTS["pump_failed"]
+        self.hyd.valve_stuck_closed[0] = self.fault == FAULTS["inlet_valve_stuck"]
+        self._p_sensor_hold = self.hyd.p_mc
+        self._angle_hold = self.booster.motor_angle
+
+    # --- dynamics -----------------------------------------------------------------------------
+    @property
+    def drive_state(self) -> int:
+        if not self.drive.enabled:
+            return DRIVE_FAULT
+        if self.t - self._last_cmd_t > self.params.motor.watchdog_time:
+            return DRIVE_WATCHDOG
+        return DRIVE_OK
+
+    def pedal_force(self, t: float) -> float:
+        return max(0.0, self.pedal(t)) if self.pedal is not None else 0.0
+
+    def step(self) -> None:
+        dt = self.dt
+        drive, booster, hyd, veh = self.drive, self.booster, self.hyd, self.vehicle
+        ok = self.drive_state == DRIVE_OK
+        i_ref = self.current_ref if ok else 0.0
+        torque = drive.step(dt, i_ref, booster.motor_speed)
+        self.energy_in += drive.electrical_power() * dt
+        f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
+        booster.step(dt, torque, f_in, hyd.p_mc * hyd.area)
+        hyd.step(dt, booster.y, booster.v)
+        veh.step(dt, hyd.p_w)
+        self.world.step(dt, self.t)
+        self._steps += 1
+        if self._steps % self._abs_every == 0:
+            self.hcu.update(self.params.abs.period, veh.w, ok)
+        self.t = self._steps * dt
+
+    def tick(self) -> TickOutput:
+        """Advance one sensor period; return the sensor samples due and the truth."""
+        while self._faults and self._faults[0][0] <= self.t:
+            self.inject_fault(self._faults.pop(0)[1])
+        for _ in range(self.steps_per_tick):
+            self.step()
+        self.ticks += 1
+        booster = self._booster_sample()
+        vehicle = self._vehicle_sample() if self.ticks % self._vehicle_every == 0 else None
+        radar = None
+        if self.ticks % self._radar_every == 0:
+            radar = self.world.radar(self.t, self.vehicle.x, self.vehicle.v)
+        return TickOutput(self.t, booster, self.truth(), vehicle, radar)
+
+    # --- sensors ------------------------------------------------------------------------------
+    def _booster_sample(self) -> BoosterSample:
+        s = self.params.sensors
+        n = self._noise.normal
+        b, hyd, drv = self.booster, self.hyd, self.drive
+        step = 2.0 * math.pi / s.angle_counts_per_rev
+        angle = quantise(b.motor_angle, step)
+        if self.fault == FAULTS["angle_sensor"]:
+            angle = self._angle_hold
+        period = self.params.sim.state_period
+        raw_speed = (angle - self._angle_prev) / period
+        self._angle_prev = angle
+        self._speed_filt += 0.5 * (raw_speed - self._speed_filt)
+        p = hyd.p_mc + s.pressure_noise * n()
+        if self.fault == FAULTS["pressure_sensor_stuck"]:
+            p = self._p_sensor_hold
+        elif self.fault == FAULTS["pressure_sensor_dropout"]:
+            p = 0.0
+        elif self.fault == FAULTS["pressure_sensor_drift"]:
+            self._p_drift += 20e5 * period
+            p += self._p_drift
+        p = min(max(quantise(p, s.pressure_resolution), -1e5), 250e5)
+        f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
+        pedal = b.input_rod_travel(f_in, hyd.p_mc * hyd.area)
+        if pedal > 0.0:
+            pedal += s.travel_noise * n()
+        sample = BoosterSample(
+            seq=self.ticks,
+            motor_angle=angle,
+            motor_speed=self._speed_filt,
+            current_q=quantise(drv.i_q + s.current_noise * n(), s.current_resolution),
+            current_d=quantise(drv.i_d + s.current_noise * n(), s.current_resolution),
+            rod_travel=b.y + s.travel_noise * n(),
+            pedal_travel=pedal,
+            mc_pressure=p,
+            bus_voltage=self.params.motor.bus_voltage,
+            drive_state=self.drive_state,
+            abs_active=self.hcu.abs_active,
+            backup_active=self.hcu.backup,
+        )
+        return self._delay.push(sample)  # type: ignore[return-value]
+
+    def _vehicle_sample(self) -> VehicleSample:
+        s = self.params.sensors
+        n = self._noise.normal
+        veh = self.vehicle
+        ws = tuple(max(0.0, w + s.wheel_speed_noise * n()) if w > 0.05 else max(w, 0.0)
+                   for w in veh.w)
+        r = self.params.vehicle.wheel_radius
+        speed = sum(ws) / 4.0 * r
+        acc = veh.a + 9.80665 * math.sin(veh.grade) + s.accel_noise * n()
+        return VehicleSample(
+            speed=speed,
+            acceleration=acc,
+            grade=veh.grade,
+            wheel_speed=ws,  # type: ignore[arg-type]
+            drive_torque=veh.drive,
+            standstill=all(w == 0.0 for w in ws),
+        )
+
+    def truth(self) -> Truth:
+        veh, hyd, b, drv = self.vehicle, self.hyd, self.booster, self.drive
+        lead = self.world.lead(self.t, veh.x)
+        return Truth(
+            wheel_pressure=tuple(hyd.p_w),
+            mc_pressure=hyd.p_mc,
+            circuit_pressure=(hyd.p_c[0], hyd.p_c[1]),
+            rod_position=b.y,
+            rod_speed=b.v,
+            motor_speed=b.motor_speed,
+            current_q=drv.i_q,
+            current_d=drv.i_d,
+            voltage_q=drv.u_q,
+            voltage_d=drv.u_d,
+            motor_torque=drv.kt * drv.i_q,
+            friction_force=b.friction,
+            hydraulic_force=hyd.p_mc * hyd.area,
+            pedal_force=self.pedal_force(self.t),
+            wheel_slip=tuple(veh.slip),
+            brake_torque=tuple(veh.tb),
+            tyre_force=tuple(veh.fx),
+            inlet_closed=tuple(hyd.inlet_closed),
+            outlet_open=tuple(hyd.outlet_open),
+            accumulator_volume=(hyd.v_lpa[0], hyd.v_lpa[1]),
+            pump_on=hyd.pump_on,
+            vehicle_speed=veh.v,
+            vehicle_acceleration=veh.a,
+            vehicle_position=veh.x,
+            lead_position=lead.position if lead else math.inf,
+            lead_speed=lead.speed(self.t) if lead else 0.0,
+            gap=lead.position - veh.x if lead else math.inf,
+            road_mu=veh.mu,
+            grade=veh.grade,
+            electrical_energy=self.energy_in,
+            fault=self.fault,
+        )
