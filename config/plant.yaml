@@ -7,6 +7,7 @@
 # [P] the paper (Wu et al. 2018) for the structure; [E] engineering estimate, stated.
 plant:
   ros__parameters:
+    use_sim_time: false          # the plant is the clock: it stamps with its own sim time
     scenario: full_speed_acc     # config/scenarios/<name>.yaml, or a path
     real_time: true              # pace sim time to the wall clock (false: as fast as possible)
     real_time_factor: 1.0        # sim seconds per wall second when real_time is true
@@ -118,7 +119,8 @@ plant:
       radar_rate_noise: 0.05     # [m/s]
       radar_dropout: 0.02        # [-]
     sim:
-      step: 1.0e-04              # [s] 10 kHz: current loop, mechanics, hydraulics, vehicle
+      step: 1.0e-04              # [s] 10 kHz: current loop, rod mechanics, hydraulics
+      vehicle_step: 1.0e-03      # [s] 1 kHz: vehicle body, wheels, tyres, other cars
       state_period: 0.001        # [s] /ebooster/state, /plant/truth, /clock at 1 kHz
       vehicle_period: 0.01       # [s] /vehicle/state at 100 Hz
       radar_period: 0.05         # [s] /vehicle/radar at 20 Hz

@@ -50,6 +50,7 @@ pressure_controller:
       rest_current: 2.0          # [A]
       rest_travel: 0.0005        # [m]
       friction_speed: 5.0        # [rad/s]
+      reference_time_constant: 0.01  # [s] smooths the 100 Hz request steps
     passive:
       pedal_threshold: 0.0005    # [m]
       relative_travel_gain: 2.0e+09  # [Pa/m] 1 mm of disc deflection asks for 20 bar more

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (
@@ -41,6 +42,23 @@ QOS_SENSOR = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+def lean_publisher(node: Node, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
+    """A publisher without QoS event handlers: each handler is one more entity in every wait
+    set, and rclpy's wait-set build is the main cost of a 1 kHz Python node."""
+    return node.create_publisher(
+        msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+def lean_subscription(
+    node: Node, msg_type: Any, topic: str, cb: Callable[[Any], None], qos: QoSProfile,
+    raw: bool = False,
+) -> Any:
+    """A subscription without QoS event handlers (see :func:`lean_publisher`)."""
+    return node.create_subscription(
+        msg_type, topic, cb, qos, raw=raw,
+        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+
 
 _PTYPE = {
     float: ParameterType.PARAMETER_DOUBLE,
@@ -80,7 +98,7 @@ def declare_params(node: Node, cls: type[T]) -> T:
             missing.append(spec.name)
             continue
         try:
-            p = node.declare_parameter(spec.name, descriptor=_descriptor(spec))
+            p = node.declare_parameter(spec.name, overrides[spec.name].value, _descriptor(spec))
         except (
             rclpy.exceptions.InvalidParameterValueException,
             rclpy.exceptions.InvalidParameterTypeException,
@@ -144,7 +162,7 @@ class Diagnostics:
     def __init__(self, node: Node, hardware_id: str, period: float = 1.0) -> None:
         self._node = node
         self._hw = hardware_id
-        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", QOS_COMMAND)
+        self._pub = lean_publisher(node, DiagnosticArray, "/diagnostics", QOS_COMMAND)
         self.counts: Counter[str] = Counter()
         self.values: dict[str, str] = {}
         self._warn: list[str] = []

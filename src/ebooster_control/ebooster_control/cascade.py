@@ -29,10 +29,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
+from bisect import bisect_right
+
 from ebooster_common.paramspec import ConfigError, param
 
 from ebooster_control.pid import IncrementalPid, PiController, rate_limit
+
+def interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
+    """Linear interpolation, held at the ends (scalar np.interp costs ~10x more)."""
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[-1]:
+        return ys[-1]
+    i = bisect_right(xs, x) - 1
+    return ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i])
+
 
 MODE_IDLE, MODE_ACTIVE, MODE_PASSIVE, MODE_BLENDED, MODE_ABS, MODE_HOLD, MODE_FAULT = range(7)
 TARGET_RELEASE, TARGET_ACTIVE, TARGET_HOLD, TARGET_FALLBACK = range(4)
@@ -100,6 +111,7 @@ class Limits:
     rest_current: float = param("A", "current holding the rod on its rest stop", 0, 20)
     rest_travel: float = param("m", "travel below which the released rod is at rest", 0, 0.005)
     friction_speed: float = param("rad/s", "speed scale of the friction-comp sign", 0.1, 100)
+    reference_time_constant: float = param("s", "low-pass of the pressure request", 1e-4, 1.0)
 
 
 @dataclass(frozen=True)
@@ -164,6 +176,7 @@ class PressureController:
     def __init__(self, p: ControllerParams) -> None:
         self.configure(p)
         self.p_ref = 0.0
+        self._p_filt = 0.0
         self._y_ff_prev = 0.0
         self._w_ff = 0.0
         self._alpha_ff = 0.0
@@ -176,8 +189,8 @@ class PressureController:
         n = p.nominal
         self.n = n.ratio
         self.j_eq = n.rotor_inertia + n.moving_mass / self.n**2  # at the motor [kg m^2]
-        self._pv_y = np.asarray(n.pv_travel)
-        self._pv_p = np.asarray(n.pv_pressure)
+        self._pv_y = n.pv_travel
+        self._pv_p = n.pv_pressure
         g, lim = p.gains, p.limits
         old = getattr(self, "pid", None)
         old_pi = getattr(self, "speed_pi", None)
@@ -193,16 +206,15 @@ class PressureController:
 
     # --- nominal model ------------------------------------------------------------------------
     def travel_for(self, pressure: float) -> float:
-        return float(np.interp(pressure, self._pv_p, self._pv_y))
+        return interp(pressure, self._pv_p, self._pv_y)
 
     def pressure_for(self, travel: float) -> float:
-        return float(np.interp(travel, self._pv_y, self._pv_p))
+        return interp(travel, self._pv_y, self._pv_p)
 
     def compliance(self, pressure: float) -> float:
         """dy/dp of the nominal PV curve at ``pressure`` [m/Pa] (piecewise linear)."""
-        i = int(np.searchsorted(self._pv_p, pressure)) - 1
-        i = min(max(i, 0), len(self._pv_p) - 2)
-        return float((self._pv_y[i + 1] - self._pv_y[i]) / (self._pv_p[i + 1] - self._pv_p[i]))
+        i = min(max(bisect_right(self._pv_p, pressure) - 1, 0), len(self._pv_p) - 2)
+        return (self._pv_y[i + 1] - self._pv_y[i]) / (self._pv_p[i + 1] - self._pv_p[i])
 
     def driver_demand(self, pedal_travel: float, rod_travel: float, p_meas: float) -> float:
         """Pressure the driver asks for through the reaction disc [Pa]."""
@@ -217,8 +229,7 @@ class PressureController:
         if not self.p.features.gain_scheduling:
             return 1.0, 1.0
         sp = g.schedule_pressure
-        return (float(np.interp(pressure, sp, g.schedule_position)),
-                float(np.interp(pressure, sp, g.schedule_speed)))
+        return interp(pressure, sp, g.schedule_position), interp(pressure, sp, g.schedule_speed)
 
     # --- the step -----------------------------------------------------------------------------
     def step(self, dt: float, u: ControllerInput) -> ControllerOutput:
@@ -253,7 +264,10 @@ class PressureController:
             mode = MODE_ACTIVE
         else:
             mode = MODE_IDLE
-        self.p_ref = rate_limit(self.p_ref, p_target, lim.pressure_rate_up,
+        # Smooth the request (it arrives in 100 Hz steps) before rate limiting, so the speed
+        # feed-forward and the inertia compensation see a continuous reference.
+        self._p_filt += min(1.0, dt / lim.reference_time_constant) * (p_target - self._p_filt)
+        self.p_ref = rate_limit(self.p_ref, self._p_filt, lim.pressure_rate_up,
                                 lim.pressure_rate_down, dt)
         p_ref = self.p_ref
         if mode == MODE_IDLE and p_ref <= 0.0 and y < lim.rest_travel:
@@ -269,7 +283,8 @@ class PressureController:
         y_ff = 0.0
         if feat.feedforward:
             v_ff = 0.9 * lim.speed / self.n
-            y_goal = self.travel_for(p_ref)
+            # No request: retract to the rest stop (the ports open, the wheels release).
+            y_goal = self.travel_for(p_ref) if p_ref > 0.0 else 0.0
             y_ff = rate_limit(self._y_ff_prev, y_goal, v_ff, v_ff, dt)
             # The pressure the nominal model expects at the feed-forward travel: comparing the
             # sensor with it (not with the step) makes the PID see model error, not lag.
@@ -323,7 +338,7 @@ class PressureController:
     def _fault(self, why: str) -> ControllerOutput:
         self.pid.reset()
         self.speed_pi.reset()
-        self.p_ref = 0.0
+        self.p_ref = self._p_filt = 0.0
         return self._out(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_FAULT, False, why)
 
     def _out(self, *args: object) -> ControllerOutput:

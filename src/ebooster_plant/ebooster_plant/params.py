@@ -194,13 +194,14 @@ class SensorParams:
 class SimParams:
     """Integrator and publishing rates."""
 
-    step: float = param("s", "fixed integration step of the whole plant", 1e-6, 1e-3)
+    step: float = param("s", "fixed step of drive, rod and hydraulics", 1e-6, 1e-3)
+    vehicle_step: float = param("s", "step of the vehicle/tyres (a whole number of steps)", 1e-6, 1e-2)
     state_period: float = param("s", "period of /ebooster/state, /plant/truth, /clock", 1e-4, 0.01)
     vehicle_period: float = param("s", "period of /vehicle/state", 1e-3, 0.1)
     radar_period: float = param("s", "period of /vehicle/radar", 1e-2, 0.5)
 
     def validate(self) -> None:
-        for name in ("state_period", "vehicle_period", "radar_period"):
+        for name in ("vehicle_step", "state_period", "vehicle_period", "radar_period"):
             n = getattr(self, name) / self.step
             if abs(n - round(n)) > 1e-6:
                 raise ConfigError(f"sim.{name} must be a whole number of sim.step")

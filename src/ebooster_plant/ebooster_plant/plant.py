@@ -3,10 +3,11 @@ vehicle and world. ``tick()`` advances one sensor period and returns what the se
 the truth; inputs are the motor drive's current reference, the powertrain's torque request and
 the ESC's brake request (its backup path).
 
-Order within a step (dt = ``sim.step``): motor drive and windings (with the rod speed of the last
-step), rod mechanics (with the MC pressure of the last step), hydraulic network (with the new
-rod speed, implicit), vehicle (with the new wheel pressures), other vehicles. The ESC logic runs
-every ``abs.period``. Sim time ``t`` counts from 0 at the start; the node adds its epoch.
+Order within a step (dt = ``sim.step``, 10 kHz): motor drive and windings (with the rod speed of
+the last step), rod mechanics (with the MC pressure of the last step), hydraulic network (with
+the new rod speed, implicit). Every ``sim.vehicle_step`` (a whole number of steps, 1 kHz by
+default) the vehicle and the other cars advance with the newest wheel pressures; the ESC logic
+runs every ``abs.period``. It is one fixed-step scheme with an integer rate divider. Sim time ``t`` counts from 0 at the start; the node adds its epoch.
 """
 
 from __future__ import annotations
@@ -121,6 +122,7 @@ class Plant:
         self._vehicle_every = round(sim.vehicle_period / sim.state_period)
         self._radar_every = round(sim.radar_period / sim.state_period)
         self._abs_every = max(1, round(params.abs.period / sim.step))
+        self._veh_every = max(1, round(sim.vehicle_step / sim.step))
         self.drive = MotorDrive(params.motor)
         self.booster = Booster(params.transmission, params.motor, params.pedal)
         self.hyd = Hydraulics(params.hydraulics)
@@ -199,9 +201,13 @@ class Plant:
         f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
         booster.step(dt, torque, f_in, hyd.p_mc * hyd.area)
         hyd.step(dt, booster.y, booster.v)
-        veh.step(dt, hyd.p_w)
-        self.world.step(dt, self.t)
         self._steps += 1
+        if self._steps % self._veh_every == 0:
+            # The car and tyres are slow against the drive and hydraulics: a whole multiple of
+            # the step (implicit wheels keep it stable), with the newest wheel pressures.
+            vdt = dt * self._veh_every
+            veh.step(vdt, hyd.p_w)
+            self.world.step(vdt, self.t - vdt + dt)
         if self._steps % self._abs_every == 0:
             self.hcu.update(self.params.abs.period, veh.w, ok)
         self.t = self._steps * dt

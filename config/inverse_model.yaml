@@ -1,0 +1,35 @@
+# Inverse brake model (ebooster_control): the NOMINAL vehicle it inverts eq. (8)-(12) with, and
+# the arbitration of braking requests. Nominal values are what a calibration engineer would
+# enter: curb-weight-plus-driver mass (the plant carries 1800 kg), pad mu from the data sheet.
+inverse_model:
+  ros__parameters:
+    default_grade: 0.0          # [rad] until /vehicle/state arrives
+    use_measured_grade: true
+    vehicle:
+      mass: 1720.0              # [kg]
+      rotating_mass_factor: 1.03  # [-]
+      wheel_radius: 0.31        # [m]
+      wheelbase: 2.75           # [m]
+      cg_to_front: 1.20         # [m]
+      cg_height: 0.55           # [m]
+      front_brake_factor: 2.31e-04  # [N m/Pa] 2 x 0.36 x 0.125 m x 25.5 cm^2
+      rear_brake_factor: 8.98e-05   # [N m/Pa] 2 x 0.36 x 0.110 m x 11.3 cm^2
+      pushout_pressure: 50000.0 # [Pa]
+      rolling_resistance: 0.010 # [-]
+      drag_area: 0.70           # [m^2]
+      air_density: 1.2          # [kg/m^3]
+      road_mu: 1.0              # [-]
+    arbitration:
+      source_timeout: 0.3       # [s] a source that falls silent for 0.3 s is dropped
+      max_age: 0.5              # [s]
+      max_future: 0.1           # [s]
+      max_deceleration: 10.0    # [m/s^2] larger requests are rejected, not clamped
+      jerk_external: 10.0       # [m/s^3]
+      jerk_acc: 10.0            # [m/s^3] the ACC limits its own jerk to the ISO envelope
+      jerk_emergency: 50.0      # [m/s^3]
+      release_jerk: 10.0        # [m/s^3]
+      fallback_hold_time: 1.0   # [s] hold the last request 1 s after the last source expired
+      fallback_jerk: 2.5        # [m/s^3] then ramp out at the ISO comfort jerk
+      standstill_speed: 0.1     # [m/s]
+      hold_pressure: 1.5e+06    # [Pa] 15 bar holds the car on 8 % with margin
+      allowed_sources: "acc,aeb,external,accel_cmd,cli,replay,scenario"

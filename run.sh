@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The main job: set up (when needed), run the graph on a scenario in real time, record the run
+# to bags/<scenario>-<time>/, and write the analysis (metrics + plots) to reports/<same name>/.
+#   ./run.sh [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$ROOT"
+scenario="${1:-full_speed_acc}"
+[[ -f "config/scenarios/$scenario.yaml" || -f "$scenario" ]] \
+  || { echo "no scenario '$scenario'; have: $(ls config/scenarios | sed 's/.yaml//' | xargs)"; exit 2; }
+./scripts/setup.sh
+# shellcheck disable=SC1091
+source scripts/env.sh
+name="$(basename "$scenario" .yaml)-$(date +%Y%m%d-%H%M%S)"
+bag="bags/$name"
+export EBOOSTER_RUN_DIR="$ROOT/.run/$name"
+trap './scripts/stop_graph.sh >/dev/null' EXIT INT TERM
+duration=$(python -c "import yaml,sys; print(yaml.safe_load(open(sys.argv[1]))['duration'])" \
+  "$( [[ -f "$scenario" ]] && echo "$scenario" || echo "config/scenarios/$scenario.yaml")")
+echo "[run] scenario $scenario, ${duration} s of sim time in real time; bag $bag"
+./scripts/start_graph.sh "$scenario" "$bag"
+plant_pid="$(cat "$EBOOSTER_RUN_DIR/plant.pid")"
+while kill -0 "$plant_pid" 2>/dev/null; do sleep 1; done
+./scripts/stop_graph.sh > /dev/null
+trap - EXIT INT TERM
+grep -h "scenario done" "$EBOOSTER_RUN_DIR/logs/plant.log" | sed 's/^.*scenario done/[run] plant: scenario done/' || true
+echo "[run] analysing $bag"
+python -m ebooster_tools.analyse "$bag" --out "reports/$name"
+echo "[run] bag:    $bag"
+echo "[run] report: reports/$name/report.html (plot reports/$name/summary.png)"

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Start one node of the graph in the background, with its params file and sim time.
+#   scripts/start_node.sh NODE [extra --ros-args ...]
+# NODE: plant | inverse_model | pressure_controller | acc_planner | recorder | command_player
+# Writes .run/NODE.pid and logs to .run/logs/NODE.log. EBOOSTER_RUN_DIR overrides .run.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+node="${1:?usage: start_node.sh NODE [args]}"; shift
+RUN="${EBOOSTER_RUN_DIR:-$ROOT/.run}"
+mkdir -p "$RUN/logs"
+pidf="$RUN/$node.pid"
+if [[ -f "$pidf" ]] && kill -0 "$(cat "$pidf")" 2>/dev/null; then
+  echo "[start_node] $node already runs (pid $(cat "$pidf"))" >&2; exit 1
+fi
+case "$node" in
+  plant) pkg=ebooster_plant; exe=plant ;;
+  inverse_model|pressure_controller) pkg=ebooster_control; exe=$node ;;
+  acc_planner) pkg=acc_planner; exe=acc_planner ;;
+  recorder|command_player) pkg=ebooster_tools; exe=$node ;;
+  *) echo "[start_node] unknown node '$node'" >&2; exit 2 ;;
+esac
+exe_path="$ROOT/install/$pkg/lib/$pkg/$exe"
+params=()
+[[ -f "$ROOT/config/$node.yaml" ]] && params=(--params-file "$ROOT/config/$node.yaml")
+# Extra arguments before a literal --ros-args go to the program (command_player's options).
+prog_args=(); ros_args=()
+while [[ $# -gt 0 && "$1" != "--ros-args" ]]; do prog_args+=("$1"); shift; done
+[[ $# -gt 0 ]] && { shift; ros_args=("$@"); }
+export EBOOSTER_CONFIG="$ROOT/config"
+cd "$ROOT"
+nohup "$exe_path" "${prog_args[@]}" --ros-args -p use_sim_time:=true "${params[@]}" \
+  "${ros_args[@]}" > "$RUN/logs/$node.log" 2>&1 &
+echo $! > "$pidf"
+echo "[start_node] $node started (pid $!, log $RUN/logs/$node.log)"

@@ -1,0 +1,1 @@
+"""Full-speed-range ACC planner (ROS-free core + node)."""

@@ -1,0 +1,208 @@
+"""Deceleration -> target brake pressure: the paper's eq. (8)-(12) inverted, and the command
+arbitration in front of it (no ROS).
+
+Eq. (12) with deceleration d > 0 and resistances that help braking:
+    m_eff d = F_b + F_roll + F_aero + m g sin(theta),   F_b = sum_i K_b,i (P - p_0) / r
+so  P = p_0 + r (m_eff d - F_roll - F_aero - m g sin(theta)) / sum_i K_b,i,  P >= 0.
+The adhesion limit, eq. (9) F_x,i <= F_psi,max: with the fixed front share phi_f of the brake
+force and the load transfer of the deceleration itself, the front axle saturates at
+F_b = mu m g l_r / (L phi_f - mu h) and the rear at F_b = mu m g l_f / (L phi_r + mu h); the
+request is capped at the smaller (``adhesion_limited``).
+
+Arbitration: every source (EXTERNAL, ACC, EMERGENCY) keeps its newest accepted request; a request
+older than ``source_timeout`` is dropped. The strongest deceleration wins; on a tie, the higher
+priority (EMERGENCY > ACC > EXTERNAL). The winner is jerk-limited (the request's own limit if it
+defines one, else the source's default). When the last source times out while braking, the
+deceleration is held for ``fallback_hold_time`` and then ramped out at ``fallback_jerk``; at
+standstill the brakes stay held (the car must not roll away).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ebooster_common.paramspec import param
+
+from ebooster_control.pid import rate_limit
+
+SOURCE_EXTERNAL, SOURCE_ACC, SOURCE_EMERGENCY = 0, 1, 2
+SOURCE_NAMES = ("external", "acc", "emergency")
+MODE_RELEASE, MODE_ACTIVE, MODE_HOLD, MODE_FALLBACK = range(4)
+G = 9.80665
+
+
+@dataclass(frozen=True)
+class VehicleModel:
+    """The inverse model's nominal vehicle (not the plant's truth)."""
+
+    mass: float = param("kg", "nominal vehicle mass", 500, 5000)
+    rotating_mass_factor: float = param("-", "m_eff / m for the rotating wheels", 1.0, 1.2)
+    wheel_radius: float = param("m", "tyre rolling radius", 0.2, 0.5)
+    wheelbase: float = param("m", "wheelbase L", 1.5, 4.0)
+    cg_to_front: float = param("m", "centre of gravity to front axle l_f", 0.5, 3.0)
+    cg_height: float = param("m", "centre of gravity height h", 0.2, 1.5)
+    front_brake_factor: float = param("N m/Pa", "K_b per front wheel", 1e-6, 1e-2)
+    rear_brake_factor: float = param("N m/Pa", "K_b per rear wheel", 1e-6, 1e-2)
+    pushout_pressure: float = param("Pa", "pressure before the pads bite", 0, 2e5)
+    rolling_resistance: float = param("-", "rolling-resistance coefficient", 0, 0.05)
+    drag_area: float = param("m^2", "C_d A", 0.1, 3.0)
+    air_density: float = param("kg/m^3", "air density", 0.9, 1.4)
+    road_mu: float = param("-", "adhesion assumed for the limit", 0.05, 1.5)
+
+
+@dataclass(frozen=True)
+class Arbitration:
+    source_timeout: float = param("s", "a source's request expires after this", 0.02, 5)
+    max_age: float = param("s", "reject requests stamped older than this", 0.01, 5)
+    max_future: float = param("s", "reject requests stamped further ahead than this", 0, 1)
+    max_deceleration: float = param("m/s^2", "largest request accepted (larger: rejected)", 1, 15)
+    jerk_external: float = param("m/s^3", "default jerk limit, external stacks", 0.5, 1000)
+    jerk_acc: float = param("m/s^3", "default jerk limit, ACC", 0.5, 1000)
+    jerk_emergency: float = param("m/s^3", "default jerk limit, emergency", 0.5, 1000)
+    release_jerk: float = param("m/s^3", "rate at which braking is released", 0.5, 1000)
+    fallback_hold_time: float = param("s", "hold the last request after all sources expire", 0, 10)
+    fallback_jerk: float = param("m/s^3", "then ramp the deceleration out at", 0.1, 100)
+    standstill_speed: float = param("m/s", "below this the car counts as stopped", 0.01, 1)
+    hold_pressure: float = param("Pa", "least pressure while holding at standstill", 0, 1e7)
+    allowed_sources: str = param("-", "comma-separated source_id allow-list ('*': any)")
+
+
+@dataclass(frozen=True)
+class InverseModelParams:
+    vehicle: VehicleModel
+    arbitration: Arbitration
+    default_grade: float = param("rad", "grade used until a vehicle state arrives", -0.3, 0.3)
+    use_measured_grade: bool = param("-", "take the grade from /vehicle/state")
+
+
+def pressure_for_deceleration(
+    v: VehicleModel, decel: float, speed: float, grade: float
+) -> tuple[float, float, bool]:
+    """Eq. (12) inverted. Returns (pressure [Pa], achievable decel [m/s^2], adhesion-limited)."""
+    m = v.mass
+    f_roll = v.rolling_resistance * m * G * math.cos(grade) if speed > 0.0 else 0.0
+    f_aero = 0.5 * v.air_density * v.drag_area * speed * speed
+    f_grade = m * G * math.sin(grade)
+    f_need = v.mass * v.rotating_mass_factor * decel - f_roll - f_aero - f_grade
+    kb_sum = 2.0 * (v.front_brake_factor + v.rear_brake_factor)
+    phi_f = v.front_brake_factor / (v.front_brake_factor + v.rear_brake_factor)
+    L, h, mu = v.wheelbase, v.cg_height, v.road_mu
+    lf = v.cg_to_front
+    lr = L - lf
+    fz_g = m * G * math.cos(grade)
+    lim_f = mu * fz_g * lr / (L * phi_f - mu * h) if L * phi_f > mu * h else math.inf
+    lim_r = mu * fz_g * lf / (L * (1.0 - phi_f) + mu * h)
+    f_max = min(lim_f, lim_r)
+    limited = f_need > f_max
+    f_b = min(max(f_need, 0.0), f_max)
+    achieved = (f_b + f_roll + f_aero + f_grade) / (m * v.rotating_mass_factor)
+    p = v.pushout_pressure + f_b * v.wheel_radius / kb_sum if f_b > 0.0 else 0.0
+    return p, achieved, limited
+
+
+@dataclass
+class _Request:
+    decel: float
+    jerk: float
+    received: float
+
+
+@dataclass(frozen=True)
+class TargetOutput:
+    pressure: float
+    deceleration: float
+    deceleration_request: float
+    mode: int
+    source: int
+    adhesion_limited: bool
+
+
+class BrakeRequestManager:
+    """Accepts or rejects commands, arbitrates, limits jerk and computes the target pressure."""
+
+    def __init__(self, p: InverseModelParams) -> None:
+        self.p = p
+        self._req: dict[int, _Request] = {}
+        self.decel = 0.0
+        self._winner = SOURCE_EXTERNAL
+        self._last_active = -math.inf
+        self._last_decel_cmd = 0.0
+        self.speed = 0.0
+        self.grade = p.default_grade
+
+    def allowed(self, source_id: str) -> bool:
+        allow = [s.strip() for s in self.p.arbitration.allowed_sources.split(",") if s.strip()]
+        return "*" in allow or source_id in allow
+
+    def submit(
+        self, now: float, stamp: float | None, decel: float, source: int, source_id: str,
+        jerk_limit: float | None, frame_id: str = "",
+    ) -> str:
+        """Offer a request. Returns '' when accepted, else the reason it was rejected.
+
+        ``stamp`` None means a zero stamp ("now"). Times in seconds on the node's clock.
+        """
+        a = self.p.arbitration
+        if source not in (SOURCE_EXTERNAL, SOURCE_ACC, SOURCE_EMERGENCY):
+            return f"unknown source {source}"
+        if not self.allowed(source_id):
+            return f"source_id {source_id!r} is not on the allow-list"
+        if frame_id not in ("", "base_link"):
+            return f"frame {frame_id!r} is not base_link"
+        if not math.isfinite(decel):
+            return "non-finite deceleration"
+        if decel < 0.0 or decel > a.max_deceleration:
+            return f"deceleration {decel:.3g} m/s^2 outside [0, {a.max_deceleration}]"
+        if jerk_limit is not None and not (math.isfinite(jerk_limit) and jerk_limit > 0.0):
+            return f"jerk limit {jerk_limit!r} must be finite and > 0"
+        if stamp is not None:
+            if not math.isfinite(stamp):
+                return "non-finite stamp"
+            if now - stamp > a.max_age:
+                return f"stale: stamped {now - stamp:.3f} s ago"
+            if stamp - now > a.max_future:
+                return f"stamped {stamp - now:.3f} s in the future"
+        default = (a.jerk_external, a.jerk_acc, a.jerk_emergency)[source]
+        self._req[source] = _Request(decel, jerk_limit or default, now)
+        return ""
+
+    def set_vehicle(self, speed: float, grade: float) -> None:
+        if math.isfinite(speed):
+            self.speed = max(speed, 0.0)
+        if self.p.use_measured_grade and math.isfinite(grade):
+            self.grade = grade
+
+    def step(self, now: float, dt: float) -> TargetOutput:
+        a = self.p.arbitration
+        for s in [s for s, r in self._req.items() if now - r.received > a.source_timeout]:
+            del self._req[s]
+        stopped = self.speed < a.standstill_speed
+        if self._req:
+            src, req = max(self._req.items(), key=lambda kv: (kv[1].decel, kv[0]))
+            self._winner = src
+            target, jerk = req.decel, req.jerk
+            mode = MODE_ACTIVE
+            self._last_active = now
+            self._last_decel_cmd = req.decel
+        else:
+            since = now - self._last_active
+            if self.decel > 0.0 and stopped:
+                target, jerk, mode = self.decel, a.release_jerk, MODE_HOLD
+            elif self.decel > 0.0 and since <= a.fallback_hold_time:
+                target, jerk, mode = self.decel, a.release_jerk, MODE_FALLBACK
+            elif self.decel > 0.0:
+                target, jerk, mode = 0.0, a.fallback_jerk, MODE_FALLBACK
+            else:
+                target, jerk, mode = 0.0, a.release_jerk, MODE_RELEASE
+        down = jerk if mode == MODE_ACTIVE and target < self.decel else (
+            a.fallback_jerk if mode == MODE_FALLBACK else a.release_jerk)
+        self.decel = rate_limit(self.decel, target, jerk, down, dt)
+        p, achieved, limited = pressure_for_deceleration(
+            self.p.vehicle, self.decel, self.speed, self.grade)
+        if stopped and self.decel > 0.0:
+            mode = MODE_HOLD
+            p = max(p, a.hold_pressure)
+        if self.decel <= 0.0 and mode != MODE_HOLD:
+            mode = MODE_RELEASE if mode != MODE_FALLBACK else mode
+        return TargetOutput(p, achieved, target, mode, self._winner, limited)

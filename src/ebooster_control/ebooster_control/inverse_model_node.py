@@ -1,0 +1,92 @@
+"""ROS node of the inverse brake model: braking requests in, /ebooster/pressure_target out.
+
+Inputs: /ebooster/decel_cmd (ebooster_msgs/DecelerationCommand), /ebooster/accel_cmd
+(geometry_msgs/AccelStamped, linear.x < 0 brakes; source EXTERNAL, source_id "accel_cmd"), and
+/vehicle/state (speed and grade for eq. 12). Publishes the target at 100 Hz. Every rejected
+request is counted by reason on /diagnostics; a zero stamp means "now" and is counted too.
+"""
+
+from __future__ import annotations
+
+from ebooster_common.node_tools import (
+    QOS_COMMAND,
+    QOS_SENSOR,
+    Diagnostics,
+    lean_publisher,
+    lean_subscription,
+    declare_params,
+    spin_node,
+    stamp_to_ns,
+)
+from ebooster_msgs.msg import DecelerationCommand, PressureTarget, VehicleState
+from geometry_msgs.msg import AccelStamped
+from rclpy.node import Node
+
+from ebooster_control.inverse_model import SOURCE_EXTERNAL, BrakeRequestManager, InverseModelParams
+
+PERIOD = 0.01
+
+
+class InverseModelNode(Node):
+    def __init__(self) -> None:
+        super().__init__("inverse_model")
+        self.params = declare_params(self, InverseModelParams)
+        self.core = BrakeRequestManager(self.params)
+        self.diag = Diagnostics(self, "ebooster_control")
+        self.pub = lean_publisher(self, PressureTarget, "/ebooster/pressure_target", QOS_COMMAND)
+        lean_subscription(self, DecelerationCommand, "/ebooster/decel_cmd", self._on_decel,
+                                 QOS_COMMAND)
+        lean_subscription(self, AccelStamped, "/ebooster/accel_cmd", self._on_accel, QOS_COMMAND)
+        lean_subscription(self, VehicleState, "/vehicle/state", self._on_vehicle, QOS_SENSOR)
+        self.create_timer(PERIOD, self._tick)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp(self, header: object) -> float | None:
+        ns = stamp_to_ns(header.stamp)  # type: ignore[attr-defined]
+        if ns == 0:
+            self.diag.count("zero_stamp_as_now")
+            return None
+        return ns * 1e-9
+
+    def _submit(self, decel: float, source: int, source_id: str, jerk: float | None,
+                header: object) -> None:
+        why = self.core.submit(self._now(), self._stamp(header), decel, source, source_id, jerk,
+                               header.frame_id)  # type: ignore[attr-defined]
+        if why:
+            self.diag.count("rejected_commands", f"{source_id or source}: {why}")
+        else:
+            self.diag.count(f"accepted_{source_id or source}")
+
+    def _on_decel(self, msg: DecelerationCommand) -> None:
+        jerk = msg.jerk_limit if msg.is_defined_jerk_limit else None
+        self._submit(msg.deceleration, msg.source, msg.source_id, jerk, msg.header)
+
+    def _on_accel(self, msg: AccelStamped) -> None:
+        ax = msg.accel.linear.x
+        self._submit(max(0.0, -ax) if ax == ax else ax, SOURCE_EXTERNAL, "accel_cmd", None,
+                     msg.header)
+
+    def _on_vehicle(self, msg: VehicleState) -> None:
+        self.core.set_vehicle(msg.speed, msg.grade)
+
+    def _tick(self) -> None:
+        out = self.core.step(self._now(), PERIOD)
+        m = PressureTarget()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.pressure = out.pressure
+        m.deceleration = out.deceleration
+        m.deceleration_request = out.deceleration_request
+        m.mode = out.mode
+        m.source = out.source
+        m.adhesion_limited = out.adhesion_limited
+        self.pub.publish(m)
+
+
+def main(args: list[str] | None = None) -> int:
+    return spin_node(InverseModelNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

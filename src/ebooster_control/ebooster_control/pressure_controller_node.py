@@ -1,0 +1,113 @@
+"""ROS node of the cascaded pressure controller: /ebooster/state in, /ebooster/motor_cmd out.
+
+Event-driven: each booster state sample (1 kHz) is answered by one motor command carrying the
+sample's stamp and sequence number (for latency analysis). The latest /ebooster/pressure_target
+is the reference; if targets stop for ``target_timeout`` the last one is held (the inverse model
+owns the command-loss policy; holding is the safe default here) and a diagnostic is raised.
+"""
+
+from __future__ import annotations
+
+import math
+
+import rclpy.time
+from ebooster_common.node_tools import (
+    QOS_COMMAND,
+    QOS_SENSOR,
+    Diagnostics,
+    lean_publisher,
+    lean_subscription,
+    declare_params,
+    runtime_updates,
+    spin_node,
+    stamp_to_ns,
+)
+from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
+
+TARGET_TIMEOUT_NS = 200_000_000
+
+
+class PressureControllerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("pressure_controller")
+        self.params = declare_params(self, ControllerParams)
+        self.core = PressureController(self.params)
+        runtime_updates(self, ControllerParams, lambda: self.params, self._apply)
+        self.diag = Diagnostics(self, "ebooster_control")
+        self.pub = lean_publisher(self, MotorCommand, "/ebooster/motor_cmd",
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        lean_subscription(self, BoosterState, "/ebooster/state", self._on_state, QOS_SENSOR)
+        lean_subscription(self, PressureTarget, "/ebooster/pressure_target", self._on_target,
+                                 QOS_COMMAND)
+        self.target = PressureTarget()
+        self._target_ns = 0
+        self._last_ns: int | None = None
+        self._last_seq = -1
+
+    def _apply(self, p: ControllerParams) -> None:
+        self.params = p
+        self.core.configure(p)
+
+    def _on_target(self, msg: PressureTarget) -> None:
+        if not math.isfinite(msg.pressure) or msg.pressure < 0.0 or msg.mode > 3:
+            self.diag.count("rejected_target", f"pressure target {msg.pressure} / mode {msg.mode}")
+            return
+        self.target = msg
+        self._target_ns = self.get_clock().now().nanoseconds
+
+    def _on_state(self, msg: BoosterState) -> None:
+        t_ns = stamp_to_ns(msg.header.stamp)
+        dt = 1e-3 if self._last_ns is None else (t_ns - self._last_ns) * 1e-9
+        if self._last_seq >= 0 and msg.seq != self._last_seq + 1:
+            self.diag.count("state_samples_missed")
+        self._last_seq = msg.seq
+        if dt <= 0.0 or dt > 0.05:
+            self.diag.count("state_time_jumps", f"state sample dt {dt:.4f} s; assuming 1 ms")
+            dt = 1e-3
+        self._last_ns = t_ns
+        now = self.get_clock().now().nanoseconds
+        if self._target_ns and now - self._target_ns > TARGET_TIMEOUT_NS:
+            self.diag.count("target_timeouts", "no pressure target for 0.2 s: holding the last")
+            self._target_ns = now
+        u = ControllerInput(
+            target_pressure=self.target.pressure,
+            target_mode=self.target.mode,
+            mc_pressure=msg.mc_pressure,
+            motor_angle=msg.motor_angle,
+            motor_speed=msg.motor_speed,
+            pedal_travel=msg.pedal_travel,
+            rod_travel=msg.rod_travel,
+            abs_active=msg.abs_active,
+            drive_state=msg.drive_state,
+        )
+        out = self.core.step(dt, u)
+        if out.fault:
+            self.diag.count("faults", out.fault)
+        cmd = MotorCommand()
+        cmd.header.stamp = rclpy.time.Time(nanoseconds=now).to_msg()
+        cmd.state_stamp = msg.header.stamp
+        cmd.state_seq = msg.seq
+        cmd.current_ref = out.current_ref
+        cmd.current_inertia = out.current_inertia
+        cmd.current_feedback = out.current_feedback
+        cmd.current_friction = out.current_friction
+        cmd.current_load = out.current_load
+        cmd.pressure_ref = out.pressure_ref
+        cmd.position_ref = out.position_ref
+        cmd.position_ff = out.position_ff
+        cmd.speed_ref = out.speed_ref
+        cmd.mode = out.mode
+        cmd.saturated = out.saturated
+        self.pub.publish(cmd)
+
+
+def main(args: list[str] | None = None) -> int:
+    return spin_node(PressureControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

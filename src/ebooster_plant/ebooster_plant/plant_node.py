@@ -1,0 +1,230 @@
+"""ROS node of the plant: owns sim time, steps the plant core, publishes sensors and truth.
+
+Sim time starts at the wall-clock epoch (rounded to the ms) so that commands stamped with a
+stack's system time stay comparable; in real-time mode it is paced to the wall clock (the node
+reports ticks that fell behind), otherwise it runs as fast as the machine allows.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+
+import rclpy
+from ebooster_common import scenario as scenario_mod
+from ebooster_common.node_tools import (
+    QOS_COMMAND,
+    QOS_SENSOR,
+    Diagnostics,
+    lean_publisher,
+    lean_subscription,
+    declare_params,
+    fatal,
+    ns_to_stamp,
+)
+from ebooster_common.paramspec import param
+from ebooster_msgs.msg import (
+    BoosterState,
+    DriveCommand,
+    MotorCommand,
+    PlantTruth,
+    PressureTarget,
+    RadarTarget,
+    VehicleState,
+)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from ebooster_plant.params import PlantParams
+from ebooster_plant.plant import Plant, TickOutput
+
+
+@dataclass(frozen=True)
+class PlantNodeOptions:
+    scenario: str = param("-", "scenario name in config/scenarios, or a YAML path")
+    real_time: bool = param("-", "pace sim time to the wall clock")
+    real_time_factor: float = param("-", "sim seconds per wall second", 0.01, 100.0)
+    exit_at_end: bool = param("-", "exit when the scenario's duration is reached")
+
+
+class PlantNode(Node):
+    def __init__(self) -> None:
+        super().__init__("plant", start_parameter_services=False)
+        self.opts = declare_params(self, PlantNodeOptions)
+        params = declare_params(self, PlantParams)
+        cfg = os.environ.get("EBOOSTER_CONFIG", os.path.join(os.getcwd(), "config"))
+        try:
+            self.scenario = scenario_mod.load(scenario_mod.find(self.opts.scenario, cfg))
+        except scenario_mod.ScenarioError as exc:
+            fatal(self, str(exc))
+        self.plant = Plant(params, self.scenario)
+        self.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
+        self.diag = Diagnostics(self, "ebooster_plant")
+        self.pub_clock = lean_publisher(self, Clock, "/clock", QoSProfile(depth=1))
+        self.pub_state = lean_publisher(self, BoosterState, "/ebooster/state", QOS_SENSOR)
+        self.pub_truth = lean_publisher(self, PlantTruth, "/plant/truth", QOS_SENSOR)
+        self.pub_vehicle = lean_publisher(self, VehicleState, "/vehicle/state", QOS_SENSOR)
+        self.pub_radar = lean_publisher(self, RadarTarget, "/vehicle/radar", QOS_SENSOR)
+        lean_subscription(self, MotorCommand, "/ebooster/motor_cmd", self._on_motor,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        lean_subscription(self, DriveCommand, "/vehicle/drive_cmd", self._on_drive, QOS_COMMAND)
+        lean_subscription(self, PressureTarget, "/ebooster/pressure_target", self._on_target,
+                                 QOS_COMMAND)
+        self.late_ticks = 0
+        self.get_logger().info(
+            f"scenario {self.scenario.name!r}: {self.scenario.duration:.1f} s, step "
+            f"{params.sim.step * 1e6:.0f} us, real_time={self.opts.real_time}")
+
+    def _on_motor(self, msg: MotorCommand) -> None:
+        if not math.isfinite(msg.current_ref):
+            self.diag.count("rejected_motor_cmd", "non-finite current_ref")
+            return
+        self.plant.command_current(msg.current_ref)
+
+    def _on_drive(self, msg: DriveCommand) -> None:
+        if not math.isfinite(msg.torque) or msg.torque < 0.0:
+            self.diag.count("rejected_drive_cmd", f"drive torque {msg.torque} invalid")
+            return
+        self.plant.command_drive(msg.torque)
+
+    def _on_target(self, msg: PressureTarget) -> None:
+        if not math.isfinite(msg.pressure):
+            self.diag.count("rejected_pressure_target", "non-finite pressure")
+            return
+        self.plant.request_pressure(msg.pressure if msg.mode != PressureTarget.MODE_RELEASE
+                                    else 0.0)
+
+    def now_ns(self) -> int:
+        return self.epoch_ns + self.plant.ticks * round(self.plant.params.sim.state_period * 1e9)
+
+    def publish(self, out: TickOutput) -> None:
+        stamp = ns_to_stamp(self.now_ns())
+        self.pub_clock.publish(Clock(clock=stamp))
+        b = out.booster
+        st = BoosterState()
+        st.header.stamp = stamp
+        st.header.frame_id = "base_link"
+        st.seq = b.seq
+        st.motor_angle = b.motor_angle
+        st.motor_speed = b.motor_speed
+        st.current_q = b.current_q
+        st.current_d = b.current_d
+        st.rod_travel = b.rod_travel
+        st.pedal_travel = b.pedal_travel
+        st.mc_pressure = b.mc_pressure
+        st.bus_voltage = b.bus_voltage
+        st.drive_state = b.drive_state
+        st.abs_active = b.abs_active
+        st.backup_active = b.backup_active
+        self.pub_state.publish(st)
+        t = out.truth
+        tr = PlantTruth()
+        tr.header.stamp = stamp
+        tr.wheel_pressure = list(t.wheel_pressure)
+        tr.mc_pressure = t.mc_pressure
+        tr.circuit_pressure = list(t.circuit_pressure)
+        tr.rod_position, tr.rod_speed, tr.motor_speed = t.rod_position, t.rod_speed, t.motor_speed
+        tr.current_q, tr.current_d = t.current_q, t.current_d
+        tr.voltage_q, tr.voltage_d = t.voltage_q, t.voltage_d
+        tr.motor_torque, tr.friction_force = t.motor_torque, t.friction_force
+        tr.hydraulic_force, tr.pedal_force = t.hydraulic_force, t.pedal_force
+        tr.wheel_slip = list(t.wheel_slip)
+        tr.brake_torque = list(t.brake_torque)
+        tr.tyre_force = list(t.tyre_force)
+        tr.inlet_closed = list(t.inlet_closed)
+        tr.outlet_open = list(t.outlet_open)
+        tr.accumulator_volume = list(t.accumulator_volume)
+        tr.pump_on = t.pump_on
+        tr.vehicle_speed, tr.vehicle_acceleration = t.vehicle_speed, t.vehicle_acceleration
+        tr.vehicle_position = t.vehicle_position
+        tr.lead_position = t.lead_position if math.isfinite(t.lead_position) else 0.0
+        tr.lead_speed = t.lead_speed
+        tr.gap = t.gap if math.isfinite(t.gap) else -1.0
+        tr.road_mu, tr.grade = t.road_mu, t.grade
+        tr.electrical_energy = t.electrical_energy
+        tr.fault = t.fault
+        self.pub_truth.publish(tr)
+        if out.vehicle is not None:
+            v = out.vehicle
+            vs = VehicleState()
+            vs.header.stamp = stamp
+            vs.header.frame_id = "base_link"
+            vs.speed, vs.acceleration, vs.grade = v.speed, v.acceleration, v.grade
+            vs.wheel_speed = list(v.wheel_speed)
+            vs.drive_torque, vs.standstill = v.drive_torque, v.standstill
+            self.pub_vehicle.publish(vs)
+        if out.radar is not None:
+            r = out.radar
+            rt = RadarTarget()
+            rt.header.stamp = stamp
+            rt.header.frame_id = "base_link"
+            rt.valid, rt.track_id, rt.range, rt.range_rate = r.valid, r.track_id, r.range, r.range_rate
+            self.pub_radar.publish(rt)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node: PlantNode | None = None
+    try:
+        node = PlantNode()
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        run(node, ex)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def run(node: PlantNode, ex: SingleThreadedExecutor) -> None:
+    plant, opts = node.plant, node.opts
+    period = plant.params.sim.state_period
+    wall_period = period / opts.real_time_factor
+    n_end = round(node.scenario.duration / period)
+    start = time.monotonic()
+    worst = 0.0
+    while rclpy.ok():
+        out = plant.tick()
+        if not rclpy.ok():
+            break
+        node.publish(out)
+        ex.spin_once(timeout_sec=0.0)  # serve a waiting callback (the motor command)
+        if opts.real_time:
+            deadline = start + plant.ticks * wall_period
+            lag = time.monotonic() - deadline
+            if lag > 0.0:
+                if lag > wall_period:
+                    node.late_ticks += 1
+                worst = max(worst, lag)
+            else:
+                # Wait for the next tick, serving callbacks meanwhile.
+                while True:
+                    rest = deadline - time.monotonic()
+                    if rest <= 0.0:
+                        break
+                    ex.spin_once(timeout_sec=min(rest, 0.0005))
+        if plant.ticks % 1000 == 0:
+            node.diag.values["sim_time"] = f"{plant.t:.1f}"
+            node.diag.values["late_ticks"] = str(node.late_ticks)
+            node.diag.values["worst_lag_ms"] = f"{worst * 1e3:.2f}"
+            elapsed = time.monotonic() - start
+            node.diag.values["real_time_ratio"] = f"{plant.t / max(elapsed, 1e-9):.3f}"
+        if opts.exit_at_end and plant.ticks >= n_end:
+            node.get_logger().info(
+                f"scenario done at t={plant.t:.2f} s; late ticks {node.late_ticks}, "
+                f"worst lag {worst * 1e3:.2f} ms")
+            node.diag.publish()
+            break
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Bag recording, command publishing and analysis tools of the ebooster graph."""

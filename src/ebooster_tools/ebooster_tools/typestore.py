@@ -1,0 +1,38 @@
+"""A rosbags type store with the standard Jazzy types and this project's messages (no ROS).
+
+The .msg files are read from the installed ebooster_msgs share directory (found through
+AMENT_PREFIX_PATH) or from the source tree, so a bag written with it embeds every definition
+and any reader can decode it without a sourced workspace.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys.store import Typestore
+
+
+def msg_dirs() -> list[Path]:
+    out = []
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        d = Path(prefix) / "share" / "ebooster_msgs" / "msg"
+        if d.is_dir():
+            out.append(d)
+    src = Path(__file__).resolve().parents[2] / "ebooster_msgs" / "msg"
+    if src.is_dir():
+        out.append(src)
+    return out
+
+
+def project_typestore() -> Typestore:
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    dirs = msg_dirs()
+    if not dirs:
+        raise FileNotFoundError("ebooster_msgs .msg files not found (is the workspace built?)")
+    types = {}
+    for f in sorted(dirs[0].glob("*.msg")):
+        types.update(get_types_from_msg(f.read_text(), f"ebooster_msgs/msg/{f.stem}"))
+    ts.register(types)
+    return ts

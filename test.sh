@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Set up (when needed) and run the whole test suite: lint, types, unit/closed-loop/node/graph.
+#   ./test.sh [pytest args]
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$ROOT"
+./scripts/setup.sh
+# shellcheck disable=SC1091
+source scripts/env.sh
+echo "[test] ruff check"
+ruff check src tests scripts
+echo "[test] ruff format --check"
+ruff format --check src tests scripts
+echo "[test] mypy (ROS-free cores)"
+mypy
+echo "[test] pytest"
+python -m pytest "$@"

@@ -1,0 +1,39 @@
+"""Shared fixtures: the configs, parameter sets and a scenario builder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from ebooster_common import paramspec, scenario
+from ebooster_control.cascade import ControllerParams
+from ebooster_control.inverse_model import InverseModelParams
+from ebooster_plant.params import PlantParams
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "config"
+
+
+@pytest.fixture(scope="session")
+def plant_params() -> PlantParams:
+    return paramspec.load(PlantParams, CONFIG / "plant.yaml", "plant")
+
+
+@pytest.fixture(scope="session")
+def ctrl_params() -> ControllerParams:
+    return paramspec.load(ControllerParams, CONFIG / "pressure_controller.yaml",
+                          "pressure_controller")
+
+
+@pytest.fixture(scope="session")
+def inv_params() -> InverseModelParams:
+    return paramspec.load(InverseModelParams, CONFIG / "inverse_model.yaml", "inverse_model")
+
+
+def make_scenario(**kw: Any) -> scenario.Scenario:
+    data: dict[str, Any] = {"duration": 5.0, "road": {"mu": 1.0, "grade": 0.0},
+                            "ego": {"speed": 0.0},
+                            "acc": {"enabled": False, "set_speed": 0.0, "time_gap": 1.8}}
+    data.update(kw)
+    return scenario.parse(data, "test")

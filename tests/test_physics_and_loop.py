@@ -1,0 +1,123 @@
+"""Plant physics checks and the closed loop (controller core + plant core, no ROS)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from ebooster_common import paramspec, scenario
+from ebooster_control.cascade import ControllerInput, PressureController
+from ebooster_plant.hydraulics import Hydraulics
+from ebooster_plant.plant import Plant
+from ebooster_tools.offline import run
+
+from conftest import CONFIG, make_scenario
+
+
+def test_pv_curve_monotonic(plant_params) -> None:  # type: ignore[no-untyped-def]
+    h = Hydraulics(plant_params.hydraulics)
+    ps = [i * 1e5 for i in range(0, 201)]
+    for pv in h.pv:
+        vols = [pv.volume(p) for p in ps]
+        assert all(b > a for a, b in zip(vols, vols[1:]))
+        # soft at low pressure, stiff at high: compliance falls
+        assert pv.compliance(2e5) > 3 * pv.compliance(80e5)
+
+
+def _hold_current(plant: Plant, i_q: float, ticks: int) -> None:
+    for _ in range(ticks):
+        plant.command_current(i_q)
+        plant.tick()
+
+
+def test_static_pressure_is_rod_force_over_area(plant_params) -> None:  # type: ignore[no-untyped-def]
+    plant = Plant(plant_params, make_scenario())
+    _hold_current(plant, 25.0, 600)
+    b, h, tr = plant.booster, plant.hyd, plant.params.transmission
+    assert abs(b.v) < 1e-6  # at rest (stuck in the friction band)
+    rod_force = b.n * plant.drive.kt * plant.drive.i_q - b.spring_force(b.y) - b.friction
+    assert h.p_mc * h.area == pytest.approx(rod_force, rel=2e-3)
+    assert all(p == pytest.approx(h.p_mc, rel=1e-3) for p in h.p_w)
+    assert tr.max_travel > b.y > 0
+
+
+def test_coast_down_matches_rolling_and_drag(plant_params) -> None:  # type: ignore[no-untyped-def]
+    plant = Plant(plant_params, make_scenario(ego={"speed": 30.0}, duration=3.0))
+    v0 = plant.vehicle.v
+    _hold_current(plant, -2.0, 1000)
+    vp = plant_params.vehicle
+    m_eff = vp.mass + 2 * (vp.front_wheel_inertia + vp.rear_wheel_inertia) / vp.wheel_radius**2
+    v_mid = 0.5 * (v0 + plant.vehicle.v)
+    f = vp.rolling_resistance * vp.mass * 9.80665 + 0.5 * vp.air_density * vp.drag_area * v_mid**2
+    assert (v0 - plant.vehicle.v) / 1.0 == pytest.approx(f / m_eff, rel=0.03)
+
+
+def test_booster_fault_hcu_backup_builds_pressure(plant_params) -> None:  # type: ignore[no-untyped-def]
+    plant = Plant(plant_params, make_scenario())
+    plant.inject_fault("booster_failed")
+    plant.request_pressure(40e5)
+    _hold_current(plant, 50.0, 2000)
+    assert plant.booster.y == 0.0  # the motor is dead
+    assert min(plant.hyd.p_w) > 35e5  # the pump built the pressure instead
+    # The pump cannot beat its displacement: the time to 35 bar is at least the circuit's
+    # fluid volume at 35 bar over the free delivery, and not far above it.
+    hp = plant_params.hydraulics
+    plant2 = Plant(plant_params, make_scenario())
+    plant2.inject_fault("booster_failed")
+    plant2.request_pressure(40e5)
+    v35 = plant2.hyd.pv[0].volume(35e5) + plant2.hyd.pv[3].volume(35e5)
+    t_min = v35 / hp.pump_flow
+    t = 0.0
+    while min(plant2.hyd.p_w) < 35e5 and t < 2.0:
+        plant2.tick()
+        t = plant2.t
+    assert t_min <= t <= 3.0 * t_min
+
+
+
+def _step_response(plant_params, ctrl_params, p_target: float, seconds: float):  # type: ignore[no-untyped-def]
+    plant = Plant(plant_params, make_scenario())
+    ctrl = PressureController(ctrl_params)
+    out = plant.tick()
+    ts, ps = [], []
+    for _ in range(int(seconds * 1000)):
+        b = out.booster
+        o = ctrl.step(1e-3, ControllerInput(p_target, 1, b.mc_pressure, b.motor_angle,
+                                            b.motor_speed, b.pedal_travel, b.rod_travel,
+                                            b.abs_active, b.drive_state))
+        plant.command_current(o.current_ref)
+        out = plant.tick()
+        ts.append(out.t)
+        ps.append(out.truth.wheel_pressure[0])
+    return ts, ps
+
+
+def test_closed_loop_step_80_bar(plant_params, ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    ts, ps = _step_response(plant_params, ctrl_params, 80e5, 0.8)
+    t10 = next(t for t, p in zip(ts, ps) if p >= 8e5)
+    t90 = next(t for t, p in zip(ts, ps) if p >= 72e5)
+    assert t90 - t10 < 0.20  # 10-90 % rise [s]
+    assert max(ps) < 80e5 + 3e5  # overshoot below 3 bar
+    assert ps[-1] == pytest.approx(80e5, abs=0.3e5)  # settled within 0.3 bar
+
+
+def test_baseline_is_slower_than_full_controller(plant_params, ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    base = paramspec.replace_flat(ctrl_params, {f"features.{k}": False for k in (
+        "feedforward", "friction_compensation", "load_compensation", "inertia_compensation",
+        "gain_scheduling")})
+    _, p_full = _step_response(plant_params, ctrl_params, 50e5, 0.5)
+    _, p_base = _step_response(plant_params, base, 50e5, 0.5)
+    err_full = sum(abs(p - 50e5) for p in p_full)
+    err_base = sum(abs(p - 50e5) for p in p_base)
+    assert err_full < err_base
+
+
+def test_offline_acc_follows_lead_without_collision() -> None:
+    sc = scenario.load(CONFIG / "scenarios" / "smoke_follow.yaml")
+    tr = run(sc, Path(CONFIG))
+    assert min(tr.gap) > 5.0
+    assert tr.speed[0] == pytest.approx(15.0, abs=0.1)
+    assert tr.speed[-1] < 6.0  # slowed down to the lead's 5 m/s
+    assert max(tr.p_target) > 10e5  # it braked through the whole chain
+    assert all(math.isfinite(v) for v in tr.speed)
