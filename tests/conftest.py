@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 from ebooster_common import paramspec, scenario
 from ebooster_control.cascade import ControllerParams
 from ebooster_control.inverse_model import InverseModelParams
@@ -22,8 +23,9 @@ def plant_params() -> PlantParams:
 
 @pytest.fixture(scope="session")
 def ctrl_params() -> ControllerParams:
-    return paramspec.load(ControllerParams, CONFIG / "pressure_controller.yaml",
-                          "pressure_controller")
+    return paramspec.load(
+        ControllerParams, CONFIG / "pressure_controller.yaml", "pressure_controller"
+    )
 
 
 @pytest.fixture(scope="session")
@@ -32,8 +34,11 @@ def inv_params() -> InverseModelParams:
 
 
 def make_scenario(**kw: Any) -> scenario.Scenario:
-    data: dict[str, Any] = {"duration": 5.0, "road": {"mu": 1.0, "grade": 0.0},
-                            "ego": {"speed": 0.0},
-                            "acc": {"enabled": False, "set_speed": 0.0, "time_gap": 1.8}}
+    data: dict[str, Any] = {
+        "duration": 5.0,
+        "road": {"mu": 1.0, "grade": 0.0},
+        "ego": {"speed": 0.0},
+        "acc": {"enabled": False, "set_speed": 0.0, "time_gap": 1.8},
+    }
     data.update(kw)
     return scenario.parse(data, "test")

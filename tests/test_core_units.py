@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+
+from conftest import CONFIG, make_scenario
 from ebooster_common import paramspec, scenario
 from ebooster_control.cascade import interp
 from ebooster_control.inverse_model import (
@@ -16,8 +18,6 @@ from ebooster_control.inverse_model import (
 )
 from ebooster_control.pid import IncrementalPid, PiController, rate_limit
 from ebooster_plant.params import PlantParams
-
-from conftest import CONFIG, make_scenario
 
 
 def test_params_missing_key_is_named() -> None:
@@ -91,10 +91,14 @@ def test_inverse_model_by_hand(inv_params) -> None:  # type: ignore[no-untyped-d
     decel, speed = 3.0, 20.0
     p, achieved, limited = pressure_for_deceleration(v, decel, speed, 0.0)
     g = 9.80665
-    f_need = v.mass * v.rotating_mass_factor * decel - v.rolling_resistance * v.mass * g \
+    f_need = (
+        v.mass * v.rotating_mass_factor * decel
+        - v.rolling_resistance * v.mass * g
         - 0.5 * v.air_density * v.drag_area * speed**2
+    )
     p_hand = v.pushout_pressure + f_need * v.wheel_radius / (
-        2 * (v.front_brake_factor + v.rear_brake_factor))
+        2 * (v.front_brake_factor + v.rear_brake_factor)
+    )
     assert p == pytest.approx(p_hand, rel=1e-12)
     assert achieved == pytest.approx(decel, rel=1e-12) and not limited
     # Uphill helps: less pressure for the same deceleration.

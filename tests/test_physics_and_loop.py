@@ -6,13 +6,13 @@ import math
 from pathlib import Path
 
 import pytest
+
+from conftest import CONFIG, make_scenario
 from ebooster_common import paramspec, scenario
 from ebooster_control.cascade import ControllerInput, PressureController
 from ebooster_plant.hydraulics import Hydraulics
 from ebooster_plant.plant import Plant
 from ebooster_tools.offline import run
-
-from conftest import CONFIG, make_scenario
 
 
 def test_pv_curve_monotonic(plant_params) -> None:  # type: ignore[no-untyped-def]
@@ -75,7 +75,6 @@ def test_booster_fault_hcu_backup_builds_pressure(plant_params) -> None:  # type
     assert t_min <= t <= 3.0 * t_min
 
 
-
 def _step_response(plant_params, ctrl_params, p_target: float, seconds: float):  # type: ignore[no-untyped-def]
     plant = Plant(plant_params, make_scenario())
     ctrl = PressureController(ctrl_params)
@@ -83,9 +82,20 @@ def _step_response(plant_params, ctrl_params, p_target: float, seconds: float): 
     ts, ps = [], []
     for _ in range(int(seconds * 1000)):
         b = out.booster
-        o = ctrl.step(1e-3, ControllerInput(p_target, 1, b.mc_pressure, b.motor_angle,
-                                            b.motor_speed, b.pedal_travel, b.rod_travel,
-                                            b.abs_active, b.drive_state))
+        o = ctrl.step(
+            1e-3,
+            ControllerInput(
+                p_target,
+                1,
+                b.mc_pressure,
+                b.motor_angle,
+                b.motor_speed,
+                b.pedal_travel,
+                b.rod_travel,
+                b.abs_active,
+                b.drive_state,
+            ),
+        )
         plant.command_current(o.current_ref)
         out = plant.tick()
         ts.append(out.t)
@@ -103,9 +113,19 @@ def test_closed_loop_step_80_bar(plant_params, ctrl_params) -> None:  # type: ig
 
 
 def test_baseline_is_slower_than_full_controller(plant_params, ctrl_params) -> None:  # type: ignore[no-untyped-def]
-    base = paramspec.replace_flat(ctrl_params, {f"features.{k}": False for k in (
-        "feedforward", "friction_compensation", "load_compensation", "inertia_compensation",
-        "gain_scheduling")})
+    base = paramspec.replace_flat(
+        ctrl_params,
+        {
+            f"features.{k}": False
+            for k in (
+                "feedforward",
+                "friction_compensation",
+                "load_compensation",
+                "inertia_compensation",
+                "gain_scheduling",
+            )
+        },
+    )
     _, p_full = _step_response(plant_params, ctrl_params, 50e5, 0.5)
     _, p_base = _step_response(plant_params, base, 50e5, 0.5)
     err_full = sum(abs(p - 50e5) for p in p_full)

@@ -7,20 +7,26 @@ from __future__ import annotations
 
 import math
 
+from ebooster_msgs.msg import (
+    AccStatus,
+    DecelerationCommand,
+    DriveCommand,
+    RadarTarget,
+    VehicleState,
+)
+from rclpy.node import Node
+
+from acc_planner.planner import AccParams, AccPlanner, Ego, Radar
 from ebooster_common.node_tools import (
     QOS_COMMAND,
     QOS_SENSOR,
     Diagnostics,
+    declare_params,
     lean_publisher,
     lean_subscription,
-    declare_params,
     runtime_updates,
     spin_node,
 )
-from ebooster_msgs.msg import AccStatus, DecelerationCommand, DriveCommand, RadarTarget, VehicleState
-from rclpy.node import Node
-
-from acc_planner.planner import AccParams, AccPlanner, Ego, Radar
 
 
 class AccPlannerNode(Node):
@@ -30,8 +36,9 @@ class AccPlannerNode(Node):
         self.core = AccPlanner(self.params)
         runtime_updates(self, AccParams, lambda: self.params, self._apply)
         self.diag = Diagnostics(self, "acc_planner")
-        self.pub_decel = lean_publisher(self, DecelerationCommand, "/ebooster/decel_cmd",
-                                               QOS_COMMAND)
+        self.pub_decel = lean_publisher(
+            self, DecelerationCommand, "/ebooster/decel_cmd", QOS_COMMAND
+        )
         self.pub_drive = lean_publisher(self, DriveCommand, "/vehicle/drive_cmd", QOS_COMMAND)
         self.pub_status = lean_publisher(self, AccStatus, "/acc/status", QOS_COMMAND)
         lean_subscription(self, VehicleState, "/vehicle/state", self._on_vehicle, QOS_SENSOR)

@@ -66,7 +66,9 @@ class AccParams:
     def validate(self) -> None:
         opts = self.time_gap_options
         if min(opts) < 0.8 or not any(1.5 <= t <= 2.2 for t in opts):
-            raise ConfigError("time_gap_options: smallest >= 0.8 s and one in 1.5-2.2 s (ISO 15622)")
+            raise ConfigError(
+                "time_gap_options: smallest >= 0.8 s and one in 1.5-2.2 s (ISO 15622)"
+            )
         if all(abs(self.time_gap - t) > 1e-9 for t in opts):
             raise ConfigError(f"time_gap {self.time_gap} is not one of {list(opts)}")
 
@@ -129,7 +131,12 @@ class AccPlanner:
             return
         dt = now - self._last_seen
         if r.track_id != self._track_id or dt > p.track_coast_time:
-            self._track_id, self._range, self._rate, self._lead_acc = r.track_id, r.range, r.range_rate, 0.0
+            self._track_id, self._range, self._rate, self._lead_acc = (
+                r.track_id,
+                r.range,
+                r.range_rate,
+                0.0,
+            )
         else:
             pred = self._range + self._rate * dt
             res = r.range - pred
@@ -163,8 +170,9 @@ class AccPlanner:
         stopped = v < p.standstill_speed
         lead_stopped = has_target and v_lead < p.resume_speed
         if self.state == HOLD:
-            moved = (not has_target) or (rng > p.standstill_distance + p.resume_gap
-                                         and v_lead > p.resume_speed)
+            moved = (not has_target) or (
+                rng > p.standstill_distance + p.resume_gap and v_lead > p.resume_speed
+            )
             if moved:
                 self.state = RESUME
             else:
@@ -193,8 +201,20 @@ class AccPlanner:
         decel = max(0.0, -a)
         torque = 0.0
         if a > 0.0:
-            res = (p.rolling_resistance * G * math.cos(ego.grade) + G * math.sin(ego.grade)) * p.mass
+            res = (
+                p.rolling_resistance * G * math.cos(ego.grade) + G * math.sin(ego.grade)
+            ) * p.mass
             res += 0.5 * p.air_density * p.drag_area * v * v
             torque = max(0.0, (p.mass * a + res) * p.wheel_radius)
-        return AccOutput(decel, torque, self.state, d_des, a_req, a, ttc, takeover,
-                         has_target, rng if has_target else 0.0)
+        return AccOutput(
+            decel,
+            torque,
+            self.state,
+            d_des,
+            a_req,
+            a,
+            ttc,
+            takeover,
+            has_target,
+            rng if has_target else 0.0,
+        )

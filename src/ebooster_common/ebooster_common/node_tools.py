@@ -34,30 +34,45 @@ T = TypeVar("T")
 
 #: Commands and targets: every message matters.
 QOS_COMMAND = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
 #: High-rate sensor streams: the newest sample matters, a late one does not.
 QOS_SENSOR = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.BEST_EFFORT,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
+
 
 def lean_publisher(node: Node, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
     """A publisher without QoS event handlers: each handler is one more entity in every wait
     set, and rclpy's wait-set build is the main cost of a 1 kHz Python node."""
     return node.create_publisher(
-        msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False)
+    )
 
 
 def lean_subscription(
-    node: Node, msg_type: Any, topic: str, cb: Callable[[Any], None], qos: QoSProfile,
+    node: Node,
+    msg_type: Any,
+    topic: str,
+    cb: Callable[[Any], None],
+    qos: QoSProfile,
     raw: bool = False,
 ) -> Any:
     """A subscription without QoS event handlers (see :func:`lean_publisher`)."""
     return node.create_subscription(
-        msg_type, topic, cb, qos, raw=raw,
-        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        msg_type,
+        topic,
+        cb,
+        qos,
+        raw=raw,
+        event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+    )
 
 
 _PTYPE = {
@@ -107,8 +122,11 @@ def declare_params(node: Node, cls: type[T]) -> T:
         v = p.value
         values[spec.name] = tuple(v) if spec.kind is tuple else v
     if missing:
-        fatal(node, "missing parameter(s), give a params file (--ros-args --params-file "
-              f"config/<node>.yaml): {', '.join(missing)}")
+        fatal(
+            node,
+            "missing parameter(s), give a params file (--ros-args --params-file "
+            f"config/<node>.yaml): {', '.join(missing)}",
+        )
     try:
         return from_flat(cls, values)
     except ConfigError as exc:
@@ -127,8 +145,9 @@ def runtime_updates(
     """Validate run-time parameter changes as a whole candidate set; swap it in when valid."""
 
     def on_set(params: list[Any]) -> SetParametersResult:
-        changes = {p.name: (tuple(p.value) if isinstance(p.value, list) else p.value)
-                   for p in params}
+        changes = {
+            p.name: (tuple(p.value) if isinstance(p.value, list) else p.value) for p in params
+        }
         flat = to_flat(current())
         for k, v in changes.items():
             if k not in flat:

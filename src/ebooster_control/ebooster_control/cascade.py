@@ -27,13 +27,12 @@ brakes). Released at rest -> a small negative current keeps the rod on its stop.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
-from bisect import bisect_right
-
 from ebooster_common.paramspec import ConfigError, param
-
 from ebooster_control.pid import IncrementalPid, PiController, rate_limit
+
 
 def interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
     """Linear interpolation, held at the ends (scalar np.interp costs ~10x more)."""
@@ -86,7 +85,9 @@ class Gains:
     pressure_ti: float = param("s", "pressure PID integral time T_i", 1e-3, 10)
     pressure_td: float = param("s", "pressure PID derivative time T_d", 0, 1)
     pressure_trim: float = param("m", "largest travel correction of the PID", 0, 0.02)
-    baseline_compliance_pressure: float = param("Pa", "fixed compliance point w/o scheduling", 0, 2e7)
+    baseline_compliance_pressure: float = param(
+        "Pa", "fixed compliance point w/o scheduling", 0, 2e7
+    )
     position_kp: float = param("1/s", "position loop gain k_y", 0, 1000)
     speed_kp: float = param("A s/rad", "speed PI gain", 0, 10)
     speed_ki: float = param("A/rad", "speed PI integral gain", 0, 1000)
@@ -130,7 +131,9 @@ class Passive:
     set by the disc's area ratio, as in an iBooster-type EBB."""
 
     pedal_threshold: float = param("m", "pedal travel that starts passive braking", 0, 0.02)
-    relative_travel_gain: float = param("Pa/m", "pressure demand per m of relative travel", 0, 1e11)
+    relative_travel_gain: float = param(
+        "Pa/m", "pressure demand per m of relative travel", 0, 1e11
+    )
     relative_travel_target: float = param("m", "relative travel held while boosting", 0, 0.005)
 
 
@@ -195,11 +198,15 @@ class PressureController:
         old = getattr(self, "pid", None)
         old_pi = getattr(self, "speed_pi", None)
         # With feed-forward the PID only trims the travel; without (baseline) it is all of it.
-        lo, hi = (-g.pressure_trim, g.pressure_trim) if p.features.feedforward else (
-            0.0, n.pv_travel[-1])
+        lo, hi = (
+            (-g.pressure_trim, g.pressure_trim)
+            if p.features.feedforward
+            else (0.0, n.pv_travel[-1])
+        )
         self.pid = IncrementalPid(g.pressure_kp, g.pressure_ti, g.pressure_td, lo, hi)
-        self.speed_pi = PiController(g.speed_kp, g.speed_ki, -lim.current, lim.current,
-                                     g.tracking_time)
+        self.speed_pi = PiController(
+            g.speed_kp, g.speed_ki, -lim.current, lim.current, g.tracking_time
+        )
         if old is not None and old_pi is not None:
             self.pid.output = min(max(old.output, lo), hi)
             self.speed_pi.integral = old_pi.integral
@@ -237,11 +244,19 @@ class PressureController:
             raise ValueError(f"dt must be >= 0, got {dt}")
         if dt == 0.0 and self._last is not None:
             return self._last
-        p, feat, lim, g, nom = self.p, self.p.features, self.p.limits, self.p.gains, self.p.nominal
-        bad = [k for k, v in (("target_pressure", u.target_pressure), ("mc_pressure", u.mc_pressure),
-                              ("motor_angle", u.motor_angle), ("motor_speed", u.motor_speed),
-                              ("pedal_travel", u.pedal_travel),
-                              ("rod_travel", u.rod_travel)) if not math.isfinite(v)]
+        feat, lim, g, nom = self.p.features, self.p.limits, self.p.gains, self.p.nominal
+        bad = [
+            k
+            for k, v in (
+                ("target_pressure", u.target_pressure),
+                ("mc_pressure", u.mc_pressure),
+                ("motor_angle", u.motor_angle),
+                ("motor_speed", u.motor_speed),
+                ("pedal_travel", u.pedal_travel),
+                ("rod_travel", u.rod_travel),
+            )
+            if not math.isfinite(v)
+        ]
         if bad:
             return self._fault(f"non-finite input: {', '.join(bad)}")
         if u.drive_state == DRIVE_FAULT:
@@ -250,9 +265,12 @@ class PressureController:
         w = u.motor_speed
         p_meas = u.mc_pressure
         # Requests: ADAS target, driver's boost demand; the stronger wins (driver override).
-        p_adas = 0.0 if u.target_mode == TARGET_RELEASE else min(u.target_pressure, lim.pressure_max)
-        p_drv = min(self.driver_demand(u.pedal_travel, u.rod_travel, u.mc_pressure),
-                    lim.pressure_max)
+        p_adas = (
+            0.0 if u.target_mode == TARGET_RELEASE else min(u.target_pressure, lim.pressure_max)
+        )
+        p_drv = min(
+            self.driver_demand(u.pedal_travel, u.rod_travel, u.mc_pressure), lim.pressure_max
+        )
         p_target = max(p_adas, p_drv, 0.0)
         if p_drv > 0.0 and p_adas > 0.0:
             mode = MODE_BLENDED
@@ -267,8 +285,9 @@ class PressureController:
         # Smooth the request (it arrives in 100 Hz steps) before rate limiting, so the speed
         # feed-forward and the inertia compensation see a continuous reference.
         self._p_filt += min(1.0, dt / lim.reference_time_constant) * (p_target - self._p_filt)
-        self.p_ref = rate_limit(self.p_ref, self._p_filt, lim.pressure_rate_up,
-                                lim.pressure_rate_down, dt)
+        self.p_ref = rate_limit(
+            self.p_ref, self._p_filt, lim.pressure_rate_up, lim.pressure_rate_down, dt
+        )
         p_ref = self.p_ref
         if mode == MODE_IDLE and p_ref <= 0.0 and y < lim.rest_travel:
             # Released and at rest: hold the rod on its stop, keep the loops unwound.
@@ -324,16 +343,33 @@ class PressureController:
             i_load = (load_force + nom.spring_preload + nom.spring_rate * y) / kt_n
         i_fric = 0.0
         if feat.friction_compensation:
-            i_fric = math.tanh(w_ref / lim.friction_speed) * (
-                nom.coulomb_friction + nom.load_friction * load_force) / kt_n
-        i_in = self.j_eq * self._alpha_ff / nom.torque_constant if feat.inertia_compensation else 0.0
+            i_fric = (
+                math.tanh(w_ref / lim.friction_speed)
+                * (nom.coulomb_friction + nom.load_friction * load_force)
+                / kt_n
+            )
+        i_in = (
+            self.j_eq * self._alpha_ff / nom.torque_constant if feat.inertia_compensation else 0.0
+        )
         ff = i_load + i_fric + i_in
         # Speed -> current: the PI sees the saturation of the total I* (anti-windup).
         self.speed_pi.lo, self.speed_pi.hi = -lim.current, lim.current
         total = self.speed_pi.step(dt, w_ref - w, kw_scale, ff)
         i_fb = total - ff
-        return self._out(total, i_in, i_fb, i_fric, i_load, p_ref, y_ref, y_ff, w_ref, mode,
-                         self.speed_pi.saturated, "")
+        return self._out(
+            total,
+            i_in,
+            i_fb,
+            i_fric,
+            i_load,
+            p_ref,
+            y_ref,
+            y_ff,
+            w_ref,
+            mode,
+            self.speed_pi.saturated,
+            "",
+        )
 
     def _fault(self, why: str) -> ControllerOutput:
         self.pid.reset()

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 from ebooster_common.paramspec import param
-
 from ebooster_control.pid import rate_limit
 
 SOURCE_EXTERNAL, SOURCE_ACC, SOURCE_EMERGENCY = 0, 1, 2
@@ -136,8 +135,14 @@ class BrakeRequestManager:
         return "*" in allow or source_id in allow
 
     def submit(
-        self, now: float, stamp: float | None, decel: float, source: int, source_id: str,
-        jerk_limit: float | None, frame_id: str = "",
+        self,
+        now: float,
+        stamp: float | None,
+        decel: float,
+        source: int,
+        source_id: str,
+        jerk_limit: float | None,
+        frame_id: str = "",
     ) -> str:
         """Offer a request. Returns '' when accepted, else the reason it was rejected.
 
@@ -195,11 +200,15 @@ class BrakeRequestManager:
                 target, jerk, mode = 0.0, a.fallback_jerk, MODE_FALLBACK
             else:
                 target, jerk, mode = 0.0, a.release_jerk, MODE_RELEASE
-        down = jerk if mode == MODE_ACTIVE and target < self.decel else (
-            a.fallback_jerk if mode == MODE_FALLBACK else a.release_jerk)
+        down = (
+            jerk
+            if mode == MODE_ACTIVE and target < self.decel
+            else (a.fallback_jerk if mode == MODE_FALLBACK else a.release_jerk)
+        )
         self.decel = rate_limit(self.decel, target, jerk, down, dt)
         p, achieved, limited = pressure_for_deceleration(
-            self.p.vehicle, self.decel, self.speed, self.grade)
+            self.p.vehicle, self.decel, self.speed, self.grade
+        )
         if stopped and self.decel > 0.0:
             mode = MODE_HOLD
             p = max(p, a.hold_pressure)

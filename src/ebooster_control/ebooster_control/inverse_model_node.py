@@ -8,20 +8,20 @@ request is counted by reason on /diagnostics; a zero stamp means "now" and is co
 
 from __future__ import annotations
 
-from ebooster_common.node_tools import (
-    QOS_COMMAND,
-    QOS_SENSOR,
-    Diagnostics,
-    lean_publisher,
-    lean_subscription,
-    declare_params,
-    spin_node,
-    stamp_to_ns,
-)
 from ebooster_msgs.msg import DecelerationCommand, PressureTarget, VehicleState
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 
+from ebooster_common.node_tools import (
+    QOS_COMMAND,
+    QOS_SENSOR,
+    Diagnostics,
+    declare_params,
+    lean_publisher,
+    lean_subscription,
+    spin_node,
+    stamp_to_ns,
+)
 from ebooster_control.inverse_model import SOURCE_EXTERNAL, BrakeRequestManager, InverseModelParams
 
 PERIOD = 0.01
@@ -34,8 +34,9 @@ class InverseModelNode(Node):
         self.core = BrakeRequestManager(self.params)
         self.diag = Diagnostics(self, "ebooster_control")
         self.pub = lean_publisher(self, PressureTarget, "/ebooster/pressure_target", QOS_COMMAND)
-        lean_subscription(self, DecelerationCommand, "/ebooster/decel_cmd", self._on_decel,
-                                 QOS_COMMAND)
+        lean_subscription(
+            self, DecelerationCommand, "/ebooster/decel_cmd", self._on_decel, QOS_COMMAND
+        )
         lean_subscription(self, AccelStamped, "/ebooster/accel_cmd", self._on_accel, QOS_COMMAND)
         lean_subscription(self, VehicleState, "/vehicle/state", self._on_vehicle, QOS_SENSOR)
         self.create_timer(PERIOD, self._tick)
@@ -50,10 +51,12 @@ class InverseModelNode(Node):
             return None
         return ns * 1e-9
 
-    def _submit(self, decel: float, source: int, source_id: str, jerk: float | None,
-                header: object) -> None:
-        why = self.core.submit(self._now(), self._stamp(header), decel, source, source_id, jerk,
-                               header.frame_id)  # type: ignore[attr-defined]
+    def _submit(
+        self, decel: float, source: int, source_id: str, jerk: float | None, header: object
+    ) -> None:
+        why = self.core.submit(
+            self._now(), self._stamp(header), decel, source, source_id, jerk, header.frame_id
+        )  # type: ignore[attr-defined]
         if why:
             self.diag.count("rejected_commands", f"{source_id or source}: {why}")
         else:
@@ -65,8 +68,9 @@ class InverseModelNode(Node):
 
     def _on_accel(self, msg: AccelStamped) -> None:
         ax = msg.accel.linear.x
-        self._submit(max(0.0, -ax) if ax == ax else ax, SOURCE_EXTERNAL, "accel_cmd", None,
-                     msg.header)
+        self._submit(
+            max(0.0, -ax) if ax == ax else ax, SOURCE_EXTERNAL, "accel_cmd", None, msg.header
+        )
 
     def _on_vehicle(self, msg: VehicleState) -> None:
         self.core.set_vehicle(msg.speed, msg.grade)

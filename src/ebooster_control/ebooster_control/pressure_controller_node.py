@@ -11,21 +11,21 @@ from __future__ import annotations
 import math
 
 import rclpy.time
-from ebooster_common.node_tools import (
-    QOS_COMMAND,
-    QOS_SENSOR,
-    Diagnostics,
-    lean_publisher,
-    lean_subscription,
-    declare_params,
-    runtime_updates,
-    spin_node,
-    stamp_to_ns,
-)
 from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from ebooster_common.node_tools import (
+    QOS_COMMAND,
+    QOS_SENSOR,
+    Diagnostics,
+    declare_params,
+    lean_publisher,
+    lean_subscription,
+    runtime_updates,
+    spin_node,
+    stamp_to_ns,
+)
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
 
 TARGET_TIMEOUT_NS = 200_000_000
@@ -38,11 +38,16 @@ class PressureControllerNode(Node):
         self.core = PressureController(self.params)
         runtime_updates(self, ControllerParams, lambda: self.params, self._apply)
         self.diag = Diagnostics(self, "ebooster_control")
-        self.pub = lean_publisher(self, MotorCommand, "/ebooster/motor_cmd",
-            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.pub = lean_publisher(
+            self,
+            MotorCommand,
+            "/ebooster/motor_cmd",
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+        )
         lean_subscription(self, BoosterState, "/ebooster/state", self._on_state, QOS_SENSOR)
-        lean_subscription(self, PressureTarget, "/ebooster/pressure_target", self._on_target,
-                                 QOS_COMMAND)
+        lean_subscription(
+            self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
+        )
         self.target = PressureTarget()
         self._target_ns = 0
         self._last_ns: int | None = None

@@ -82,7 +82,9 @@ class HydraulicParams:
     mc_compliance: float = param("m^3/Pa", "master-cylinder chambers and seals", 1e-16, 1e-12)
     line_compliance: float = param("m^3/Pa", "lines per circuit", 1e-16, 1e-12)
     discharge_coefficient: float = param("-", "orifice discharge coefficient C_d", 0.3, 1.0)
-    laminar_pressure: float = param("Pa", "pressure drop below which orifice flow is laminar", 10, 1e5)
+    laminar_pressure: float = param(
+        "Pa", "pressure drop below which orifice flow is laminar", 10, 1e5
+    )
     usv_area: float = param("m^2", "change-over valve (USV) flow area", 1e-8, 1e-5)
     inlet_area: float = param("m^2", "inlet valve flow area", 1e-8, 1e-5)
     outlet_area: float = param("m^2", "outlet valve flow area", 1e-8, 1e-5)
@@ -195,7 +197,9 @@ class SimParams:
     """Integrator and publishing rates."""
 
     step: float = param("s", "fixed step of drive, rod and hydraulics", 1e-6, 1e-3)
-    vehicle_step: float = param("s", "step of the vehicle/tyres (a whole number of steps)", 1e-6, 1e-2)
+    vehicle_step: float = param(
+        "s", "step of the vehicle/tyres (a whole number of steps)", 1e-6, 1e-2
+    )
     state_period: float = param("s", "period of /ebooster/state, /plant/truth, /clock", 1e-4, 0.01)
     vehicle_period: float = param("s", "period of /vehicle/state", 1e-3, 0.1)
     radar_period: float = param("s", "period of /vehicle/radar", 1e-2, 0.5)

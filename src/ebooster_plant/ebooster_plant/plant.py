@@ -7,7 +7,8 @@ Order within a step (dt = ``sim.step``, 10 kHz): motor drive and windings (with 
 the last step), rod mechanics (with the MC pressure of the last step), hydraulic network (with
 the new rod speed, implicit). Every ``sim.vehicle_step`` (a whole number of steps, 1 kHz by
 default) the vehicle and the other cars advance with the newest wheel pressures; the ESC logic
-runs every ``abs.period``. It is one fixed-step scheme with an integer rate divider. Sim time ``t`` counts from 0 at the start; the node adds its epoch.
+runs every ``abs.period``. It is one fixed-step scheme with an integer rate divider. Sim time
+``t`` counts from 0 at the start; the node adds its epoch.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import math
 from dataclasses import dataclass
 
 from ebooster_common.scenario import Scenario
-
 from ebooster_plant.booster import Booster
 from ebooster_plant.hcu import Hcu
 from ebooster_plant.hydraulics import Hydraulics
@@ -272,8 +272,9 @@ class Plant:
         s = self.params.sensors
         n = self._noise.normal
         veh = self.vehicle
-        ws = tuple(max(0.0, w + s.wheel_speed_noise * n()) if w > 0.05 else max(w, 0.0)
-                   for w in veh.w)
+        ws = tuple(
+            max(0.0, w + s.wheel_speed_noise * n()) if w > 0.05 else max(w, 0.0) for w in veh.w
+        )
         r = self.params.vehicle.wheel_radius
         speed = sum(ws) / 4.0 * r
         acc = veh.a + 9.80665 * math.sin(veh.grade) + s.accel_noise * n()

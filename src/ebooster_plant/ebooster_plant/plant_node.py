@@ -13,18 +13,6 @@ import time
 from dataclasses import dataclass
 
 import rclpy
-from ebooster_common import scenario as scenario_mod
-from ebooster_common.node_tools import (
-    QOS_COMMAND,
-    QOS_SENSOR,
-    Diagnostics,
-    lean_publisher,
-    lean_subscription,
-    declare_params,
-    fatal,
-    ns_to_stamp,
-)
-from ebooster_common.paramspec import param
 from ebooster_msgs.msg import (
     BoosterState,
     DriveCommand,
@@ -39,6 +27,18 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from ebooster_common import scenario as scenario_mod
+from ebooster_common.node_tools import (
+    QOS_COMMAND,
+    QOS_SENSOR,
+    Diagnostics,
+    declare_params,
+    fatal,
+    lean_publisher,
+    lean_subscription,
+    ns_to_stamp,
+)
+from ebooster_common.paramspec import param
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant, TickOutput
 
@@ -69,15 +69,22 @@ class PlantNode(Node):
         self.pub_truth = lean_publisher(self, PlantTruth, "/plant/truth", QOS_SENSOR)
         self.pub_vehicle = lean_publisher(self, VehicleState, "/vehicle/state", QOS_SENSOR)
         self.pub_radar = lean_publisher(self, RadarTarget, "/vehicle/radar", QOS_SENSOR)
-        lean_subscription(self, MotorCommand, "/ebooster/motor_cmd", self._on_motor,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        lean_subscription(
+            self,
+            MotorCommand,
+            "/ebooster/motor_cmd",
+            self._on_motor,
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+        )
         lean_subscription(self, DriveCommand, "/vehicle/drive_cmd", self._on_drive, QOS_COMMAND)
-        lean_subscription(self, PressureTarget, "/ebooster/pressure_target", self._on_target,
-                                 QOS_COMMAND)
+        lean_subscription(
+            self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
+        )
         self.late_ticks = 0
         self.get_logger().info(
             f"scenario {self.scenario.name!r}: {self.scenario.duration:.1f} s, step "
-            f"{params.sim.step * 1e6:.0f} us, real_time={self.opts.real_time}")
+            f"{params.sim.step * 1e6:.0f} us, real_time={self.opts.real_time}"
+        )
 
     def _on_motor(self, msg: MotorCommand) -> None:
         if not math.isfinite(msg.current_ref):
@@ -95,8 +102,9 @@ class PlantNode(Node):
         if not math.isfinite(msg.pressure):
             self.diag.count("rejected_pressure_target", "non-finite pressure")
             return
-        self.plant.request_pressure(msg.pressure if msg.mode != PressureTarget.MODE_RELEASE
-                                    else 0.0)
+        self.plant.request_pressure(
+            msg.pressure if msg.mode != PressureTarget.MODE_RELEASE else 0.0
+        )
 
     def now_ns(self) -> int:
         return self.epoch_ns + self.plant.ticks * round(self.plant.params.sim.state_period * 1e9)
@@ -162,7 +170,12 @@ class PlantNode(Node):
             rt = RadarTarget()
             rt.header.stamp = stamp
             rt.header.frame_id = "base_link"
-            rt.valid, rt.track_id, rt.range, rt.range_rate = r.valid, r.track_id, r.range, r.range_rate
+            rt.valid, rt.track_id, rt.range, rt.range_rate = (
+                r.valid,
+                r.track_id,
+                r.range,
+                r.range_rate,
+            )
             self.pub_radar.publish(rt)
 
 
@@ -221,7 +234,8 @@ def run(node: PlantNode, ex: SingleThreadedExecutor) -> None:
         if opts.exit_at_end and plant.ticks >= n_end:
             node.get_logger().info(
                 f"scenario done at t={plant.t:.2f} s; late ticks {node.late_ticks}, "
-                f"worst lag {worst * 1e3:.2f} ms")
+                f"worst lag {worst * 1e3:.2f} ms"
+            )
             node.diag.publish()
             break
 

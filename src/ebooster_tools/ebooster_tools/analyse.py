@@ -18,11 +18,24 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 TOPICS = {
-    "/plant/truth": ("vehicle_speed", "vehicle_acceleration", "gap", "lead_speed", "mc_pressure",
-                     "wheel_pressure", "fault"),
+    "/plant/truth": (
+        "vehicle_speed",
+        "vehicle_acceleration",
+        "gap",
+        "lead_speed",
+        "mc_pressure",
+        "wheel_pressure",
+        "fault",
+    ),
     "/ebooster/pressure_target": ("pressure", "deceleration", "mode"),
-    "/ebooster/motor_cmd": ("current_ref", "current_feedback", "current_friction",
-                            "current_load", "current_inertia", "mode"),
+    "/ebooster/motor_cmd": (
+        "current_ref",
+        "current_feedback",
+        "current_friction",
+        "current_load",
+        "current_inertia",
+        "mode",
+    ),
     "/ebooster/decel_cmd": ("deceleration", "source"),
 }
 
@@ -54,8 +67,10 @@ def load(bag: Path) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, Any]]:
 
 def metrics(data: dict[str, dict[str, np.ndarray]], info: dict[str, Any]) -> dict[str, Any]:
     tr = data["/plant/truth"]
-    m: dict[str, Any] = {"duration_s": round(info["duration"], 3),
-                         "rates_hz": {k: round(v, 1) for k, v in info["rates"].items()}}
+    m: dict[str, Any] = {
+        "duration_s": round(info["duration"], 3),
+        "rates_hz": {k: round(v, 1) for k, v in info["rates"].items()},
+    }
     if len(tr["t"]) == 0:
         return m
     v = tr["vehicle_speed"]
@@ -77,7 +92,9 @@ def metrics(data: dict[str, dict[str, np.ndarray]], info: dict[str, Any]) -> dic
         moving = valid & (v > 1.0)
         if moving.any():
             m["min_time_gap_s"] = float((gap[moving] / v[moving]).min())
-        m["collision"] = bool((gap[valid] < 0.05).any()) or bool(((gap <= 0.0) & (gap != -1.0)).any())
+        m["collision"] = bool((gap[valid] < 0.05).any()) or bool(
+            ((gap <= 0.0) & (gap != -1.0)).any()
+        )
         stopped = valid & (v < 0.05)
         if stopped.any():
             m["standstill_gap_m"] = float(gap[stopped].min())
@@ -100,7 +117,11 @@ def plot(data: dict[str, dict[str, np.ndarray]], out: Path, title: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tr, tgt, mc = data["/plant/truth"], data["/ebooster/pressure_target"], data["/ebooster/motor_cmd"]
+    tr, tgt, mc = (
+        data["/plant/truth"],
+        data["/ebooster/pressure_target"],
+        data["/ebooster/motor_cmd"],
+    )
     fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
     ax[0].plot(tr["t"], tr["vehicle_speed"] * 3.6, label="ego")
     if (tr["gap"] > 0).any():
@@ -121,9 +142,13 @@ def plot(data: dict[str, dict[str, np.ndarray]], out: Path, title: str) -> Path:
     ax[2].set_ylabel("pressure [bar]")
     ax[2].legend(loc="best")
     if len(mc["t"]):
-        for f, lab in (("current_ref", "I*"), ("current_feedback", "i_qref (feedback)"),
-                       ("current_friction", "i_qef (friction)"), ("current_load", "load"),
-                       ("current_inertia", "i_qc1 (inertia)")):
+        for f, lab in (
+            ("current_ref", "I*"),
+            ("current_feedback", "i_qref (feedback)"),
+            ("current_friction", "i_qef (friction)"),
+            ("current_load", "load"),
+            ("current_inertia", "i_qc1 (inertia)"),
+        ):
             ax[3].plot(mc["t"], mc[f], label=lab, lw=0.8)
         ax[3].legend(loc="best", fontsize=8)
     ax[3].set_ylabel("q current [A]")
@@ -145,8 +170,8 @@ def analyse(bag: Path, out: Path) -> dict[str, Any]:
     png = plot(data, out, bag.name)
     rows = "".join(f"<tr><td>{k}</td><td>{v}</td></tr>" for k, v in m.items() if k != "rates_hz")
     (out / "report.html").write_text(
-        f"<html><body><h1>{bag.name}</h1><table>{rows}</table>"
-        f"<img src='{png.name}'></body></html>")
+        f"<html><body><h1>{bag.name}</h1><table>{rows}</table><img src='{png.name}'></body></html>"
+    )
     return m
 
 

@@ -15,12 +15,13 @@ import os
 import sys
 
 import rclpy
-from ebooster_common import scenario as scenario_mod
-from ebooster_common.node_tools import QOS_COMMAND
 from ebooster_msgs.msg import DecelerationCommand
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
+
+from ebooster_common import scenario as scenario_mod
+from ebooster_common.node_tools import QOS_COMMAND
 
 
 def _profile(points: tuple[tuple[float, float], ...], t: float) -> float:
@@ -33,8 +34,9 @@ def _profile(points: tuple[tuple[float, float], ...], t: float) -> float:
 
 
 class CommandPlayer(Node):
-    def __init__(self, points: tuple[tuple[float, float], ...], duration: float, rate: float,
-                 source_id: str) -> None:
+    def __init__(
+        self, points: tuple[tuple[float, float], ...], duration: float, rate: float, source_id: str
+    ) -> None:
         super().__init__("command_player")
         self.points, self.duration, self.source_id = points, duration, source_id
         self.pub = self.create_publisher(DecelerationCommand, "/ebooster/decel_cmd", QOS_COMMAND)

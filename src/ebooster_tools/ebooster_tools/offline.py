@@ -43,19 +43,25 @@ class Trace:
     current: list[float] = field(default_factory=list)
 
 
-def load_configs(config: Path) -> tuple[PlantParams, ControllerParams, InverseModelParams,
-                                        AccParams]:
+def load_configs(
+    config: Path,
+) -> tuple[PlantParams, ControllerParams, InverseModelParams, AccParams]:
     return (
         paramspec.load(PlantParams, config / "plant.yaml", "plant"),
-        paramspec.load(ControllerParams, config / "pressure_controller.yaml",
-                       "pressure_controller"),
+        paramspec.load(
+            ControllerParams, config / "pressure_controller.yaml", "pressure_controller"
+        ),
         paramspec.load(InverseModelParams, config / "inverse_model.yaml", "inverse_model"),
         paramspec.load(AccParams, config / "acc_planner.yaml", "acc_planner"),
     )
 
 
-def run(sc: scenario_mod.Scenario, config: Path, plant_params: PlantParams | None = None,
-        ctrl_params: ControllerParams | None = None) -> Trace:
+def run(
+    sc: scenario_mod.Scenario,
+    config: Path,
+    plant_params: PlantParams | None = None,
+    ctrl_params: ControllerParams | None = None,
+) -> Trace:
     pp, cp, ip, ap = load_configs(config)
     pp = plant_params or pp
     cp = ctrl_params or cp
@@ -99,10 +105,20 @@ def run(sc: scenario_mod.Scenario, config: Path, plant_params: PlantParams | Non
             target = inv.step(t, 0.01)
             plant.request_pressure(target.pressure if target.mode else 0.0)
         b = out.booster
-        o = ctrl.step(period, ControllerInput(
-            target.pressure if target else 0.0, target.mode if target else 0, b.mc_pressure,
-            b.motor_angle, b.motor_speed, b.pedal_travel, b.rod_travel, b.abs_active,
-            b.drive_state))
+        o = ctrl.step(
+            period,
+            ControllerInput(
+                target.pressure if target else 0.0,
+                target.mode if target else 0,
+                b.mc_pressure,
+                b.motor_angle,
+                b.motor_speed,
+                b.pedal_travel,
+                b.rod_travel,
+                b.abs_active,
+                b.drive_state,
+            ),
+        )
         pending = o.current_ref
         out = plant.tick()
         tru = out.truth
@@ -126,8 +142,10 @@ def main(argv: list[str] | None = None) -> int:
     sc = scenario_mod.load(scenario_mod.find(ns.scenario, ns.config))
     tr = run(sc, ns.config)
     gaps = [g for g in tr.gap if math.isfinite(g)]
-    print(f"{sc.name}: end speed {tr.speed[-1]:.2f} m/s, min gap "
-          f"{min(gaps) if gaps else float('nan'):.2f} m, max decel {-min(tr.accel):.2f} m/s^2")
+    print(
+        f"{sc.name}: end speed {tr.speed[-1]:.2f} m/s, min gap "
+        f"{min(gaps) if gaps else float('nan'):.2f} m, max decel {-min(tr.accel):.2f} m/s^2"
+    )
     return 0
 
 

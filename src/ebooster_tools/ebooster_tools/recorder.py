@@ -26,7 +26,6 @@ from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import StoragePlugin
 
 from ebooster_common.node_tools import lean_subscription
-
 from ebooster_tools.typestore import project_typestore
 
 
@@ -69,14 +68,22 @@ class Recorder(Node):
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
                 continue
-            best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-                              for i in infos)
-            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT
-                             if best_effort else ReliabilityPolicy.RELIABLE)
+            best_effort = any(
+                i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos
+            )
+            qos = QoSProfile(
+                depth=1000,
+                reliability=ReliabilityPolicy.BEST_EFFORT
+                if best_effort
+                else ReliabilityPolicy.RELIABLE,
+            )
             conn = self.writer.add_connection(topic, msgtype, typestore=self.store)
             self.conns[topic] = conn
-            self.subs.append(lean_subscription(
-                self, self._msg_class(msgtype), topic, self._make_cb(conn), qos, raw=True))
+            self.subs.append(
+                lean_subscription(
+                    self, self._msg_class(msgtype), topic, self._make_cb(conn), qos, raw=True
+                )
+            )
 
     @staticmethod
     def _msg_class(msgtype: str) -> Any:
@@ -89,6 +96,7 @@ class Recorder(Node):
             t = self.get_clock().now().nanoseconds or time.time_ns()
             self.writer.write(conn, t, data)
             self.count += 1
+
         return cb
 
     def close(self) -> None:

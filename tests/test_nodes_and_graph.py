@@ -1,0 +1,151 @@
+"""ROS tests: messages, one node in-process, and the real graph of processes with a bag."""
+
+from __future__ import annotations
+
+import os
+import random
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosbags.highlevel import AnyReader
+
+from conftest import CONFIG, ROOT
+
+
+def test_messages_build_and_carry_units() -> None:
+    from ebooster_msgs.msg import BoosterState, DecelerationCommand, MotorCommand, PlantTruth
+
+    cmd = DecelerationCommand(deceleration=2.0, source=DecelerationCommand.SOURCE_ACC)
+    assert cmd.deceleration == 2.0 and DecelerationCommand.SOURCE_EMERGENCY == 2
+    assert len(PlantTruth().wheel_pressure) == 4
+    assert hasattr(MotorCommand(), "current_friction") and hasattr(BoosterState(), "mc_pressure")
+    text = (ROOT / "src/ebooster_msgs/msg/BoosterState.msg").read_text()
+    assert "[Pa]" in text and "[rad/s]" in text
+
+
+def test_pressure_controller_node_answers_each_state_sample() -> None:
+    from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
+    from rclpy.parameter import Parameter
+
+    from ebooster_common.paramspec import read_params_file
+    from ebooster_control.pressure_controller_node import PressureControllerNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=random.randint(120, 160))
+    try:
+        flat = read_params_file(CONFIG / "pressure_controller.yaml", "pressure_controller")
+        overrides = [
+            Parameter(k, value=list(v) if isinstance(v, list) else v) for k, v in flat.items()
+        ]
+
+        # Build the node through its normal constructor but on the private context.
+        orig = Node.__init__
+
+        def patched(self, name, **kw):  # type: ignore[no-untyped-def]
+            kw.setdefault("context", ctx)
+            kw.setdefault("parameter_overrides", overrides)
+            orig(self, name, **kw)
+
+        Node.__init__ = patched  # type: ignore[method-assign]
+        try:
+            node = PressureControllerNode()
+            helper = Node("helper")
+        finally:
+            Node.__init__ = orig  # type: ignore[method-assign]
+        assert node.get_parameter("gains.position_kp").value == flat["gains.position_kp"]
+        got: list[MotorCommand] = []
+        helper.create_subscription(MotorCommand, "/ebooster/motor_cmd", got.append, 10)
+        pub_s = helper.create_publisher(BoosterState, "/ebooster/state", 10)
+        pub_t = helper.create_publisher(PressureTarget, "/ebooster/pressure_target", 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(helper)
+        deadline = time.monotonic() + 10.0
+        seq = 0
+        while time.monotonic() < deadline and len(got) < 20:
+            pub_t.publish(PressureTarget(pressure=30e5, mode=PressureTarget.MODE_ACTIVE))
+            st = BoosterState(seq=seq)
+            st.header.stamp.sec, st.header.stamp.nanosec = 100, seq * 1_000_000
+            pub_s.publish(st)
+            seq += 1
+            for _ in range(5):
+                ex.spin_once(timeout_sec=0.01)
+        assert len(got) >= 20
+        last = got[-1]
+        assert last.mode == MotorCommand.MODE_ACTIVE
+        assert last.current_ref > 0.0  # a 30 bar request at rest pushes the rod forward
+        parts = (
+            last.current_inertia
+            + last.current_feedback
+            + last.current_friction
+            + last.current_load
+        )
+        assert parts == pytest.approx(last.current_ref, abs=1e-9)
+        assert last.state_seq == got[-2].state_seq + 1 or last.state_seq > got[-2].state_seq
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.graph
+def test_graph_smoke_run_records_every_topic(tmp_path: Path) -> None:
+    """The real processes for 20 s of sim time: topics, rates, and the car slowed down."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(random.randint(102, 119))
+    env["EBOOSTER_RUN_DIR"] = str(tmp_path / "run")
+    bag = tmp_path / "bag"
+    subprocess.run(
+        [str(ROOT / "scripts/start_graph.sh"), "smoke_follow", str(bag)],
+        check=True,
+        env=env,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+    )
+    try:
+        pid = int((tmp_path / "run" / "plant.pid").read_text())
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.5)
+        else:
+            pytest.fail("the plant did not finish the 20 s scenario within 120 s")
+    finally:
+        subprocess.run(
+            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
+        )
+    expected = {
+        "/ebooster/state": 1000,
+        "/plant/truth": 1000,
+        "/clock": 1000,
+        "/ebooster/motor_cmd": 1000,
+        "/ebooster/pressure_target": 100,
+        "/vehicle/state": 100,
+        "/vehicle/radar": 20,
+        "/ebooster/decel_cmd": 50,
+        "/diagnostics": None,
+        "/acc/status": 50,
+        "/vehicle/drive_cmd": 50,
+    }
+    speeds: list[float] = []
+    with AnyReader([bag]) as reader:  # definitions from the bag itself
+        duration = (reader.end_time - reader.start_time) * 1e-9
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        conns = [c for c in reader.connections if c.topic == "/plant/truth"]
+        for i, (conn, _, raw) in enumerate(reader.messages(connections=conns)):
+            if i % 100 == 0:
+                speeds.append(reader.deserialize(raw, conn.msgtype).vehicle_speed)
+    assert duration > 15.0
+    for topic, rate in expected.items():
+        assert topic in counts, f"{topic} missing from the bag"
+        if rate is not None:
+            measured = counts[topic] / duration
+            assert measured == pytest.approx(rate, rel=0.10), f"{topic}: {measured:.1f} Hz"
+    assert speeds[0] > 14.0 and min(speeds) < 7.0  # the lead slowed from 15 to 5 m/s; so did we
