@@ -149,8 +149,6 @@ class Hydraulics:
             beta[k] = g_usv[k] / lhs_c
             lhs_m += g_usv[k] * (1.0 - beta[k])
             rhs_m += g_usv[k] * alpha[k]
-            if self.usv_closed[k]:
-                rhs_m += 0.0
             if self.hsv_open[k]:
                 rhs_m -= q_pump[k]
         if self.usv_closed[0] or self.usv_closed[1]:
