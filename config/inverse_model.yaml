@@ -5,6 +5,12 @@ inverse_model:
   ros__parameters:
     default_grade: 0.0          # [rad] until /vehicle/state arrives
     use_measured_grade: true
+    feedback:                   # deceleration feedback on top of eq. (12), see inverse_model.py
+      integral_gain: 4.0        # [1/s] a 40 % mass error is corrected within ~0.5 s
+      max_correction: 3.0       # [m/s^2]
+      min_deceleration: 0.3     # [m/s^2] below: rolling resistance and drag dominate
+      measurement_time_constant: 0.05  # [s] accelerometer low-pass
+      reference_lag: 0.12       # [s] pressure build-up + tyre lag of the nominal brake
     vehicle:
       mass: 1720.0              # [kg]
       rotating_mass_factor: 1.03  # [-]
@@ -20,7 +26,9 @@ inverse_model:
       air_density: 1.2          # [kg/m^3]
       road_mu: 1.0              # [-]
     arbitration:
-      source_timeout: 0.3       # [s] a source that falls silent for 0.3 s is dropped
+      source_timeout: 0.3       # [s] ACC (50 Hz): dropped after 15 missed commands
+      timeout_external: 0.5     # [s] external stacks may send at only 10 Hz: 5 missed commands
+      timeout_emergency: 0.2    # [s] emergency functions send at >= 50 Hz; then the fallback holds
       max_age: 0.5              # [s]
       max_future: 0.1           # [s]
       max_deceleration: 10.0    # [m/s^2] larger requests are rejected, not clamped

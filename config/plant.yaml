@@ -12,6 +12,8 @@ plant:
     real_time: true              # pace sim time to the wall clock (false: as fast as possible)
     real_time_factor: 1.0        # sim seconds per wall second when real_time is true
     exit_at_end: true            # the node exits when the scenario's duration is reached
+    epoch: 0.0                   # [s] sim-time origin after the Unix epoch; 0: the wall clock at start
+    lockstep_timeout: 5.0        # [s] lockstep: wall time a silent peer is waited for, then dropped
     motor:
       pole_pairs: 4              # [E] 8-pole surface PMSM, typical of 12 V EBB motors
       flux_linkage: 0.0055       # [Wb] -> K_t = 0.033 N m/A [E]
@@ -46,7 +48,7 @@ plant:
       mc_bore: 0.02381           # [m] 15/16 in tandem master cylinder [R]
       mc_dead_travel: 0.0015     # [m] compensation-port closing travel [R]
       port_close_travel: 0.0003  # [m] [E]
-      port_area: 7.0e-07         # [m^2] [E]
+      port_area: 1.4e-06         # [m^2] [E] two ~0.95 mm compensation ports (primary + secondary chamber, one node here)
       mc_compliance: 1.0e-14     # [m^3/Pa] 0.1 cm^3 per 100 bar, MC chambers and seals [B]
       line_compliance: 1.0e-14   # [m^3/Pa] per circuit, steel lines [B]
       discharge_coefficient: 0.7 # [-] sharp-edged orifice

@@ -33,6 +33,8 @@ pressure_controller:
       pressure_ti: 0.03          # [s]
       pressure_td: 0.0           # [s]
       pressure_trim: 0.003       # [m]
+      pressure_deadband: 3000.0  # [Pa] ~ sensor noise (0.03 bar 1 sigma), half a 12-bit step
+      max_compliance: 5.0e-09    # [m/Pa] 0.5 mm/bar: the curve's slope from ~2 bar up
       baseline_compliance_pressure: 3.0e+06  # [Pa] compliance point when not scheduling
       position_kp: 40.0          # [1/s] ~6 Hz position loop
       speed_kp: 0.2              # [A s/rad] ~40 Hz speed loop on the rotor + rod inertia
@@ -43,15 +45,42 @@ pressure_controller:
       schedule_speed: [0.8, 1.0, 1.0, 1.1, 1.2]                        # [-]
     limits:
       current: 85.0              # [A] below the drive's 90 A
-      speed: 280.0               # [rad/s] near the no-load speed at 12 V
+      speed: 320.0               # [rad/s] the plant reaches ~330 at 12 V (ebooster_plant.limits)
+      acceleration: 6000.0       # [rad/s^2] feed-forward trajectory; faster traps fluid at the ports
+      port_travel: 0.0019        # [m] nominal dead travel 1.4 mm + port closing + margin
+      port_speed: 100.0          # [rad/s] through the ports (-> 48 mm/s at the rod)
       pressure_max: 1.6e+07      # [Pa] 160 bar
       pressure_rate_up: 1.2e+08  # [Pa/s] 1200 bar/s
       pressure_rate_down: 1.5e+08  # [Pa/s]
       rest_current: 2.0          # [A]
       rest_travel: 0.0005        # [m]
       friction_speed: 5.0        # [rad/s]
-      reference_time_constant: 0.01  # [s] smooths the 100 Hz request steps
+      reference_time_constant: 0.001  # [s] one sample: the feed-forward trajectory bounds the rest
     passive:
       pedal_threshold: 0.0005    # [m]
       relative_travel_gain: 2.0e+09  # [Pa/m] 1 mm of disc deflection asks for 20 bar more
       relative_travel_target: 0.0    # [m] keep the disc at its jump-in point
+    # Plausibility monitor (ebooster_control/monitor.py, docs/reliability.md): thresholds sized
+    # from the sensors' noise in config/plant.yaml's class (travel 5 um, pressure 0.03 bar,
+    # current 0.2 A, 1 sigma) and the nominal-vs-real PV spread; detection goal 20 ms.
+    monitor:
+      enabled: true
+      angle_travel_mismatch: 5.0e-05  # [m] 0.05 mm: 10 sigma of the travel sensor
+      angle_debounce: 0.002           # [s]
+      current_ratio: 0.7              # [-] a lost phase leaves about half the current
+      current_min: 10.0               # [A]
+      current_filter: 0.003           # [s]
+      current_debounce: 0.008         # [s]
+      static_speed: 60.0              # [rad/s] ~0.35 of the no-load speed: no voltage limit
+      dropout_pressure: 1.0e+05       # [Pa] 1 bar
+      dropout_travel_pressure: 1.0e+06  # [Pa] 10 bar
+      dropout_debounce: 0.0           # [s] one sample: a live sensor never reads < 1 bar at 10 bar
+      stuck_samples: 10               # [-] 10 ms of bit-identical readings
+      stuck_pressure_change: 5.0e+04  # [Pa] while the rod moved 0.5 bar's worth (8 LSB)
+      pv_band: 8.0e-04                # [m] transients and the pressure dependence stay inside
+      pv_min_pressure: 5.0e+05        # [Pa] 5 bar
+      pv_debounce: 0.02               # [s]
+      pv_learn_time: 0.3              # [s] of quasi-static braking to learn the offset
+      pv_learn_fast: 0.05             # [s]
+      pv_learn_slow: 60.0             # [s] a drift must not be learned away
+      pv_offset_max: 4.0e-03          # [m]

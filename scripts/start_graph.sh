@@ -1,22 +1,59 @@
 #!/usr/bin/env bash
 # Start the whole graph on a scenario, recorded to a bag:
-#   scripts/start_graph.sh SCENARIO BAG_DIR [--no-record]
+#   scripts/start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep]
 # Starts recorder, pressure_controller, inverse_model, acc_planner (when the scenario enables
-# ACC), command_player (when the scenario has commands) and the plant last (it owns the clock).
+# ACC, with the scenario's set speed and time gap), emergency_brake (when it enables emergency),
+# command_player (when the scenario has commands) and the plant last (it owns the clock).
+# --lockstep: the plant advances sim time only when every node has answered the last tick
+# (deterministic, as fast as the machine allows; sim time starts at 2026-01-01T00:00:00Z).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-scenario="${1:?usage: start_graph.sh SCENARIO BAG_DIR}"
-bag="${2:?usage: start_graph.sh SCENARIO BAG_DIR}"
-record=1; [[ "${3:-}" == "--no-record" ]] && record=0
+usage="usage: start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep]"
+scenario="${1:?$usage}"
+bag="${2:?$usage}"
+shift 2
+record=1; lockstep=0
+for opt in "$@"; do
+  case "$opt" in
+    --no-record) record=0 ;;
+    --lockstep) lockstep=1 ;;
+    *) echo "[start_graph] unknown option $opt; $usage" >&2; exit 2 ;;
+  esac
+done
 S="$ROOT/scripts"
 file="$scenario"; [[ -f "$file" ]] || file="$ROOT/config/scenarios/$scenario.yaml"
 [[ -f "$file" ]] || { echo "[start_graph] no scenario $scenario" >&2; exit 2; }
-acc=$(grep -Eq '^acc:.*enabled: *true' "$file" && echo 1 || echo 0)
-cmds=$(grep -Eq '^commands:' "$file" && echo 1 || echo 0)
-if (( record )); then "$S/start_node.sh" recorder --ros-args -p "recorder:output:=$bag"; fi
-"$S/start_node.sh" pressure_controller
-"$S/start_node.sh" inverse_model
-(( acc )) && "$S/start_node.sh" acc_planner
-(( cmds )) && "$S/start_node.sh" command_player --scenario "$scenario"
-sleep 2  # let discovery settle before the clock starts
-"$S/start_node.sh" plant --ros-args -p "plant:scenario:=$scenario"
+# shellcheck disable=SC1091
+source "$S/env.sh"
+# Validates the file (exit 2 with the reason) and sets acc, emergency, cmds, set_speed, time_gap.
+summary="$(python -m ebooster_common.scenario --shell "$file")" || exit 2
+eval "$summary"
+peers=()
+start() {  # start NODE [program args]: with its lockstep flag when asked
+  local node="$1"; shift
+  local prog=() ros=()
+  while [[ $# -gt 0 && "$1" != "--ros-args" ]]; do prog+=("$1"); shift; done
+  [[ $# -gt 0 ]] && { shift; ros=("$@"); }
+  (( lockstep )) && ros+=(-p "$node:lockstep:=true")
+  peers+=("$node")
+  "$S/start_node.sh" "$node" "${prog[@]}" --ros-args "${ros[@]}"
+}
+if (( record )); then start recorder --ros-args -p "recorder:output:=$bag"; fi
+start pressure_controller
+start inverse_model
+if (( acc )); then
+  start acc_planner --ros-args -p "acc_planner:set_speed:=$set_speed" \
+    -p "acc_planner:time_gap:=$time_gap"
+fi
+if (( emergency )); then start emergency_brake; fi
+if (( cmds )); then start command_player --scenario "$scenario"; fi
+plant_args=(-p "plant:scenario:=$scenario")
+if (( lockstep )); then
+  # The plant's hand-shake waits for every peer, so no discovery sleep is needed.
+  list="$(IFS=,; echo "${peers[*]}")"
+  plant_args+=(-p plant:lockstep:=true -p "plant:lockstep_peers:=$list"
+               -p plant:real_time:=false -p plant:epoch:=1767225600.0)
+else
+  sleep 2  # let discovery settle before the clock starts
+fi
+"$S/start_node.sh" plant --ros-args "${plant_args[@]}"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Start one node of the graph in the background, with its params file and sim time.
 #   scripts/start_node.sh NODE [extra --ros-args ...]
-# NODE: plant | inverse_model | pressure_controller | acc_planner | recorder | command_player
+# NODE: plant | inverse_model | pressure_controller | acc_planner | emergency_brake | recorder |
+#       command_player
 # Writes .run/NODE.pid and logs to .run/logs/NODE.log. EBOOSTER_RUN_DIR overrides .run.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -17,7 +18,7 @@ fi
 case "$node" in
   plant) pkg=ebooster_plant; exe=plant ;;
   inverse_model|pressure_controller) pkg=ebooster_control; exe=$node ;;
-  acc_planner) pkg=acc_planner; exe=acc_planner ;;
+  acc_planner|emergency_brake) pkg=acc_planner; exe=$node ;;
   recorder|command_player) pkg=ebooster_tools; exe=$node ;;
   *) echo "[start_node] unknown node '$node'" >&2; exit 2 ;;
 esac

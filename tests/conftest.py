@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import random
+import subprocess
+import time
 from pathlib import Path
 from typing import Any
 
@@ -42,3 +46,37 @@ def make_scenario(**kw: Any) -> scenario.Scenario:
     }
     data.update(kw)
     return scenario.parse(data, "test")
+
+
+def run_graph(
+    scenario_ref: str, bag: Path, run_dir: Path, timeout: float, *extra: str, domain: int = 0
+) -> dict[str, str]:
+    """Start the real node processes on a scenario (scripts/start_graph.sh), wait for the plant
+    to finish it (fail after ``timeout`` s of wall time), stop the graph. Returns the env used
+    (its own ROS domain, so parallel runs do not cross)."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain or random.randint(102, 119))
+    env["EBOOSTER_RUN_DIR"] = str(run_dir)
+    subprocess.run(
+        [str(ROOT / "scripts/start_graph.sh"), scenario_ref, str(bag), *extra],
+        check=True,
+        env=env,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+    )
+    try:
+        pid = int((run_dir / "plant.pid").read_text())
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail(f"the plant did not finish {scenario_ref} within {timeout:.0f} s")
+    finally:
+        subprocess.run(
+            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
+        )
+    return env

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import random
-import subprocess
 import time
 from pathlib import Path
 
@@ -15,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosbags.highlevel import AnyReader
 
-from conftest import CONFIG, ROOT
+from conftest import CONFIG, ROOT, run_graph
 
 
 def test_messages_build_and_carry_units() -> None:
@@ -95,32 +93,8 @@ def test_pressure_controller_node_answers_each_state_sample() -> None:
 @pytest.mark.graph
 def test_graph_smoke_run_records_every_topic(tmp_path: Path) -> None:
     """The real processes for 20 s of sim time: topics, rates, and the car slowed down."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(random.randint(102, 119))
-    env["EBOOSTER_RUN_DIR"] = str(tmp_path / "run")
     bag = tmp_path / "bag"
-    subprocess.run(
-        [str(ROOT / "scripts/start_graph.sh"), "smoke_follow", str(bag)],
-        check=True,
-        env=env,
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-    )
-    try:
-        pid = int((tmp_path / "run" / "plant.pid").read_text())
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline:
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                break
-            time.sleep(0.5)
-        else:
-            pytest.fail("the plant did not finish the 20 s scenario within 120 s")
-    finally:
-        subprocess.run(
-            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
-        )
+    run_graph("smoke_follow", bag, tmp_path / "run", 120.0)
     expected = {
         "/ebooster/state": 1000,
         "/plant/truth": 1000,

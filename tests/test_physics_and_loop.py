@@ -10,7 +10,7 @@ import pytest
 from conftest import CONFIG, make_scenario
 from ebooster_common import paramspec, scenario
 from ebooster_control.cascade import ControllerInput, PressureController
-from ebooster_plant.hydraulics import Hydraulics
+from ebooster_plant.hydraulics import SUCTION_CAVITATION, Hydraulics
 from ebooster_plant.plant import Plant
 from ebooster_tools.offline import run
 
@@ -54,25 +54,32 @@ def test_coast_down_matches_rolling_and_drag(plant_params) -> None:  # type: ign
 
 
 def test_booster_fault_hcu_backup_builds_pressure(plant_params) -> None:  # type: ignore[no-untyped-def]
+    """Booster dead, 40 bar requested: the ESC closes the USVs, opens the HSVs and its pumps
+    build the pressure from the MC/reservoir, at their displacement rate, then the closed USVs
+    relieve at the request. ESP-class pumps deliver 8-14 cm^3/s per circuit (issue #3)."""
     plant = Plant(plant_params, make_scenario())
     plant.inject_fault("booster_failed")
     plant.request_pressure(40e5)
-    _hold_current(plant, 50.0, 2000)
-    assert plant.booster.y == 0.0  # the motor is dead
-    assert min(plant.hyd.p_w) > 35e5  # the pump built the pressure instead
-    # The pump cannot beat its displacement: the time to 35 bar is at least the circuit's
-    # fluid volume at 35 bar over the free delivery, and not far above it.
-    hp = plant_params.hydraulics
-    plant2 = Plant(plant_params, make_scenario())
-    plant2.inject_fault("booster_failed")
-    plant2.request_pressure(40e5)
-    v35 = plant2.hyd.pv[0].volume(35e5) + plant2.hyd.pv[3].volume(35e5)
-    t_min = v35 / hp.pump_flow
-    t = 0.0
-    while min(plant2.hyd.p_w) < 35e5 and t < 2.0:
-        plant2.tick()
-        t = plant2.t
-    assert t_min <= t <= 3.0 * t_min
+    h, hp = plant.hyd, plant_params.hydraulics
+    trace = []  # (t, circuit-0 fluid volume, lowest wheel pressure, MC pressure)
+    for _ in range(1000):
+        plant.command_current(50.0)  # ignored: the drive is dead
+        plant.tick()
+        v0 = h.v_w[0] + h.v_w[3] + hp.line_compliance * h.p_c[0]
+        trace.append((plant.t, v0, min(h.p_w), h.p_mc))
+    assert plant.booster.y == 0.0  # the motor is dead, and the pump's suction does not
+    assert min(r[3] for r in trace) > SUCTION_CAVITATION  # pull the rod in
+    assert all(p == pytest.approx(40e5, abs=0.2e5) for p in h.p_w)  # relieved at the request
+    # Volume rate of circuit 0 while its wheels go from 2 to 30 bar: the pump's displacement
+    # rate, Q_0 (1 - p / p_stall) at most, less what sucking through the MC costs.
+    a = next(r for r in trace if r[2] >= 2e5)
+    b = next(r for r in trace if r[2] >= 30e5)
+    rate = (b[1] - a[1]) / (b[0] - a[0])
+    assert 8e-6 < rate < hp.pump_flow * (1.0 - 2e5 / hp.pump_stall_pressure)
+    # The pumps' work went into the calipers and the valves (energy account closes).
+    e = plant.energy_account()
+    assert e.pump_work > 1.0 and e.electrical == 0.0
+    assert abs(e.residual) < 0.01 * e.pump_work
 
 
 def _step_response(plant_params, ctrl_params, p_target: float, seconds: float):  # type: ignore[no-untyped-def]

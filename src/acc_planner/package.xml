@@ -3,7 +3,7 @@
 <package format="3">
   <name>acc_planner</name>
   <version>0.1.0</version>
-  <description>Full-speed-range ACC planner with stop and go.</description>
+  <description>Full-speed-range ACC planner with stop and go, and an emergency brake source.</description>
   <maintainer email="maintainers@ebooster.dev">ebooster maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>

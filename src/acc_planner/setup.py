@@ -14,11 +14,12 @@ setup(
     zip_safe=True,
     maintainer="ebooster maintainers",
     maintainer_email="maintainers@ebooster.dev",
-    description="Full-speed-range ACC planner with stop and go.",
+    description="Full-speed-range ACC planner with stop and go, and an emergency brake source.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "acc_planner = acc_planner.acc_planner_node:main",
+            "emergency_brake = acc_planner.emergency_brake_node:main",
         ],
     },
 )

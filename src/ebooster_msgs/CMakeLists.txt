@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriveCommand.msg"
   "msg/AccStatus.msg"
   "msg/PlantTruth.msg"
+  "msg/LockstepAck.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

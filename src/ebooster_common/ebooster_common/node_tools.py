@@ -19,7 +19,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -121,6 +121,7 @@ def declare_params(node: Node, cls: type[T]) -> T:
             fatal(node, f"parameter {spec.name}: {exc}")
         v = p.value
         values[spec.name] = tuple(v) if spec.kind is tuple else v
+    _report_refusals(node)
     if missing:
         fatal(
             node,
@@ -132,6 +133,42 @@ def declare_params(node: Node, cls: type[T]) -> T:
     except ConfigError as exc:
         fatal(node, f"invalid configuration: {exc}")
     raise AssertionError("unreachable")
+
+
+def _descriptor_refusal(node: Node, p: Any) -> str:
+    """Why rclpy's own checks (declared, read-only, type, range) will refuse ``p``, or ''."""
+    if not node.has_parameter(p.name):
+        return f"unknown parameter {p.name}"
+    d = node.describe_parameter(p.name)
+    if d.read_only:
+        return f"{p.name} is read-only (a change at run time would be unsafe)"
+    v = p.value
+    if d.type and p.type_ != d.type:
+        return f"{p.name}: wrong type {p.type_.name}"
+    for r in d.floating_point_range:
+        if isinstance(v, float) and not (math.isfinite(v) and r.from_value <= v <= r.to_value):
+            return f"{p.name} = {v} outside [{r.from_value}, {r.to_value}]"
+    for r in d.integer_range:
+        if isinstance(v, int) and not r.from_value <= v <= r.to_value:
+            return f"{p.name} = {v} outside [{r.from_value}, {r.to_value}]"
+    return ""
+
+
+def _report_refusals(node: Node) -> None:
+    """Count every run-time parameter change that rclpy will refuse (read-only, type, range)
+    on the node's /diagnostics; registered once per node, before the change is checked."""
+    if getattr(node, "_eb_refusals_reported", False):
+        return
+    node._eb_refusals_reported = True  # type: ignore[attr-defined]
+
+    def pre_set(params: list[Any]) -> list[Any]:
+        for p in params:
+            why = _descriptor_refusal(node, p)
+            if why:
+                _report_rejected_parameter(node, why)
+        return params
+
+    node.add_pre_set_parameters_callback(pre_set)
 
 
 def fatal(node: Node, text: str) -> None:
@@ -150,17 +187,27 @@ def runtime_updates(
         }
         flat = to_flat(current())
         for k, v in changes.items():
-            if k not in flat:
-                return SetParametersResult(successful=False, reason=f"unknown parameter {k}")
-            flat[k] = v
+            if k in flat:  # others (use_sim_time, lockstep...) are not this set's to check
+                flat[k] = v
         try:
             candidate = from_flat(cls, flat)
         except ConfigError as exc:
+            _report_rejected_parameter(node, str(exc))
             return SetParametersResult(successful=False, reason=str(exc))
         apply(candidate)
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
+
+
+def _report_rejected_parameter(node: Node, why: str) -> None:
+    """Count a refused run-time parameter change on the node's /diagnostics (the node's
+    ``diag``, which nodes create after registering their update callback)."""
+    diag = getattr(node, "diag", None)
+    if isinstance(diag, Diagnostics):
+        diag.count("rejected_parameters", f"parameter change refused: {why}")
+    else:
+        node.get_logger().warning(f"parameter change refused: {why}")
 
 
 def stamp_to_ns(stamp: TimeMsg) -> int:
@@ -189,9 +236,12 @@ class Diagnostics:
         node.create_timer(period, self.publish)
 
     def count(self, key: str, why: str = "") -> None:
+        """Tally ``key``; ``why`` (naming the input and the reason) becomes the next report's
+        WARN message and stays on /diagnostics as the value ``<key>.last``."""
         self.counts[key] += 1
         if why:
             self._warn.append(why)
+            self.values[f"{key}.last"] = why
             if self.counts[key] in (1, 10, 100, 1000) or self.counts[key] % 10000 == 0:
                 self._node.get_logger().warning(f"{key} (x{self.counts[key]}): {why}")
 
@@ -219,13 +269,90 @@ class Diagnostics:
         self._pub.publish(msg)
 
 
+class TopicTypeGuard:
+    """Finds publishers of the wrong message type on the topics a node subscribes to.
+
+    DDS does not match a writer and a reader of different types, so such a message never
+    reaches the callback (it cannot crash the node) and would go unnoticed: every ``period``
+    the guard looks the topics up in the ROS graph and reports each foreign publisher on
+    /diagnostics (``wrong_type_publishers``, naming the topic, the type and the publisher).
+    """
+
+    def __init__(
+        self, node: Node, diag: Diagnostics, topics: dict[str, str], period: float = 1.0
+    ) -> None:
+        self._node = node
+        self._diag = diag
+        self._topics = topics  # topic -> expected type, e.g. "ebooster_msgs/msg/BoosterState"
+        self._seen: set[tuple[str, str]] = set()
+        node.create_timer(period, self.check)
+
+    def check(self) -> list[str]:
+        """Report new foreign publishers; returns a description of each one found now."""
+        found: list[str] = []
+        for topic, expected in self._topics.items():
+            for info in self._node.get_publishers_info_by_topic(topic):
+                if info.topic_type == expected:
+                    continue
+                who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                if "UNKNOWN" in info.node_name:  # discovery has not named the node yet
+                    who = "(a node not yet discovered)"
+                text = f"{topic}: publisher {who} sends {info.topic_type}, expected {expected}"
+                found.append(text)
+                key = (topic, info.topic_type)
+                if key not in self._seen:
+                    self._seen.add(key)
+                    self._diag.count("wrong_type_publishers", text)
+        self._diag.values["wrong_type_publishers.now"] = str(len(found))
+        return found
+
+
+class OfferedCounter:
+    """How many messages the publishers offered, from the DDS publication sequence numbers in
+    a subscription's message info (so the samples a keep-last queue dropped count too: a node
+    that is flooded sees only what it can take)."""
+
+    def __init__(self) -> None:
+        self._last: dict[str, int] = {}
+        self.offered = 0
+
+    def observe(self, key: str, info: dict[str, int] | None) -> None:
+        """One received message of the publisher ``key``; ``info`` as rclpy passes it."""
+        seq = int(info.get("publication_sequence_number", 0)) if info else 0
+        last = self._last.get(key)
+        self._last[key] = seq
+        self.offered += seq - last if last is not None and seq > last else 1
+
+    def take(self) -> int:
+        """The count since the last call."""
+        n, self.offered = self.offered, 0
+        return n
+
+
+def guard_subscriptions(node: Node, diag: Diagnostics) -> TopicTypeGuard:
+    """A :class:`TopicTypeGuard` over every topic ``node`` has subscribed to so far."""
+    topics: dict[str, str] = {}
+    for sub in node.subscriptions:
+        t = sub.msg_type
+        pkg = t.__module__.split(".")[0]
+        topics[node.resolve_topic_name(sub.topic_name)] = f"{pkg}/msg/{t.__name__}"
+    return TopicTypeGuard(node, diag, topics)
+
+
 def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """The Jazzy entry idiom: init, spin, shut down cleanly on Ctrl-C or external shutdown."""
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        # A node in a lockstep graph answers every tick (ebooster_common.lockstep).
+        peer = getattr(node, "lockstep", None)
+        if peer is not None:
+            peer.spin(executor)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -14,7 +14,12 @@ Stepped at the /ebooster/state rate (1 kHz) with the sensor sample; returns a fr
 
 Gain scheduling: the pressure PID's output is travel, so its gain is scaled by the nominal
 compliance dy/dp at the operating point (the hydraulic stiffness grows about tenfold from 2 to
-100 bar); the position and speed loop gains follow tables over pressure (``schedule_*``).
+100 bar), capped at ``max_compliance``; the position and speed loop gains follow tables over
+pressure (``schedule_*``). Low-pressure chatter: near 0-3 bar the compliance is largest, so the
+pressure sensor's noise and 12-bit steps (0.03 / 0.06 bar) would reach the current through the
+whole cascade; the PID ignores errors within ``pressure_deadband`` (a band, not a hysteresis:
+outside it the error counts from the band's edge, so there is no jump) and the compliance cap
+bounds its gain there.
 Every integrator has anti-windup (back-calculation in the PIs, the velocity form's clamp in the
 PID). ``features`` switch each technique off for the baseline (plain cascaded PI: no
 feed-forward, no friction/load/inertia compensation, no scheduling).
@@ -31,7 +36,7 @@ from bisect import bisect_right
 from dataclasses import dataclass
 
 from ebooster_common.paramspec import ConfigError, param
-from ebooster_control.pid import IncrementalPid, PiController, rate_limit
+from ebooster_control.pid import IncrementalPid, PiController, profile_step, rate_limit
 
 
 def interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
@@ -85,6 +90,12 @@ class Gains:
     pressure_ti: float = param("s", "pressure PID integral time T_i", 1e-3, 10)
     pressure_td: float = param("s", "pressure PID derivative time T_d", 0, 1)
     pressure_trim: float = param("m", "largest travel correction of the PID", 0, 0.02)
+    pressure_deadband: float = param(
+        "Pa", "pressure error the PID ignores (sensor noise and quantisation)", 0, 1e5
+    )
+    max_compliance: float = param(
+        "m/Pa", "cap of the scheduled compliance dy/dp (soft low-pressure end)", 1e-12, 1e-6
+    )
     baseline_compliance_pressure: float = param(
         "Pa", "fixed compliance point w/o scheduling", 0, 2e7
     )
@@ -106,6 +117,11 @@ class Gains:
 class Limits:
     current: float = param("A", "I* limit (below the drive's own)", 1, 500)
     speed: float = param("rad/s", "motor speed reference limit", 1, 2000)
+    acceleration: float = param(
+        "rad/s^2", "motor acceleration of the feed-forward trajectory", 100, 1e6
+    )
+    port_travel: float = param("m", "travel until the MC compensation ports are shut", 0, 0.005)
+    port_speed: float = param("rad/s", "feed-forward speed limit until port_travel", 1, 2000)
     pressure_max: float = param("Pa", "largest pressure the controller will target", 1e5, 3e7)
     pressure_rate_up: float = param("Pa/s", "pressure reference rise rate limit", 1e5, 1e9)
     pressure_rate_down: float = param("Pa/s", "pressure reference fall rate limit", 1e5, 1e9)
@@ -181,6 +197,7 @@ class PressureController:
         self.p_ref = 0.0
         self._p_filt = 0.0
         self._y_ff_prev = 0.0
+        self._v_ff = 0.0  # rod speed of the feed-forward trajectory [m/s]
         self._w_ff = 0.0
         self._alpha_ff = 0.0
         self._y_hold: float | None = None
@@ -293,18 +310,26 @@ class PressureController:
             # Released and at rest: hold the rod on its stop, keep the loops unwound.
             self.pid.reset()
             self.speed_pi.reset()
-            self._y_ff_prev = self._w_ff = self._alpha_ff = 0.0
+            self._y_ff_prev = self._v_ff = self._w_ff = self._alpha_ff = 0.0
             self._y_hold = None
             i = -lim.rest_current
             return self._out(i, 0.0, i, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_IDLE, False, "")
         # Pressure -> position.
-        # Feed-forward travel, rate-limited to what the rod can do (speed limit, 90 %).
+        # Feed-forward travel: a trajectory the rod can follow (90 % of the speed limit, the
+        # acceleration limit), so the speed feed-forward and the inertia term stay bounded.
         y_ff = 0.0
+        v_new = 0.0
         if feat.feedforward:
             v_ff = 0.9 * lim.speed / self.n
             # No request: retract to the rest stop (the ports open, the wheels release).
             y_goal = self.travel_for(p_ref) if p_ref > 0.0 else 0.0
-            y_ff = rate_limit(self._y_ff_prev, y_goal, v_ff, v_ff, dt)
+            # Through the compensation ports slowly: a fast approach traps extra fluid in the
+            # circuits (the ports throttle it), which then shows as overshoot.
+            if self._y_ff_prev < lim.port_travel and y_goal > self._y_ff_prev:
+                v_ff = min(v_ff, lim.port_speed / self.n)
+            y_ff, v_new = profile_step(
+                self._y_ff_prev, self._v_ff, y_goal, v_ff, lim.acceleration / self.n, dt
+            )
             # The pressure the nominal model expects at the feed-forward travel: comparing the
             # sensor with it (not with the step) makes the PID see model error, not lag.
             if abs(y_goal - y_ff) > 1e-9:
@@ -323,13 +348,16 @@ class PressureController:
             # Conditional integration: no trimming while the rod lags its reference (the
             # pressure error then says nothing about the model).
             lagging = feat.feedforward and abs(y_ff + self.pid.output - y) > 3e-4
-            trim = self.pid.step(dt, (p_ref - p_meas) * comp, hold=lagging)
+            e_p = p_ref - p_meas
+            e_p -= min(max(e_p, -g.pressure_deadband), g.pressure_deadband)
+            trim = self.pid.step(dt, e_p * min(comp, g.max_compliance), hold=lagging)
             y_ref = y_ff + trim
         y_ref = min(max(y_ref, 0.0), nom.pv_travel[-1])
         # Position -> speed (P with speed feed-forward from the feed-forward travel).
         ky_scale, kw_scale = self._schedule(p_ref)
         w_ff_new = self.n * (y_ff - self._y_ff_prev) / dt if feat.feedforward else 0.0
         self._y_ff_prev = y_ff
+        self._v_ff = v_new
         a_ff = (w_ff_new - self._w_ff) / dt
         self._alpha_ff += min(1.0, dt / 0.005) * (a_ff - self._alpha_ff)
         self._w_ff = w_ff_new

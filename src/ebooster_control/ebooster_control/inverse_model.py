@@ -10,11 +10,25 @@ F_b = mu m g l_r / (L phi_f - mu h) and the rear at F_b = mu m g l_f / (L phi_r 
 request is capped at the smaller (``adhesion_limited``).
 
 Arbitration: every source (EXTERNAL, ACC, EMERGENCY) keeps its newest accepted request; a request
-older than ``source_timeout`` is dropped. The strongest deceleration wins; on a tie, the higher
+older than its source's timeout (``timeout_external``, ``source_timeout`` for ACC,
+``timeout_emergency``) is dropped. The strongest deceleration wins; on a tie, the higher
 priority (EMERGENCY > ACC > EXTERNAL). The winner is jerk-limited (the request's own limit if it
 defines one, else the source's default). When the last source times out while braking, the
 deceleration is held for ``fallback_hold_time`` and then ramped out at ``fallback_jerk``; at
 standstill the brakes stay held (the car must not roll away).
+
+Deceleration feedback (the nominal mass, pad mu and road load are never exact, +-40 % payload
+spread is normal): the target pressure is computed for d_ref + c, with the correction
+    dc/dt = k_I (d_ref - d_meas),   |c| <= c_max,
+d_ref the jerk-limited request passed through a first-order reference model of the brake's
+own build-up lag (``reference_lag``, so the nominal lag is not "corrected") and the same
+low-pass as the measurement (like is compared with like), d_meas the measured kinematic deceleration (the
+accelerometer minus g sin(grade), low-passed with ``measurement_time_constant``). It
+integrates only while braking actively above ``min_deceleration`` and above standstill; it is
+frozen when the pressure sits at zero and the error asks for less, or the adhesion limit is
+reached and it asks for more (conditional integration, no wind-up); it is kept between brake
+applications (the vehicle's mass does not change between two stops) and cleared by
+``reset_feedback``. ``integral_gain`` = 0 switches it off (pure eq. 12 feed-forward).
 """
 
 from __future__ import annotations
@@ -52,7 +66,9 @@ class VehicleModel:
 
 @dataclass(frozen=True)
 class Arbitration:
-    source_timeout: float = param("s", "a source's request expires after this", 0.02, 5)
+    source_timeout: float = param("s", "an ACC request expires after this", 0.02, 5)
+    timeout_external: float = param("s", "an external stack's request expires after", 0.02, 5)
+    timeout_emergency: float = param("s", "an emergency request expires after this", 0.02, 5)
     max_age: float = param("s", "reject requests stamped older than this", 0.01, 5)
     max_future: float = param("s", "reject requests stamped further ahead than this", 0, 1)
     max_deceleration: float = param("m/s^2", "largest request accepted (larger: rejected)", 1, 15)
@@ -68,9 +84,21 @@ class Arbitration:
 
 
 @dataclass(frozen=True)
+class DecelFeedback:
+    integral_gain: float = param("1/s", "integral gain k_I of the deceleration correction", 0, 20)
+    max_correction: float = param("m/s^2", "largest |correction| c_max", 0, 5)
+    min_deceleration: float = param("m/s^2", "integrate only above this request", 0, 5)
+    measurement_time_constant: float = param("s", "low-pass of the measured deceleration", 1e-3, 1)
+    reference_lag: float = param(
+        "s", "lag of the reference model d_ref is compared through (brake build-up)", 0, 1
+    )
+
+
+@dataclass(frozen=True)
 class InverseModelParams:
     vehicle: VehicleModel
     arbitration: Arbitration
+    feedback: DecelFeedback
     default_grade: float = param("rad", "grade used until a vehicle state arrives", -0.3, 0.3)
     use_measured_grade: bool = param("-", "take the grade from /vehicle/state")
 
@@ -115,6 +143,7 @@ class TargetOutput:
     mode: int
     source: int
     adhesion_limited: bool
+    correction: float = 0.0  # deceleration feedback c [m/s^2] included in ``pressure``
 
 
 class BrakeRequestManager:
@@ -129,6 +158,11 @@ class BrakeRequestManager:
         self._last_decel_cmd = 0.0
         self.speed = 0.0
         self.grade = p.default_grade
+        self.correction = 0.0
+        self._d_model = 0.0  # d_ref through the brake's nominal lag [m/s^2]
+        self._d_model_f = 0.0  # ... and through the measurement's low-pass [m/s^2]
+        self._d_meas = math.nan
+        self._t_meas = -math.inf
 
     def allowed(self, source_id: str) -> bool:
         allow = [s.strip() for s in self.p.arbitration.allowed_sources.split(",") if s.strip()]
@@ -172,15 +206,29 @@ class BrakeRequestManager:
         self._req[source] = _Request(decel, jerk_limit or default, now)
         return ""
 
-    def set_vehicle(self, speed: float, grade: float) -> None:
+    def set_vehicle(
+        self, speed: float, grade: float, acceleration: float = math.nan, dt: float = 0.01
+    ) -> None:
+        """Vehicle state: speed [m/s], grade [rad], accelerometer [m/s^2, + forward, includes
+        g sin(grade)] sampled every ``dt`` [s]; a non-finite value is ignored (kept old)."""
         if math.isfinite(speed):
             self.speed = max(speed, 0.0)
         if self.p.use_measured_grade and math.isfinite(grade):
             self.grade = grade
+        if math.isfinite(acceleration) and dt > 0.0:
+            d = -(acceleration - G * math.sin(self.grade))
+            if not math.isfinite(self._d_meas):
+                self._d_meas = d
+            tc = self.p.feedback.measurement_time_constant
+            self._d_meas += min(1.0, dt / tc) * (d - self._d_meas)
+
+    def reset_feedback(self) -> None:
+        self.correction = 0.0
 
     def step(self, now: float, dt: float) -> TargetOutput:
         a = self.p.arbitration
-        for s in [s for s, r in self._req.items() if now - r.received > a.source_timeout]:
+        timeouts = (a.timeout_external, a.source_timeout, a.timeout_emergency)
+        for s in [s for s, r in self._req.items() if now - r.received > timeouts[s]]:
             del self._req[s]
         stopped = self.speed < a.standstill_speed
         if self._req:
@@ -206,12 +254,36 @@ class BrakeRequestManager:
             else (a.fallback_jerk if mode == MODE_FALLBACK else a.release_jerk)
         )
         self.decel = rate_limit(self.decel, target, jerk, down, dt)
-        p, achieved, limited = pressure_for_deceleration(
-            self.p.vehicle, self.decel, self.speed, self.grade
-        )
+        p, achieved, limited = self._pressure(mode, stopped, dt)
         if stopped and self.decel > 0.0:
             mode = MODE_HOLD
             p = max(p, a.hold_pressure)
         if self.decel <= 0.0 and mode != MODE_HOLD:
             mode = MODE_RELEASE if mode != MODE_FALLBACK else mode
-        return TargetOutput(p, achieved, target, mode, self._winner, limited)
+        return TargetOutput(p, achieved, target, mode, self._winner, limited, self.correction)
+
+    def _pressure(self, mode: int, stopped: bool, dt: float) -> tuple[float, float, bool]:
+        """Eq. (12) inverted for the request plus the feedback correction."""
+        fb = self.p.feedback
+        c = self.correction if self.decel > 0.0 else 0.0
+        p, achieved, limited = pressure_for_deceleration(
+            self.p.vehicle, self.decel + c, self.speed, self.grade
+        )
+        k = min(1.0, dt / fb.reference_lag) if fb.reference_lag > 0.0 else 1.0
+        self._d_model += k * (self.decel - self._d_model)
+        self._d_model_f += min(1.0, dt / fb.measurement_time_constant) * (
+            self._d_model - self._d_model_f
+        )
+        integrate = (
+            fb.integral_gain > 0.0
+            and mode == MODE_ACTIVE
+            and not stopped
+            and self.decel >= fb.min_deceleration
+            and math.isfinite(self._d_meas)
+        )
+        if integrate:
+            err = self._d_model_f - self._d_meas
+            if not ((p <= 0.0 and err < 0.0) or (limited and err > 0.0)):
+                cm = fb.max_correction
+                self.correction = min(max(self.correction + fb.integral_gain * err * dt, -cm), cm)
+        return p, achieved - c, limited

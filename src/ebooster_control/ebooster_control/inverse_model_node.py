@@ -12,11 +12,14 @@ from ebooster_msgs.msg import DecelerationCommand, PressureTarget, VehicleState
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 
+from ebooster_common.lockstep import LockstepPeer
 from ebooster_common.node_tools import (
     QOS_COMMAND,
     QOS_SENSOR,
     Diagnostics,
+    OfferedCounter,
     declare_params,
+    guard_subscriptions,
     lean_publisher,
     lean_subscription,
     spin_node,
@@ -25,6 +28,8 @@ from ebooster_common.node_tools import (
 from ebooster_control.inverse_model import SOURCE_EXTERNAL, BrakeRequestManager, InverseModelParams
 
 PERIOD = 0.01
+FLOOD_PER_TICK = 20  # more commands than this per tick (2 kHz) are reported as a flood
+VEHICLE_PERIOD = 0.01  # [s] /vehicle/state period (100 Hz) for the accelerometer low-pass
 
 
 class InverseModelNode(Node):
@@ -39,7 +44,11 @@ class InverseModelNode(Node):
         )
         lean_subscription(self, AccelStamped, "/ebooster/accel_cmd", self._on_accel, QOS_COMMAND)
         lean_subscription(self, VehicleState, "/vehicle/state", self._on_vehicle, QOS_SENSOR)
-        self.create_timer(PERIOD, self._tick)
+        # Lockstep graph: inputs are used from the tick after their stamp (deterministic runs).
+        self.lockstep = LockstepPeer(self, every_tick=False)
+        self.lockstep.create_timer(PERIOD, self._tick)
+        self._offered = OfferedCounter()  # commands sent to us since the last tick (flood)
+        self.type_guard = guard_subscriptions(self, self.diag)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -62,20 +71,40 @@ class InverseModelNode(Node):
         else:
             self.diag.count(f"accepted_{source_id or source}")
 
-    def _on_decel(self, msg: DecelerationCommand) -> None:
+    def _on_decel(self, msg: DecelerationCommand, info: dict[str, int] | None = None) -> None:
+        self._offered.observe(f"{msg.source}:{msg.source_id}", info)
         jerk = msg.jerk_limit if msg.is_defined_jerk_limit else None
-        self._submit(msg.deceleration, msg.source, msg.source_id, jerk, msg.header)
+        self.lockstep.gate(
+            stamp_to_ns(msg.header.stamp),
+            f"decel:{msg.source}:{msg.source_id}",
+            lambda: self._submit(msg.deceleration, msg.source, msg.source_id, jerk, msg.header),
+        )
 
     def _on_accel(self, msg: AccelStamped) -> None:
         ax = msg.accel.linear.x
-        self._submit(
-            max(0.0, -ax) if ax == ax else ax, SOURCE_EXTERNAL, "accel_cmd", None, msg.header
+        self.lockstep.gate(
+            stamp_to_ns(msg.header.stamp),
+            "accel",
+            lambda: self._submit(
+                max(0.0, -ax) if ax == ax else ax, SOURCE_EXTERNAL, "accel_cmd", None, msg.header
+            ),
         )
 
     def _on_vehicle(self, msg: VehicleState) -> None:
-        self.core.set_vehicle(msg.speed, msg.grade)
+        self.lockstep.gate(stamp_to_ns(msg.header.stamp), "vehicle", lambda: self._vehicle(msg))
+
+    def _vehicle(self, msg: VehicleState) -> None:
+        self.core.set_vehicle(msg.speed, msg.grade, msg.acceleration, VEHICLE_PERIOD)
 
     def _tick(self) -> None:
+        offered = self._offered.take()
+        if offered > FLOOD_PER_TICK:
+            self.diag.count(
+                "command_flood",
+                f"/ebooster/decel_cmd: {offered} commands sent in one {PERIOD * 1e3:.0f} ms tick "
+                f"(> {FLOOD_PER_TICK}): only the newest per source is used",
+            )
+        self.lockstep.flush(self.get_clock().now().nanoseconds)
         out = self.core.step(self._now(), PERIOD)
         m = PressureTarget()
         m.header.stamp = self.get_clock().now().to_msg()

@@ -99,3 +99,24 @@ def rate_limit(current: float, target: float, up: float, down: float, dt: float)
     if target > current:
         return min(target, current + up * dt)
     return max(target, current - down * dt)
+
+
+def profile_step(
+    y: float, v: float, goal: float, v_max: float, a_max: float, dt: float
+) -> tuple[float, float]:
+    """One step of a speed- and acceleration-limited trajectory towards ``goal``.
+
+    The speed asked for is the largest that still stops at the goal with ``a_max``
+    (``sqrt(2 a_max |e|)``), at most ``v_max`` and at most ``|e| / dt`` (lands exactly); the speed
+    then changes by at most ``a_max dt``. Returns the new (position, speed). Units are the
+    caller's (e.g. m, m/s, m/s^2, s)."""
+    _check(dt, y, v, goal, v_max, a_max)
+    if dt == 0.0:
+        return y, v
+    e = goal - y
+    v_des = math.copysign(min(v_max, math.sqrt(2.0 * a_max * abs(e)), abs(e) / dt), e)
+    v_new = min(max(v_des, v - a_max * dt), v + a_max * dt)
+    y_new = y + v_new * dt
+    if (goal - y_new) * e < 0.0:  # would cross the goal: land on it
+        return goal, (goal - y) / dt
+    return y_new, v_new

@@ -15,11 +15,13 @@ from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from ebooster_common.lockstep import LockstepPeer
 from ebooster_common.node_tools import (
     QOS_COMMAND,
     QOS_SENSOR,
     Diagnostics,
     declare_params,
+    guard_subscriptions,
     lean_publisher,
     lean_subscription,
     runtime_updates,
@@ -27,6 +29,12 @@ from ebooster_common.node_tools import (
     stamp_to_ns,
 )
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
+from ebooster_control.monitor import (
+    LEVEL_NAMES,
+    MonitorConfig,
+    PlausibilityMonitor,
+    supervised_step,
+)
 
 TARGET_TIMEOUT_NS = 200_000_000
 
@@ -35,7 +43,12 @@ class PressureControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("pressure_controller")
         self.params = declare_params(self, ControllerParams)
+        # The plausibility monitor (monitor.py) runs in front of the cascade; its parameters
+        # are read-only and declared before the run-time update callback exists.
+        mon = declare_params(self, MonitorConfig).monitor
         self.core = PressureController(self.params)
+        self.monitor = PlausibilityMonitor(mon, self.params.nominal)
+        self._last_ref = 0.0
         runtime_updates(self, ControllerParams, lambda: self.params, self._apply)
         self.diag = Diagnostics(self, "ebooster_control")
         self.pub = lean_publisher(
@@ -44,14 +57,22 @@ class PressureControllerNode(Node):
             "/ebooster/motor_cmd",
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
         )
-        lean_subscription(self, BoosterState, "/ebooster/state", self._on_state, QOS_SENSOR)
+        # Targets before states: with both waiting, the executor serves a target first.
         lean_subscription(
             self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
         )
+        lean_subscription(self, BoosterState, "/ebooster/state", self._on_state, QOS_SENSOR)
+        # Lockstep graph: answer each state sample once the queue is drained, with the targets
+        # stamped before the sample (ebooster_common.lockstep).
+        self.lockstep = LockstepPeer(self, every_tick=True)
+        self._pending: BoosterState | None = None
+        self.lockstep.on_idle(self._answer_pending)
+        self._now_ns = 0
         self.target = PressureTarget()
         self._target_ns = 0
         self._last_ns: int | None = None
         self._last_seq = -1
+        self.type_guard = guard_subscriptions(self, self.diag)
 
     def _apply(self, p: ControllerParams) -> None:
         self.params = p
@@ -61,11 +82,29 @@ class PressureControllerNode(Node):
         if not math.isfinite(msg.pressure) or msg.pressure < 0.0 or msg.mode > 3:
             self.diag.count("rejected_target", f"pressure target {msg.pressure} / mode {msg.mode}")
             return
+        self.lockstep.gate(stamp_to_ns(msg.header.stamp), "target", lambda: self._use(msg))
+
+    def _use(self, msg: PressureTarget) -> None:
         self.target = msg
-        self._target_ns = self.get_clock().now().nanoseconds
+        self._target_ns = self._now_ns or self.get_clock().now().nanoseconds
 
     def _on_state(self, msg: BoosterState) -> None:
+        if self.lockstep.enabled:
+            self._answer_pending()  # a sample not answered yet is answered first
+            self._pending = msg
+        else:
+            self._answer(msg)
+
+    def _answer_pending(self) -> None:
+        if self._pending is not None:
+            msg, self._pending = self._pending, None
+            self._answer(msg)
+
+    def _answer(self, msg: BoosterState) -> None:
         t_ns = stamp_to_ns(msg.header.stamp)
+        if self.lockstep.enabled:
+            self._now_ns = t_ns  # lockstep: the sample's time is the controller's time
+            self.lockstep.flush(t_ns)
         dt = 1e-3 if self._last_ns is None else (t_ns - self._last_ns) * 1e-9
         if self._last_seq >= 0 and msg.seq != self._last_seq + 1:
             self.diag.count("state_samples_missed")
@@ -74,7 +113,7 @@ class PressureControllerNode(Node):
             self.diag.count("state_time_jumps", f"state sample dt {dt:.4f} s; assuming 1 ms")
             dt = 1e-3
         self._last_ns = t_ns
-        now = self.get_clock().now().nanoseconds
+        now = self._now_ns or self.get_clock().now().nanoseconds
         if self._target_ns and now - self._target_ns > TARGET_TIMEOUT_NS:
             self.diag.count("target_timeouts", "no pressure target for 0.2 s: holding the last")
             self._target_ns = now
@@ -89,7 +128,13 @@ class PressureControllerNode(Node):
             abs_active=msg.abs_active,
             drive_state=msg.drive_state,
         )
-        out = self.core.step(dt, u)
+        out, mon = supervised_step(self.core, self.monitor, dt, u, msg.current_q, self._last_ref)
+        self._last_ref = out.current_ref
+        if mon.detected_now:
+            self.diag.count("monitor_detections", mon.reason)
+            self.diag.set_fault(f"{LEVEL_NAMES[mon.level]}: {mon.reason}")
+            self.diag.values["monitor.level"] = LEVEL_NAMES[mon.level]
+            self.diag.values["monitor.detected_at"] = f"{now * 1e-9:.3f}"
         if out.fault:
             self.diag.count("faults", out.fault)
         cmd = MotorCommand()

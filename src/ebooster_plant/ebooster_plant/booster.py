@@ -31,16 +31,36 @@ class Booster:
         self.b_motor = m.viscous_friction * self.n * self.n  # motor bearings at the rod [N s/m]
         self.y = 0.0
         self.v = 0.0
+        self.travel_speed = 0.0
+        self.torque = 0.0
         self.friction = 0.0
-        self.stop_loss = 0.0  # energy absorbed by the end stops [J]
-        self.friction_loss = 0.0  # energy dissipated by friction [J]
+        # Energy accumulators [J], each force times the new rod speed (the speed the implicit
+        # step uses), so that they close the discrete energy balance (Plant.energy_account).
+        self.stop_loss = 0.0  # absorbed by the end stops
+        self.friction_loss = 0.0  # gear, screw and seal friction incl. rod viscous friction
+        self.bearing_loss = 0.0  # motor-bearing viscous friction
+        self.motor_work = 0.0  # done by the motor torque on the rod
+        self.input_work = 0.0  # done by the driver's input rod
+        self.piston_work = 0.0  # done by the rod on the fluid, p_mc A y' dt
 
     def spring_force(self, y: float) -> float:
         t = self.t
         return t.return_spring_preload + t.return_spring_rate * y
 
-    def step(self, dt: float, motor_torque: float, input_force: float, hyd_force: float) -> None:
-        """Advance the rod by ``dt`` under the given forces [N m, N, N]."""
+    def step(
+        self,
+        dt: float,
+        motor_torque: float,
+        input_force: float,
+        hyd_force: float,
+        torque_slope: float = 0.0,
+    ) -> None:
+        """Advance the rod by ``dt`` under the given forces [N m, N, N].
+
+        The motor torque is T_0 - S omega_m' (``motor_torque`` = T_0, ``torque_slope`` = S
+        [N m s/rad], from MotorDrive.prepare): the back-EMF's damping at the new speed, solved
+        together with the rod so the drive and the rod exchange exactly the same power.
+        """
         t = self.t
         drive = self.n * motor_torque + input_force - hyd_force - self.spring_force(self.y)
         load = abs(hyd_force)
@@ -58,17 +78,47 @@ class Booster:
         else:
             stribeck = (f_s - f_c) * math.exp(-((v / t.stribeck_velocity) ** 2))
             f = math.copysign(f_c + stribeck, f_stop)
-            v_new = (v + dt / m * (drive - f)) / (1.0 + dt * b / m)
+            b_emf = torque_slope * self.n * self.n
+            v_new = (v + dt / m * (drive - f)) / (1.0 + dt * (b + b_emf) / m)
             self.friction = f + b * v_new
-        self.friction_loss += self.friction * v_new * dt
         y_new = self.y + dt * v_new
-        if y_new < 0.0:
-            self.stop_loss += 0.5 * m * v_new * v_new
-            y_new, v_new = 0.0, 0.0
-        elif y_new > t.max_travel:
-            self.stop_loss += 0.5 * m * v_new * v_new
-            y_new, v_new = t.max_travel, 0.0
-        self.y, self.v = y_new, v_new
+        v_end = v_new
+        if y_new < 0.0 or y_new > t.max_travel:
+            # Inelastic end stop: the rod stops at it. Every force works over the travel the
+            # rod really made, and the stop absorbs the rest of the energy balance of the step
+            # (the kinetic energy it had plus the net work over that travel).
+            y_new = 0.0 if y_new < 0.0 else t.max_travel
+            v_end = 0.0
+            v_work = (y_new - self.y) / dt
+        else:
+            v_work = v_new
+        bearing = self.b_motor * v_new
+        w_fric = (self.friction - bearing) * v_work * dt
+        w_bear = bearing * v_work * dt
+        self.torque = motor_torque - torque_slope * self.n * v_work  # T_m of the step [N m]
+        w_motor = self.n * self.torque * v_work * dt
+        w_in = input_force * v_work * dt
+        w_hyd = hyd_force * v_work * dt
+        self.friction_loss += w_fric
+        self.bearing_loss += w_bear
+        self.motor_work += w_motor
+        self.input_work += w_in
+        self.piston_work += w_hyd
+        if v_end != v_new:
+            w_spring = self.spring_force(self.y) * v_work * dt
+            net = w_motor + w_in - w_hyd - w_spring - w_fric - w_bear
+            self.stop_loss += 0.5 * m * v * v + net
+        self.y, self.v = y_new, v_end
+        self.travel_speed = v_work  # mean speed over the step, (y' - y) / dt [m/s]
+
+    def spring_energy(self) -> float:
+        """Work stored in the return springs since rest, F_0 y + k y^2 / 2 [J]."""
+        t = self.t
+        return t.return_spring_preload * self.y + 0.5 * t.return_spring_rate * self.y * self.y
+
+    def kinetic_energy(self) -> float:
+        """Kinetic energy of rod, servo body and rotor, m_eq v^2 / 2 [J]."""
+        return 0.5 * self.m_eq * self.v * self.v
 
     @property
     def motor_angle(self) -> float:

@@ -1,14 +1,20 @@
 """The ESC unit's logic in the HCU: ABS per wheel, pump control and the booster backup.
 
 ABS (per wheel, every ``abs.period``), on the slip against a reference speed the ESC builds from
-the wheel speeds (the fastest wheel, allowed to fall no faster than 1.2 g):
+the wheel speeds and its longitudinal accelerometer: the fastest wheel, or, while every wheel
+slips (all four braked hard on a low-mu road), the last reference carried on with the measured
+body deceleration (at most 1.2 g). A reference from the wheels alone would follow the least
+slipping wheel down and hide the slip of all of them.
 
-    NORMAL --slip > slip_hold or rim decel > wheel_decel_hold--> HOLD (inlet closed)
+    NORMAL --slip > slip_hold, or rim decel > wheel_decel_hold with slip > slip_reapply-->
+        HOLD (inlet closed)
     HOLD --slip > slip_dump--> DUMP (inlet closed, outlet open; pump returns the fluid)
     DUMP --slip < slip_hold and the wheel re-accelerates--> HOLD
     HOLD --slip < slip_reapply--> REAPPLY (inlet pulsed open/closed)
     REAPPLY --slip > slip_hold--> HOLD;  after reapply_pulses pulses --> NORMAL
-Below ``abs.min_speed`` every wheel is NORMAL.
+Below ``abs.min_speed`` every wheel is NORMAL. The rim-deceleration trigger needs some slip too:
+a fast apply on a dry road decelerates the rim briefly beyond the threshold while the tyre builds
+its slip, and that is no reason to hold the pressure.
 
 Backup: when the booster cannot build pressure (drive faulted or its watchdog tripped) and a
 brake request is present, the ESC closes both USVs (this also traps the pressure already in the
@@ -43,11 +49,14 @@ class Hcu:
     def abs_active(self) -> bool:
         return any(s != NORMAL for s in self.state)
 
-    def update(self, dt: float, wheel_speeds: list[float], booster_ok: bool) -> None:
-        """Run the ESC logic once; ``dt`` is the logic period [s]."""
+    def update(
+        self, dt: float, wheel_speeds: list[float], booster_ok: bool, accel: float = 0.0
+    ) -> None:
+        """Run the ESC logic once; ``dt`` is the logic period [s], ``wheel_speeds`` [rad/s],
+        ``accel`` the body's longitudinal acceleration [m/s^2] (the ESC's inertial sensor)."""
         p, hyd, r = self.p, self.hyd, self.r
         vmax = max(wheel_speeds) * r
-        self.v_ref = max(vmax, self.v_ref - 1.2 * 9.81 * dt)
+        self.v_ref = max(vmax, self.v_ref + min(0.0, max(accel, -1.2 * 9.81)) * dt)
         v_ref = self.v_ref
         for i, w in enumerate(wheel_speeds):
             rim_acc = (w - self._w_prev[i]) * r / dt
@@ -84,7 +93,7 @@ class Hcu:
         p = self.p
         s = self.state[i]
         if s == NORMAL:
-            if slip > p.slip_hold or rim_acc < -p.wheel_decel_hold:
+            if slip > p.slip_hold or (rim_acc < -p.wheel_decel_hold and slip > p.slip_reapply):
                 s = HOLD
         elif s == HOLD:
             if slip > p.slip_dump:

@@ -17,7 +17,9 @@ Network (gauge pressures, reservoir = 0 Pa), per circuit k (0: FL+RR, 1: FR+RL, 
   while the pads take up clearance, stiff afterwards: the paper's Fig. 3). MC and lines have a
   constant compliance.
 * Pumps (one DC motor, two piston pumps) deliver Q_0 (1 - p / p_stall) from their accumulator
-  (ABS return to the MC side) or, with the HSV open, from the MC (backup pressure build).
+  (ABS return to the MC side) or, with the HSV open, from the MC (backup pressure build); in
+  the latter their delivery falls as the suction drops below atmospheric, to zero where the
+  fluid cavitates (``SUCTION_CAVITATION``), so the MC cannot be pulled below it.
 * In backup the USV is closed and acts as the ESC's pressure-limiting valve: it relieves the
   circuit into the MC above ``usv_limit``.
 
@@ -33,6 +35,9 @@ import math
 from ebooster_plant.params import CIRCUIT_OF_WHEEL, HydraulicParams
 
 _CIRCUIT_WHEELS = ((0, 3), (1, 2))
+#: Gauge pressure at which brake fluid outgasses and cavitates in a pump's suction (about
+#: 0.2 bar absolute; its vapour pressure is far lower, dissolved air comes out first) [Pa].
+SUCTION_CAVITATION = -0.8e5
 
 
 class PvCurve:
@@ -49,6 +54,35 @@ class PvCurve:
     def compliance(self, p: float) -> float:
         pe = p if p > 0.0 else 0.0
         return self.v_soft / self.p_soft * math.exp(-pe / self.p_soft) + 1.0 / self.k
+
+    def pressure(self, v: float, guess: float) -> float:
+        """Inverse of ``volume``: the pressure at which the caliper holds ``v`` [Pa].
+
+        Newton from ``guess`` (the linearised step's pressure, already close); V(p) is
+        increasing and concave for p > 0, linear below, so a few iterations suffice.
+        """
+        c0 = self.compliance(0.0)
+        if v <= 0.0:
+            return v / c0
+        p = guess if guess > 0.0 else v / c0
+        for _ in range(8):
+            dp = (self.volume(p) - v) / self.compliance(p)
+            p -= dp
+            if p <= 0.0:
+                p = 0.5 * (p + dp)  # stay in the branch the volume belongs to
+            if abs(dp) < 1e-3:
+                break
+        return p
+
+    def energy(self, p: float) -> float:
+        """Work stored in the caliper, the integral of p dV from 0 to ``p`` [J].
+
+        For p > 0: v_soft p_soft (1 - (1 + p/p_soft) exp(-p/p_soft)) + p^2 / (2 k_stiff).
+        """
+        if p <= 0.0:
+            return 0.5 * self.compliance(0.0) * p * p
+        x = p / self.p_soft
+        return self.v_soft * self.p_soft * (1.0 - (1.0 + x) * math.exp(-x)) + 0.5 * p * p / self.k
 
 
 class Hydraulics:
@@ -67,6 +101,7 @@ class Hydraulics:
         self.p_mc = 0.0
         self.p_c = [0.0, 0.0]
         self.p_w = [0.0, 0.0, 0.0, 0.0]
+        self.v_w = [0.0, 0.0, 0.0, 0.0]  # caliper fluid volumes [m^3], the wheels' state
         self.v_lpa = [0.0, 0.0]
         # Valve and pump commands (set by the HCU logic).
         self.inlet_closed = [False] * 4
@@ -78,7 +113,8 @@ class Hydraulics:
         self.pump_failed = False
         self.valve_stuck_closed = [False] * 4  # inlet valve stuck closed (fault)
         self.throttle_loss = 0.0  # energy dissipated in orifices [J]
-        self.pump_work = 0.0  # hydraulic work done by the pumps [J]
+        self.pump_work = 0.0  # work of the pumps, Q (p_out - p_suction) dt [J]
+        self.reservoir_volume = 0.0  # net fluid volume returned to the reservoir [m^3]
 
     def _g(self, gmax: float, dp: float) -> float:
         """Linearised orifice conductance Q/dp [m^3/(s Pa)] at pressure drop dp."""
@@ -90,6 +126,12 @@ class Hydraulics:
         p = self.p
         q = p.pump_flow * max(0.0, 1.0 - self.p_c[k] / p.pump_stall_pressure)
         if self.hsv_open[k]:
+            # Sucking through the MC from the reservoir: below atmospheric the pump's chambers
+            # fill less and less as the suction nears outgassing, and not at all beyond it
+            # (volumetric efficiency 1 - (p / p_cav)^2, an estimate).
+            if self.p_mc < 0.0:
+                x = self.p_mc / SUCTION_CAVITATION
+                q *= max(0.0, 1.0 - x * x)
             return q
         return q if self.v_lpa[k] > 0.0 else 0.0
 
@@ -112,7 +154,11 @@ class Hydraulics:
         g_usv = [0.0, 0.0]
         wheel_coef: list[tuple[float, float, float, float]] = [(0.0, 0.0, 0.0, 0.0)] * 4
         q_pump = [self.pump_flow(0), self.pump_flow(1)]
-        q_relief = [0.0, 0.0]
+        p_lpa = [self.lpa_pressure(0), self.lpa_pressure(1)]  # explicit within the step
+        for k in (0, 1):
+            if not self.hsv_open[k]:
+                # The pump cannot deliver more than its accumulator holds (volume balance).
+                q_pump[k] = min(q_pump[k], self.v_lpa[k] / dt)
         for k in (0, 1):
             a_c = p.line_compliance / dt
             lhs_c = a_c
@@ -120,10 +166,10 @@ class Hydraulics:
             if self.usv_closed[k]:
                 excess = pc0[k] - pm0 - self.usv_limit[k]
                 gu = self._g(self._g_usv, excess) if excess > 0.0 else 0.0
-                # Relief flow (c -> m) = gu (p_c - p_m - limit): linear in p_c and p_m.
-                q_relief[k] = gu
+                # Relief flow (c -> m) = gu (p_c - p_m - limit): linear in p_c and p_m; its
+                # constant part, -gu limit, leaves the circuit balance as +gu limit on the right.
                 g_usv[k] = gu
-                rhs_c -= gu * self.usv_limit[k]
+                rhs_c += gu * self.usv_limit[k]
             else:
                 gu = self._g(self._g_usv, pc0[k] - pm0)
                 g_usv[k] = gu
@@ -136,10 +182,10 @@ class Hydraulics:
                     g_in = self._g(self._g_in, dp)
                 if dp < 0.0:
                     g_in += self._g(self._g_chk, dp)  # check valve lets the wheel release
-                p_lpa = self.lpa_pressure(k)
-                g_out = self._g(self._g_out, pw0[j] - p_lpa) if self.outlet_open[j] else 0.0
+                pl = p_lpa[k]
+                g_out = self._g(self._g_out, pw0[j] - pl) if self.outlet_open[j] else 0.0
                 d = a_w + g_in + g_out
-                e = (a_w * pw0[j] + g_out * p_lpa) / d
+                e = (a_w * pw0[j] + g_out * pl) / d
                 f = g_in / d
                 wheel_coef[j] = (e, f, g_in, g_out)
                 lhs_c += g_in * (1.0 - f)
@@ -152,34 +198,55 @@ class Hydraulics:
             if self.hsv_open[k]:
                 rhs_m -= q_pump[k]
         if self.usv_closed[0] or self.usv_closed[1]:
-            # Relief valves: the limit offset enters the MC balance with the opposite sign.
+            # Relief valves: the MC receives gu (p_c - p_m - limit); p_c = alpha + beta p_m
+            # carries +gu limit / lhs_c in alpha, and the offset itself enters with -gu limit.
             for k in (0, 1):
                 if self.usv_closed[k]:
-                    rhs_m += g_usv[k] * self.usv_limit[k]
+                    rhs_m -= g_usv[k] * self.usv_limit[k]
         pm = rhs_m / lhs_m
         pc = [alpha[0] + beta[0] * pm, alpha[1] + beta[1] * pm]
         pw = [0.0, 0.0, 0.0, 0.0]
-        loss = 0.0
+        q_in = [0.0, 0.0, 0.0, 0.0]  # inlet + check valve, circuit -> wheel [m^3/s]
+        q_out = [0.0, 0.0, 0.0, 0.0]  # outlet valve, wheel -> LPA [m^3/s]
         for j in range(4):
             e, f, g_in, g_out = wheel_coef[j]
             k = CIRCUIT_OF_WHEEL[j]
             pw[j] = e + f * pc[k]
-            if g_out:
-                p_lpa = self.lpa_pressure(k)
-                q_out = g_out * (pw[j] - p_lpa)
-                self.v_lpa[k] += q_out * dt
-                loss += q_out * (pw[j] - p_lpa) * dt
-            dpi = pc[k] - pw[j]
-            loss += g_in * dpi * dpi * dt
+            q_in[j] = g_in * (pc[k] - pw[j])
+            q_out[j] = g_out * (pw[j] - p_lpa[k])
+            self.v_lpa[k] += q_out[j] * dt
+            # Volume is the caliper's state: it takes exactly the flow the linear solve let
+            # through (compliance at the old pressure), and the pressure is read back from the
+            # PV curve, so no fluid is made or lost however fast the pressure moves along it.
+            self.v_w[j] += (q_in[j] - q_out[j]) * dt
+            pw[j] = self.pv[j].pressure(self.v_w[j], pw[j])
+        q_usv = [0.0, 0.0]  # circuit -> MC through the USV (open, or relieving) [m^3/s]
         for k in (0, 1):
+            limit = self.usv_limit[k] if self.usv_closed[k] else 0.0
+            q_usv[k] = g_usv[k] * (pc[k] - pm - limit)
+            if q_pump[k] > 0.0 and not self.hsv_open[k]:
+                self.v_lpa[k] = max(0.0, self.v_lpa[k] - q_pump[k] * dt)
+        q_port = g_port * pm  # MC -> reservoir [m^3/s]
+        self.reservoir_volume += q_port * dt
+        # Energy: a volume Q dt moved in a step between two nodes whose pressures went from p
+        # to p' dissipates Q dt (mean upstream - mean downstream pressure), the mean over the
+        # step of each node. That is what closes the nodes' energy (a node of compliance C
+        # takes (p + p')/2 C (p' - p) = C/2 (p'^2 - p^2)); the implicit end-of-step pressures
+        # alone would miss the loss of a valve that equalises two nodes within one step.
+        mm = 0.5 * (pm0 + pm)
+        mc = (0.5 * (pc0[0] + pc[0]), 0.5 * (pc0[1] + pc[1]))
+        ml = (0.5 * (p_lpa[0] + self.lpa_pressure(0)), 0.5 * (p_lpa[1] + self.lpa_pressure(1)))
+        loss = q_port * mm
+        for j in range(4):
+            k = CIRCUIT_OF_WHEEL[j]
+            mw = 0.5 * (pw0[j] + pw[j])
+            loss += q_in[j] * (mc[k] - mw) + q_out[j] * (mw - ml[k])
+        for k in (0, 1):
+            loss += q_usv[k] * (mc[k] - mm)  # a relieving USV drops the whole p_c - p_m
             if q_pump[k] > 0.0:
-                if not self.hsv_open[k]:
-                    self.v_lpa[k] = max(0.0, self.v_lpa[k] - q_pump[k] * dt)
-                self.pump_work += q_pump[k] * pc[k] * dt
-            dpu = pc[k] - pm - (self.usv_limit[k] if self.usv_closed[k] else 0.0)
-            loss += g_usv[k] * dpu * dpu * dt
-        loss += g_port * pm * pm * dt
-        self.throttle_loss += loss
+                suction = mm if self.hsv_open[k] else ml[k]
+                self.pump_work += q_pump[k] * (mc[k] - suction) * dt
+        self.throttle_loss += loss * dt
         self.p_mc, self.p_c, self.p_w = pm, pc, pw
 
     def lpa_pressure(self, k: int) -> float:
@@ -189,8 +256,25 @@ class Hydraulics:
             return p.accumulator_pressure * (1.0 + fill)
         return p.accumulator_pressure * 2.0 + (fill - 1.0) * 1e8  # accumulator bottomed out
 
+    def lpa_energy(self, k: int) -> float:
+        """Energy stored in accumulator ``k``, the integral of p_lpa dV [J]."""
+        p = self.p
+        v, cap, p0 = self.v_lpa[k], p.accumulator_capacity, p.accumulator_pressure
+        if v <= cap:
+            return p0 * (v + 0.5 * v * v / cap)
+        over = v - cap
+        return p0 * 1.5 * cap + 2.0 * p0 * over + 0.5e8 * over * over / cap
+
+    def stored_energy(self) -> float:
+        """Pressure energy in MC, lines and calipers (their compliances and PV curves) [J]."""
+        p = self.p
+        e = 0.5 * p.mc_compliance * self.p_mc * self.p_mc
+        e += 0.5 * p.line_compliance * (self.p_c[0] ** 2 + self.p_c[1] ** 2)
+        return e + sum(self.pv[j].energy(self.p_w[j]) for j in range(4))
+
     def wheel_volume(self) -> float:
-        return sum(self.pv[j].volume(self.p_w[j]) for j in range(4))
+        """Fluid in the four calipers [m^3]."""
+        return sum(self.v_w)
 
     def static_pressure_travel(self, pressure: float) -> float:
         """Rod travel at which the MC reaches ``pressure`` in equilibrium (valves at rest)."""

@@ -104,6 +104,55 @@ class Truth:
 
 
 @dataclass(frozen=True)
+class EnergyAccount:
+    """The actuator's energy account since the plant was built [J].
+
+    Balance of motor + drive + rod mechanics + hydraulics (checked in tests/test_plant_physics.py):
+
+        electrical + pedal_work + pump_work
+            = copper + bearing + friction + end_stop + throttle + stored
+
+    ``electrical`` is the integral of 3/2 (u_d i_d + u_q i_q) at the inverter output. Every term
+    is accumulated at the new (implicit) state of its step, which is what makes the discrete
+    balance close; what is left (``residual``) is the integrator's own O(dt) dissipation.
+    ``brake`` (pad dissipation) is drawn from the car's kinetic energy, not the actuator: the
+    calipers do no work on the discs, so it is reported but not part of the balance.
+    """
+
+    electrical: float  # energy in at the inverter output
+    pedal_work: float  # work of the driver's input rod
+    pump_work: float  # work of the HCU return pumps (their own DC motor)
+    copper: float  # winding resistance
+    bearing: float  # motor-bearing viscous friction
+    friction: float  # gear, ball screw, seals (Coulomb, Stribeck, load, viscous)
+    end_stop: float  # inelastic rod end stops
+    throttle: float  # orifices: USVs, inlet/outlet/check valves, compensation ports
+    brake: float  # pad friction at the discs (from the vehicle, outside the balance)
+    magnetic: float  # stored: 3/4 L (i_d^2 + i_q^2)
+    kinetic: float  # stored: rotor + rod, m_eq v^2 / 2
+    spring: float  # stored: return springs
+    hydraulic: float  # stored: MC and line compliance, caliper PV curves
+    accumulator: float  # stored: low-pressure accumulators
+
+    @property
+    def inputs(self) -> float:
+        return self.electrical + self.pedal_work + self.pump_work
+
+    @property
+    def losses(self) -> float:
+        return self.copper + self.bearing + self.friction + self.end_stop + self.throttle
+
+    @property
+    def stored(self) -> float:
+        return self.magnetic + self.kinetic + self.spring + self.hydraulic + self.accumulator
+
+    @property
+    def residual(self) -> float:
+        """inputs - losses - stored: zero for an exact balance (from rest)."""
+        return self.inputs - self.losses - self.stored
+
+
+@dataclass(frozen=True)
 class TickOutput:
     t: float
     booster: BoosterSample
@@ -196,11 +245,13 @@ class Plant:
         drive, booster, hyd, veh = self.drive, self.booster, self.hyd, self.vehicle
         ok = self.drive_state == DRIVE_OK
         i_ref = self.current_ref if ok else 0.0
-        torque = drive.step(dt, i_ref, booster.motor_speed)
-        self.energy_in += drive.electrical_power() * dt
+        # Windings and rod in one implicit solve: torque T_0 - S omega' (see motor.py).
+        t0, slope = drive.prepare(dt, i_ref, booster.motor_speed)
         f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
-        booster.step(dt, torque, f_in, hyd.p_mc * hyd.area)
-        hyd.step(dt, booster.y, booster.v)
+        booster.step(dt, t0, f_in, hyd.p_mc * hyd.area, slope)
+        drive.finish(dt, booster.n * booster.travel_speed)
+        self.energy_in += drive.electrical_power() * dt
+        hyd.step(dt, booster.y, booster.travel_speed)
         self._steps += 1
         if self._steps % self._veh_every == 0:
             # The car and tyres are slow against the drive and hydraulics: a whole multiple of
@@ -209,7 +260,7 @@ class Plant:
             veh.step(vdt, hyd.p_w)
             self.world.step(vdt, self.t - vdt + dt)
         if self._steps % self._abs_every == 0:
-            self.hcu.update(self.params.abs.period, veh.w, ok)
+            self.hcu.update(self.params.abs.period, veh.w, ok, veh.a)
         self.t = self._steps * dt
 
     def tick(self) -> TickOutput:
@@ -225,6 +276,26 @@ class Plant:
         if self.ticks % self._radar_every == 0:
             radar = self.world.radar(self.t, self.vehicle.x, self.vehicle.v)
         return TickOutput(self.t, booster, self.truth(), vehicle, radar)
+
+    def energy_account(self) -> EnergyAccount:
+        """Every energy term of the actuator since the start [J] (see EnergyAccount)."""
+        b, hyd = self.booster, self.hyd
+        return EnergyAccount(
+            electrical=self.energy_in,
+            pedal_work=b.input_work,
+            pump_work=hyd.pump_work,
+            copper=self.drive.copper_energy,
+            bearing=b.bearing_loss,
+            friction=b.friction_loss,
+            end_stop=b.stop_loss,
+            throttle=hyd.throttle_loss,
+            brake=self.vehicle.brake_loss,
+            magnetic=self.drive.magnetic_energy(),
+            kinetic=b.kinetic_energy(),
+            spring=b.spring_energy(),
+            hydraulic=hyd.stored_energy(),
+            accumulator=hyd.lpa_energy(0) + hyd.lpa_energy(1),
+        )
 
     # --- sensors ------------------------------------------------------------------------------
     def _booster_sample(self) -> BoosterSample:

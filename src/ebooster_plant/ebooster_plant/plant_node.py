@@ -22,21 +22,30 @@ from ebooster_msgs.msg import (
     RadarTarget,
     VehicleState,
 )
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import (
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from ebooster_common import scenario as scenario_mod
+from ebooster_common.lockstep import LockstepBarrier, declare_lockstep
 from ebooster_common.node_tools import (
     QOS_COMMAND,
     QOS_SENSOR,
     Diagnostics,
     declare_params,
     fatal,
+    guard_subscriptions,
     lean_publisher,
     lean_subscription,
     ns_to_stamp,
+    stamp_to_ns,
 )
 from ebooster_common.paramspec import param
 from ebooster_plant.params import PlantParams
@@ -49,6 +58,12 @@ class PlantNodeOptions:
     real_time: bool = param("-", "pace sim time to the wall clock")
     real_time_factor: float = param("-", "sim seconds per wall second", 0.01, 100.0)
     exit_at_end: bool = param("-", "exit when the scenario's duration is reached")
+    epoch: float = param(
+        "s", "sim-time origin after the Unix epoch; 0: the wall clock at start", 0.0, 4.0e9
+    )
+    lockstep_timeout: float = param(
+        "s", "lockstep: wall time to wait for a peer before the run goes on without it", 0.1, 600.0
+    )
 
 
 class PlantNode(Node):
@@ -62,7 +77,18 @@ class PlantNode(Node):
         except scenario_mod.ScenarioError as exc:
             fatal(self, str(exc))
         self.plant = Plant(params, self.scenario)
-        self.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
+        if self.opts.epoch > 0.0:
+            self.epoch_ns = round(self.opts.epoch * 1e3) * 1_000_000
+        else:
+            self.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
+        # Lockstep: sim time advances when every named peer has answered (see lockstep.py).
+        self.lockstep = declare_lockstep(self)
+        peers_desc = ParameterDescriptor(
+            description="lockstep: names of the nodes the plant waits for, comma-separated [-]",
+            read_only=True,
+        )
+        peers = str(self.declare_parameter("lockstep_peers", "", peers_desc).value)
+        self.barrier = LockstepBarrier(self, [p for p in peers.replace(",", " ").split() if p])
         self.diag = Diagnostics(self, "ebooster_plant")
         self.pub_clock = lean_publisher(self, Clock, "/clock", QoSProfile(depth=1))
         self.pub_state = lean_publisher(self, BoosterState, "/ebooster/state", QOS_SENSOR)
@@ -81,6 +107,8 @@ class PlantNode(Node):
             self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
         )
         self.late_ticks = 0
+        self._drive_state = BoosterState.DRIVE_OK
+        self.type_guard = guard_subscriptions(self, self.diag)
         self.get_logger().info(
             f"scenario {self.scenario.name!r}: {self.scenario.duration:.1f} s, step "
             f"{params.sim.step * 1e6:.0f} us, real_time={self.opts.real_time}"
@@ -90,7 +118,22 @@ class PlantNode(Node):
         if not math.isfinite(msg.current_ref):
             self.diag.count("rejected_motor_cmd", "non-finite current_ref")
             return
+        if msg.mode == MotorCommand.MODE_FAULT:
+            # The controller releases the drive: a fault command is no watchdog refresh, so
+            # the drive zeroes its current and the HCU backup brakes (docs/reliability.md).
+            self.diag.count("motor_cmd_fault_mode")
+            return
         self.plant.command_current(msg.current_ref)
+
+    def _report_drive(self, state: int, backup: bool) -> None:
+        """/diagnostics: the drive's watchdog or fault and the HCU backup taking over."""
+        self._drive_state = state
+        if state == BoosterState.DRIVE_OK:
+            self.diag.clear_fault()
+            return
+        why = "watchdog: no motor command" if state == BoosterState.DRIVE_WATCHDOG else "fault"
+        self.diag.count(f"drive_{'watchdog' if state == 1 else 'fault'}_trips")
+        self.diag.set_fault(f"booster drive {why}; the HCU backup brakes on the pressure target")
 
     def _on_drive(self, msg: DriveCommand) -> None:
         if not math.isfinite(msg.torque) or msg.torque < 0.0:
@@ -110,8 +153,8 @@ class PlantNode(Node):
         return self.epoch_ns + self.plant.ticks * round(self.plant.params.sim.state_period * 1e9)
 
     def publish(self, out: TickOutput) -> None:
+        """The tick's samples, then /clock (last: a node that sees the clock has the data)."""
         stamp = ns_to_stamp(self.now_ns())
-        self.pub_clock.publish(Clock(clock=stamp))
         b = out.booster
         st = BoosterState()
         st.header.stamp = stamp
@@ -126,6 +169,8 @@ class PlantNode(Node):
         st.mc_pressure = b.mc_pressure
         st.bus_voltage = b.bus_voltage
         st.drive_state = b.drive_state
+        if b.drive_state != self._drive_state:
+            self._report_drive(b.drive_state, b.backup_active)
         st.abs_active = b.abs_active
         st.backup_active = b.backup_active
         self.pub_state.publish(st)
@@ -177,6 +222,7 @@ class PlantNode(Node):
                 r.range_rate,
             )
             self.pub_radar.publish(rt)
+        self.pub_clock.publish(Clock(clock=stamp))
 
 
 def main(args: list[str] | None = None) -> int:
@@ -198,7 +244,95 @@ def main(args: list[str] | None = None) -> int:
     return 0
 
 
+def drain(ex: SingleThreadedExecutor) -> None:
+    """Run every callback that is ready now, without waiting for more."""
+    while rclpy.ok():
+        try:
+            handler, _, _ = ex.wait_for_ready_callbacks(timeout_sec=0.0)
+        except (TimeoutException, ShutdownException):
+            return
+        handler()
+        exc = handler.exception()
+        if exc is not None:
+            raise exc
+
+
+def await_peers(node: PlantNode, ex: SingleThreadedExecutor, t_ns: int, timeout: float) -> bool:
+    """Serve callbacks until every lockstep peer has answered ``t_ns``; drop the silent ones."""
+    barrier = node.barrier
+    deadline = time.monotonic() + timeout
+    while rclpy.ok():
+        waiting = barrier.waiting_for(t_ns)
+        if not waiting:
+            drain(ex)  # the peers' outputs arrived before their answers
+            return True
+        if time.monotonic() > deadline:
+            for name in waiting:
+                barrier.drop(name)
+                node.diag.count("lockstep_peers_lost", f"lockstep peer {name} stopped answering")
+                node.diag.set_fault(f"lockstep peer(s) lost: {', '.join(waiting)}")
+            return False
+        ex.spin_once(timeout_sec=0.05)
+    return False
+
+
+def start_lockstep(node: PlantNode, ex: SingleThreadedExecutor) -> None:
+    """Hand-shake in two steps. Pre-roll: hold /clock one tick before the start until every
+    peer answers, then let discovery settle (the recorder finds topics every 0.5 s; it leaves
+    out what arrives during pre-roll). Then the start tick, answered by all, with every
+    subscription matched: from here on each run is the same."""
+    t0 = node.now_ns()
+    pre = Clock(clock=ns_to_stamp(t0 - round(node.plant.params.sim.state_period * 1e9)))
+    deadline = time.monotonic() + max(30.0, node.opts.lockstep_timeout)
+    settle_until: float | None = None
+    while rclpy.ok():
+        node.pub_clock.publish(pre)
+        ex.spin_once(timeout_sec=0.1)
+        now = time.monotonic()
+        if not node.barrier.waiting_for(stamp_to_ns(pre.clock)):
+            settle_until = settle_until or now + 2.0
+            if now >= settle_until:
+                break
+        elif now > deadline:
+            await_peers(node, ex, stamp_to_ns(pre.clock), 0.0)  # drops and reports them
+            break
+    node.pub_clock.publish(Clock(clock=ns_to_stamp(t0)))
+    await_peers(node, ex, t0, node.opts.lockstep_timeout)
+    node.get_logger().info(f"lockstep with {', '.join(node.barrier.peers) or 'no peers'}")
+
+
 def run(node: PlantNode, ex: SingleThreadedExecutor) -> None:
+    if node.lockstep:
+        run_lockstep(node, ex)
+    else:
+        run_real_time(node, ex)
+
+
+def run_lockstep(node: PlantNode, ex: SingleThreadedExecutor) -> None:
+    """Advance sim time tick by tick, each when the peers have answered the last one."""
+    plant = node.plant
+    n_end = round(node.scenario.duration / plant.params.sim.state_period)
+    start_lockstep(node, ex)
+    start = time.monotonic()
+    while rclpy.ok():
+        out = plant.tick()
+        node.publish(out)
+        await_peers(node, ex, node.now_ns(), node.opts.lockstep_timeout)
+        if plant.ticks % 1000 == 0:
+            node.diag.values["sim_time"] = f"{plant.t:.1f}"
+            elapsed = time.monotonic() - start
+            node.diag.values["real_time_ratio"] = f"{plant.t / max(elapsed, 1e-9):.3f}"
+        if node.opts.exit_at_end and plant.ticks >= n_end:
+            elapsed = time.monotonic() - start
+            node.get_logger().info(
+                f"scenario done at t={plant.t:.2f} s (lockstep, {plant.t / elapsed:.2f} x real "
+                f"time)"
+            )
+            node.diag.publish()
+            break
+
+
+def run_real_time(node: PlantNode, ex: SingleThreadedExecutor) -> None:
     plant, opts = node.plant, node.opts
     period = plant.params.sim.state_period
     wall_period = period / opts.real_time_factor

@@ -16,11 +16,12 @@ import sys
 
 import rclpy
 from ebooster_msgs.msg import DecelerationCommand
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from ebooster_common import scenario as scenario_mod
+from ebooster_common.lockstep import LockstepPeer
 from ebooster_common.node_tools import QOS_COMMAND
 
 
@@ -42,7 +43,8 @@ class CommandPlayer(Node):
         self.pub = self.create_publisher(DecelerationCommand, "/ebooster/decel_cmd", QOS_COMMAND)
         self.t0: float | None = None
         self.done = False
-        self.create_timer(1.0 / rate, self._tick)
+        self.lockstep = LockstepPeer(self, every_tick=False)
+        self.lockstep.create_timer(1.0 / rate, self._tick)
 
     def _tick(self) -> None:
         now = self.get_clock().now()
@@ -86,9 +88,11 @@ def main(args: list[str] | None = None) -> int:
         ap.error("give --scenario or --decel")
     rclpy.init(args=args if args is not None else sys.argv)
     node = CommandPlayer(points, duration, ns.rate, sid)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        node.lockstep.spin(executor, until=lambda: node.done)
+        node.lockstep.leave()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,11 +1,14 @@
-"""The whole graph's cores in one process, no DDS: plant, inverse model, pressure controller and
-ACC planner (or the scenario's open-loop commands), each at the rate its node runs at.
+"""The whole graph's cores in one process, no DDS: plant, inverse model, pressure controller,
+ACC planner and emergency brake (when the scenario enables them) and the scenario's open-loop
+commands, each at the rate its node runs at.
 
 Timing mirrors the graph: the controller answers each booster sample and the plant applies the
 answer on its next tick (one sample of transport delay, as over DDS); the inverse model runs at
-100 Hz, the ACC at its ``rate`` on the newest vehicle state and radar samples.
+100 Hz, the ACC and the emergency brake at their ``rate`` on the newest vehicle state and radar
+samples, the open-loop commands at 50 Hz (as command_player).
 
-    python -m ebooster_tools.offline SCENARIO   (prints the figures)
+    python -m ebooster_tools.offline SCENARIO   (prints the figures and the limits' verdicts;
+                                                exit status 1 when a limit is broken)
 """
 
 from __future__ import annotations
@@ -15,12 +18,14 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from acc_planner.emergency import EmergencyBrake, EmergencyParams
 from acc_planner.planner import AccParams, AccPlanner, Ego, Radar
 from ebooster_common import paramspec
 from ebooster_common import scenario as scenario_mod
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
 from ebooster_control.inverse_model import (
     SOURCE_ACC,
+    SOURCE_EMERGENCY,
     SOURCE_EXTERNAL,
     BrakeRequestManager,
     InverseModelParams,
@@ -28,6 +33,7 @@ from ebooster_control.inverse_model import (
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant
 from ebooster_plant.world import Profile
+from ebooster_tools import acc_metrics
 
 
 @dataclass
@@ -39,8 +45,13 @@ class Trace:
     lead_speed: list[float] = field(default_factory=list)
     p_target: list[float] = field(default_factory=list)
     p_wheel: list[float] = field(default_factory=list)
-    decel_cmd: list[float] = field(default_factory=list)
+    decel_cmd: list[float] = field(default_factory=list)  # the ACC's or the scenario's [m/s^2]
     current: list[float] = field(default_factory=list)
+    position: list[float] = field(default_factory=list)  # ego position [m]
+    acc_state: list[int] = field(default_factory=list)  # AccStatus STATE_* (-1: no ACC)
+    takeover: list[bool] = field(default_factory=list)  # ACC takeover request
+    decel_emergency: list[float] = field(default_factory=list)  # emergency request [m/s^2]
+    source: list[int] = field(default_factory=list)  # inverse model's winning source
 
 
 def load_configs(
@@ -71,10 +82,16 @@ def run(
     ctrl = PressureController(cp)
     inv = BrakeRequestManager(ip)
     acc = AccPlanner(ap) if sc.acc_enabled else None
+    ep = paramspec.load(EmergencyParams, config / "emergency_brake.yaml", "emergency_brake")
+    aeb = EmergencyBrake(ep) if sc.emergency_enabled else None
     cmds = Profile(sc.commands) if sc.commands else None
     period = pp.sim.state_period
     inv_every = round(0.01 / period)
     acc_every = round(1.0 / ap.rate / period)
+    aeb_every = round(1.0 / ep.rate / period)
+    cmd_every = round(0.02 / period)
+    decel = decel_aeb = 0.0
+    acc_state, takeover = -1, False
     n = round(sc.duration / period)
     tr = Trace()
     target = None
@@ -87,20 +104,30 @@ def run(
         if out.vehicle is not None:
             v = out.vehicle
             ego = Ego(v.speed, v.acceleration, v.grade)
-            inv.set_vehicle(v.speed, v.grade)
-        if acc is not None and out.radar is not None:
+            inv.set_vehicle(v.speed, v.grade, v.acceleration, pp.sim.vehicle_period)
+        if out.radar is not None:
             r = out.radar
-            acc.observe(t, Radar(r.valid, r.track_id, r.range, r.range_rate))
-        decel = 0.0
-        if k % acc_every == 0:
-            if acc is not None and ego is not None:
-                a = acc.step(t, 1.0 / ap.rate, ego)
-                inv.submit(t, t, a.deceleration, SOURCE_ACC, "acc", None)
-                plant.command_drive(a.drive_torque)
-                decel = a.deceleration
-            elif cmds is not None and t <= sc.commands[-1][0]:
-                decel = max(0.0, cmds(t))
-                inv.submit(t, t, decel, SOURCE_EXTERNAL, "scenario", None)
+            if acc is not None:
+                acc.observe(t, Radar(r.valid, r.track_id, r.range, r.range_rate))
+            if aeb is not None:
+                aeb.observe(t, r.valid, r.track_id, r.range, r.range_rate)
+        if acc is not None and ego is not None and k % acc_every == 0:
+            a = acc.step(t, 1.0 / ap.rate, ego)
+            inv.submit(t, t, a.deceleration, SOURCE_ACC, "acc", None)
+            plant.command_drive(a.drive_torque)
+            decel, acc_state, takeover = a.deceleration, a.state, a.takeover_request
+        if aeb is not None and ego is not None and k % aeb_every == 0:
+            e = aeb.step(t, 1.0 / ep.rate, ego.speed)
+            decel_aeb = e.deceleration
+            if e.publish:
+                inv.submit(t, t, e.deceleration, SOURCE_EMERGENCY, "aeb", e.jerk_limit)
+        if cmds is not None and k % cmd_every == 0:
+            playing = t <= sc.commands[-1][0]
+            d_ext = max(0.0, cmds(t)) if playing else 0.0
+            if playing:
+                inv.submit(t, t, d_ext, SOURCE_EXTERNAL, "scenario", None)
+            if acc is None:
+                decel = d_ext
         if k % inv_every == 0:
             target = inv.step(t, 0.01)
             plant.request_pressure(target.pressure if target.mode else 0.0)
@@ -131,7 +158,34 @@ def run(
         tr.p_wheel.append(tru.wheel_pressure[0])
         tr.decel_cmd.append(decel)
         tr.current.append(o.current_ref)
+        tr.position.append(tru.vehicle_position)
+        tr.acc_state.append(acc_state)
+        tr.takeover.append(takeover)
+        tr.decel_emergency.append(decel_aeb)
+        tr.source.append(target.source if target and target.mode else -1)
     return tr
+
+
+def figures(sc: scenario_mod.Scenario, tr: Trace, config: Path) -> dict[str, acc_metrics.Figure]:
+    """The scenario figures of an offline run (``acc_metrics.figures`` on the trace)."""
+    ap = paramspec.load(AccParams, config / "acc_planner.yaml", "acc_planner")
+    acc = sc.acc_enabled
+    return acc_metrics.figures(
+        tr.t,
+        tr.speed,
+        gap=tr.gap if sc.vehicles else None,
+        lead_speed=tr.lead_speed if sc.vehicles else None,
+        accel=tr.accel,
+        decel_cmd=tr.decel_cmd if sc.commands and not acc else None,
+        position=tr.position,
+        takeover=tr.takeover if acc else None,
+        emergency=tr.decel_emergency if sc.emergency_enabled else None,
+        p_target=tr.p_target,
+        p_wheel=tr.p_wheel,
+        set_speed=sc.set_speed if acc else math.nan,
+        time_gap=sc.time_gap if acc else math.nan,
+        standstill_distance=ap.standstill_distance if acc else math.nan,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -141,12 +195,16 @@ def main(argv: list[str] | None = None) -> int:
     ns = ap.parse_args(argv)
     sc = scenario_mod.load(scenario_mod.find(ns.scenario, ns.config))
     tr = run(sc, ns.config)
-    gaps = [g for g in tr.gap if math.isfinite(g)]
-    print(
-        f"{sc.name}: end speed {tr.speed[-1]:.2f} m/s, min gap "
-        f"{min(gaps) if gaps else float('nan'):.2f} m, max decel {-min(tr.accel):.2f} m/s^2"
-    )
-    return 0
+    figs = figures(sc, tr, ns.config)
+    print(f"{sc.name}:")
+    for k, x in figs.items():
+        if x is not None:
+            print(f"  {k:24s} {acc_metrics.format_figure(x)}")
+    verdicts = acc_metrics.check(figs, sc.limits, bool(sc.vehicles))
+    for v in verdicts:
+        val = "-" if v.value is None else f"{v.value:.3g}"
+        print(f"  {'PASS' if v.ok else 'FAIL'} {v.key} = {val} ({v.sense} {v.bound:g})")
+    return 0 if all(v.ok for v in verdicts) else 1
 
 
 if __name__ == "__main__":

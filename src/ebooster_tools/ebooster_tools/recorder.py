@@ -1,13 +1,18 @@
 """Recorder node: writes every topic of the graph (or a chosen list) to a rosbag2 MCAP bag.
 
 Raw CDR as received (``raw=True`` subscriptions, no deserialise/serialise round trip), message
-definitions embedded, metadata.yaml written on close. Topics are discovered every 0.5 s, so the
-recorder can be started before or after the nodes; each subscription matches the reliability
-of the topic's publishers (a reliable subscriber would not hear a best-effort publisher).
-Receive times are taken from the node's clock (sim time in the graph). SIGINT/SIGTERM close the
-bag cleanly.
+definitions embedded, written by :class:`ebooster_tools.bag.BagWriter`: chunk compression
+(``zstd`` default, ``lz4``, or ``none``), optional split by size or duration, each finished
+chunk (1 MiB or 1 s, whichever first) handed to the OS at once, metadata.yaml at start, at each
+split and on close. Topics are discovered every 0.5 s, so the recorder can be started before or
+after the nodes; each subscription matches the reliability of the topic's publishers (a
+reliable subscriber would not hear a best-effort publisher). Receive times are taken from the
+node's clock (sim time in the graph; the wall clock until the first /clock). SIGINT/SIGTERM
+close the bag cleanly; after a SIGKILL the bag is readable by this project's reader up to its
+last chunk and ``python -m ebooster_tools.bagtool recover BAG`` makes it whole for any reader.
 
     ros2 run ebooster_tools recorder --ros-args -p output:=bags/run1 [-p topics:="['/a','/b']"]
+        [-p compression:=lz4] [-p split_size_mb:=512] [-p split_duration_s:=600.0]
 """
 
 from __future__ import annotations
@@ -19,21 +24,29 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosbags.rosbag2 import Writer
-from rosbags.rosbag2.enums import StoragePlugin
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from ebooster_common.lockstep import LockstepPeer
 from ebooster_common.node_tools import lean_subscription
-from ebooster_tools.typestore import project_typestore
+from ebooster_tools.bag import BagWriter, qos_dict
+from ebooster_tools.typestore import ensure_type, project_typestore
 
 
 class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
+        # In a lockstep run the plant waits until the recorder has drained each tick's data.
+        # (answers every 0.1 s of sim time: far within its queues' depth of 1000)
+        self.lockstep = LockstepPeer(self, every_tick=False, answer_period=0.1)
         self.declare_parameter("output", "")
         self.declare_parameter("topics", [""])
+        self.declare_parameter("compression", "zstd")
+        self.declare_parameter("split_size_mb", 0.0)
+        self.declare_parameter("split_duration_s", 0.0)
+        self.declare_parameter("chunk_size_kb", 1024)
+        self.declare_parameter("chunk_interval_s", 1.0)
         out = self.get_parameter("output").value
         if not out:
             self.get_logger().fatal("parameter 'output' (bag directory) is required")
@@ -43,16 +56,44 @@ class Recorder(Node):
         if self.path.exists():
             self.get_logger().fatal(f"{self.path} exists; choose a new bag directory")
             raise SystemExit(2)
+        comp = str(self.get_parameter("compression").value)
+        comp = "" if comp in ("none", "") else comp
+        split_mb = float(self.get_parameter("split_size_mb").value)
+        split_s = float(self.get_parameter("split_duration_s").value)
+        chunk_kb = int(self.get_parameter("chunk_size_kb").value)
+        chunk_s = float(self.get_parameter("chunk_interval_s").value)
+        if comp not in ("zstd", "lz4", "") or split_mb < 0 or split_s < 0:
+            self.get_logger().fatal(
+                f"invalid options: compression {comp!r} (zstd|lz4|none), split_size_mb "
+                f"{split_mb} and split_duration_s {split_s} (>= 0)"
+            )
+            raise SystemExit(2)
+        if not (1 <= chunk_kb <= 65536) or not (0.01 <= chunk_s <= 60.0):
+            self.get_logger().fatal(
+                f"invalid chunk_size_kb {chunk_kb} (1..65536) or chunk_interval_s {chunk_s} "
+                "(0.01..60)"
+            )
+            raise SystemExit(2)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.store = project_typestore()
-        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
-        self.conns: dict[str, Any] = {}
+        self.writer = BagWriter(
+            self.path,
+            compression=comp,
+            chunk_size=chunk_kb * 1024,
+            chunk_interval=round(chunk_s * 1e9),
+            split_size=round(split_mb * 1e6),
+            split_duration=round(split_s * 1e9),
+            custom_data={"recorder": "ebooster_tools"},
+        )
+        self.conns: dict[str, int | None] = {}
         self.subs: list[Any] = []
         self.count = 0
         self.create_timer(0.5, self._discover, clock=rclpy.clock.Clock())
         self._discover()
-        self.get_logger().info(f"recording to {self.path}")
+        self.get_logger().info(
+            f"recording to {self.path} (compression {comp or 'none'}, split "
+            f"{split_mb:g} MB / {split_s:g} s)"
+        )
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -61,8 +102,8 @@ class Recorder(Node):
             if topic.startswith("/rosout") or topic == "/parameter_events":
                 continue
             msgtype = types[0]
-            if msgtype not in self.store.fielddefs:
-                self.get_logger().warning(f"skipping {topic}: type {msgtype} unknown")
+            if not ensure_type(self.store, msgtype):
+                self.get_logger().warning(f"skipping {topic}: no definition of {msgtype} found")
                 self.conns[topic] = None
                 continue
             infos = self.get_publishers_info_by_topic(topic)
@@ -71,17 +112,30 @@ class Recorder(Node):
             best_effort = any(
                 i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos
             )
+            latched = all(
+                i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos
+            )
             qos = QoSProfile(
                 depth=1000,
                 reliability=ReliabilityPolicy.BEST_EFFORT
                 if best_effort
                 else ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL
+                if latched
+                else DurabilityPolicy.VOLATILE,
             )
-            conn = self.writer.add_connection(topic, msgtype, typestore=self.store)
-            self.conns[topic] = conn
+            depth = max(int(i.qos_profile.depth) for i in infos)
+            tid = self.writer.add_topic(
+                topic,
+                msgtype,
+                self.store.generate_msgdef(msgtype)[0],
+                self.store.hash_rihs01(msgtype),
+                [qos_dict(not best_effort, depth, latched)],
+            )
+            self.conns[topic] = tid
             self.subs.append(
                 lean_subscription(
-                    self, self._msg_class(msgtype), topic, self._make_cb(conn), qos, raw=True
+                    self, self._msg_class(msgtype), topic, self._make_cb(tid), qos, raw=True
                 )
             )
 
@@ -91,17 +145,26 @@ class Recorder(Node):
         module = __import__(f"{pkg}.msg", fromlist=[name])
         return getattr(module, name)
 
-    def _make_cb(self, conn: Any) -> Any:
+    def _make_cb(self, tid: int) -> Any:
+        clock = self.get_clock()
+        write = self.writer.write
+
+        pre_roll = self.lockstep.pre_roll
+
         def cb(data: bytes) -> None:
-            t = self.get_clock().now().nanoseconds or time.time_ns()
-            self.writer.write(conn, t, data)
-            self.count += 1
+            if pre_roll():
+                return  # lockstep: what arrives before the start tick may race discovery
+            write(tid, clock.now().nanoseconds or time.time_ns(), data)
 
         return cb
 
     def close(self) -> None:
         self.writer.close()
-        print(f"[recorder] wrote {self.count} messages to {self.path}", file=sys.stderr)
+        n = self.writer.message_count
+        print(
+            f"[recorder] wrote {n} messages, {len(self.writer.files)} file(s), to {self.path}",
+            file=sys.stderr,
+        )
 
 
 def main(args: list[str] | None = None) -> int:
@@ -110,7 +173,9 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = Recorder()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.lockstep.spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -26,6 +26,40 @@ def msg_dirs() -> list[Path]:
     return out
 
 
+def ensure_type(ts: Typestore, msgtype: str) -> bool:
+    """Register ``pkg/msg/Name`` (and what it uses) from an installed .msg file if the store
+    lacks it; True when the type is known afterwards (a recorder can then embed its definition).
+    """
+    todo = [msgtype]
+    found: dict[str, object] = {}
+    while todo:
+        name = todo.pop()
+        if name in ts.fielddefs or name in found:
+            continue
+        pkg, _, base = name.partition("/msg/")
+        path = next(
+            (
+                Path(prefix) / "share" / pkg / "msg" / f"{base}.msg"
+                for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+                if prefix and (Path(prefix) / "share" / pkg / "msg" / f"{base}.msg").is_file()
+            ),
+            None,
+        )
+        if path is None:
+            return False
+        types = get_types_from_msg(path.read_text(), name)
+        found.update(types)
+        for _, fields in types.values():
+            for _, (kind, det) in fields:
+                sub = (
+                    det if kind == 2 else det[0][1] if kind in (3, 4) and det[0][0] == 2 else None
+                )
+                if isinstance(sub, str):
+                    todo.append(sub)
+    ts.register(found)  # type: ignore[arg-type]
+    return msgtype in ts.fielddefs
+
+
 def project_typestore() -> Typestore:
     ts = get_typestore(Stores.ROS2_JAZZY)
     dirs = msg_dirs()

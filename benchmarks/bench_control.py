@@ -1,0 +1,673 @@
+"""Benchmark of the pressure controller against the paper's tests (offline, no DDS).
+
+Runs the controller core and the plant core in one process with the graph's timing: the
+pressure target arrives at 100 Hz (zero-order hold, as /ebooster/pressure_target), the
+controller answers each 1 kHz booster sample and the plant applies the answer one sample later
+(the DDS hop). Every figure is measured on the plant's TRUE front-left wheel-cylinder pressure
+and TRUE vehicle speed, never on a sensor.
+
+Tests: pressure steps 0->20, 0->50, 0->80, 80->20 bar; sines 10-50 bar at 1 and 2 Hz; the
+paper's Fig. 10 deceleration profiles (sinusoidal, trapezoidal) as open-loop ADAS commands
+through the inverse model (``ebooster_tools.offline.run``). Each with this controller, the
+baseline (the same controller with every ``features`` flag off: plain cascaded PI) and this
+controller on spread plants (PV stiffness +-15 %, friction +-30 %, pad mu +-20 %, mass +40 %),
+without retuning.
+
+    python benchmarks/bench_control.py            # table -> stdout + docs/control_benchmark.md,
+                                                  # plots -> docs/img/control_*.png
+    python benchmarks/bench_control.py --quick    # fewer spread corners (two extremes)
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ebooster_common import paramspec
+from ebooster_common import scenario as scenario_mod
+from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
+from ebooster_plant.params import PlantParams
+from ebooster_plant.plant import Plant
+from ebooster_tools import offline
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "config"
+BAR = 1e5
+TARGET_PERIOD = 0.01  # [s] /ebooster/pressure_target rate of the inverse model node
+#: The pressure tests feed the target at the controller's own 1 kHz, as the paper's rapid-
+#: prototyping tests generate it on the controller; the sines are also run with the 100 Hz
+#: stream of the graph (extra rows) to show what the command path's hold costs.
+PRESSURE_TEST_PERIOD = 0.001  # [s]
+FEATURES = (
+    "feedforward",
+    "friction_compensation",
+    "load_compensation",
+    "inertia_compensation",
+    "gain_scheduling",
+)
+
+
+# --- parameter sets ------------------------------------------------------------------------
+def load_params(config: Path = CONFIG) -> tuple[PlantParams, ControllerParams]:
+    pp = paramspec.load(PlantParams, config / "plant.yaml", "plant")
+    cp = paramspec.load(ControllerParams, config / "pressure_controller.yaml", "pressure_controller")
+    return pp, cp
+
+
+def baseline(cp: ControllerParams) -> ControllerParams:
+    """The plain cascaded PI: the same controller with every technique switched off."""
+    return paramspec.replace_flat(cp, {f"features.{k}": False for k in FEATURES})
+
+
+@dataclass(frozen=True)
+class Spread:
+    """Relative changes of the plant's true parameters (1.0 = nominal)."""
+
+    stiffness: float = 1.0
+    friction: float = 1.0
+    pad_mu: float = 1.0
+    mass: float = 1.0
+
+    @property
+    def label(self) -> str:
+        return (
+            f"k{self.stiffness - 1:+.0%} f{self.friction - 1:+.0%} "
+            f"mu{self.pad_mu - 1:+.0%} m{self.mass - 1:+.0%}"
+        )
+
+
+def spread_plant(pp: PlantParams, s: Spread) -> PlantParams:
+    """The plant with its PV stiffness, friction, pad mu and mass scaled.
+
+    Stiffness scales the wheel PV curves (the stiff slope and, inversely, the take-up volume) and
+    the MC/line compliances; friction scales every rod friction term."""
+    h, tr, b, v = pp.hydraulics, pp.transmission, pp.brakes, pp.vehicle
+    ch: dict[str, Any] = {
+        "hydraulics.front_pv_stiffness": h.front_pv_stiffness * s.stiffness,
+        "hydraulics.rear_pv_stiffness": h.rear_pv_stiffness * s.stiffness,
+        "hydraulics.front_pv_soft_volume": h.front_pv_soft_volume / s.stiffness,
+        "hydraulics.rear_pv_soft_volume": h.rear_pv_soft_volume / s.stiffness,
+        "hydraulics.mc_compliance": h.mc_compliance / s.stiffness,
+        "hydraulics.line_compliance": h.line_compliance / s.stiffness,
+        "transmission.coulomb_friction": tr.coulomb_friction * s.friction,
+        "transmission.static_friction": tr.static_friction * s.friction,
+        "transmission.load_friction": tr.load_friction * s.friction,
+        "transmission.viscous_friction": tr.viscous_friction * s.friction,
+        "brakes.front_pad_mu": b.front_pad_mu * s.pad_mu,
+        "brakes.rear_pad_mu": b.rear_pad_mu * s.pad_mu,
+        "vehicle.mass": v.mass * s.mass,
+    }
+    return paramspec.replace_flat(pp, ch)
+
+
+def spread_corners(quick: bool) -> list[Spread]:
+    """All corners of the spread box (mass only ever +40 %); ``quick``: the two extremes."""
+    if quick:
+        return [Spread(0.85, 1.3, 0.8, 1.4), Spread(1.15, 0.7, 1.2, 1.4)]
+    return [
+        Spread(k, f, mu, 1.4)
+        for k, f, mu in itertools.product((0.85, 1.15), (0.7, 1.3), (0.8, 1.2))
+    ]
+
+
+# --- the pressure loop ---------------------------------------------------------------------
+@dataclass
+class PressureRun:
+    t: np.ndarray
+    target: np.ndarray  # [Pa] as published (100 Hz hold)
+    wheel: np.ndarray  # [Pa] true FL wheel pressure
+    current: np.ndarray  # [A] I*
+    parts: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def scenario_at_rest(duration: float) -> scenario_mod.Scenario:
+    return scenario_mod.parse(
+        {
+            "duration": duration,
+            "road": {"mu": 1.0, "grade": 0.0},
+            "ego": {"speed": 0.0},
+            "acc": {"enabled": False, "set_speed": 0.0, "time_gap": 1.8},
+        },
+        "pressure_bench",
+    )
+
+
+def pressure_loop(
+    pp: PlantParams,
+    cp: ControllerParams,
+    target: Callable[[float], float],
+    duration: float,
+    target_period: float = TARGET_PERIOD,
+) -> PressureRun:
+    """Closed loop on a pressure-target profile [s -> Pa] with the graph's timing; the target
+    is sampled every ``target_period`` [s] and held."""
+    plant = Plant(pp, scenario_at_rest(duration))
+    ctrl = PressureController(cp)
+    period = pp.sim.state_period
+    every = max(1, round(target_period / period))
+    n = round(duration / period)
+    ts, tgt, pw, cur = (np.empty(n) for _ in range(4))
+    parts = {k: np.empty(n) for k in ("inertia", "feedback", "friction", "load")}
+    out = plant.tick()
+    pending = 0.0
+    p_t = 0.0
+    for k in range(n):
+        plant.command_current(pending)
+        if k % every == 0:
+            p_t = target(out.t)
+        b = out.booster
+        o = ctrl.step(
+            period,
+            ControllerInput(
+                p_t,
+                1 if p_t > 0.0 else 0,
+                b.mc_pressure,
+                b.motor_angle,
+                b.motor_speed,
+                b.pedal_travel,
+                b.rod_travel,
+                b.abs_active,
+                b.drive_state,
+            ),
+        )
+        pending = o.current_ref
+        out = plant.tick()
+        ts[k] = out.t
+        tgt[k] = p_t
+        pw[k] = out.truth.wheel_pressure[0]
+        cur[k] = o.current_ref
+        parts["inertia"][k] = o.current_inertia
+        parts["feedback"][k] = o.current_feedback
+        parts["friction"][k] = o.current_friction
+        parts["load"][k] = o.current_load
+    return PressureRun(ts, tgt, pw, cur, parts)
+
+
+# --- the tests and their figures -----------------------------------------------------------
+@dataclass(frozen=True)
+class StepTest:
+    name: str
+    p_start: float  # [Pa]
+    p_end: float  # [Pa]
+    t_step: float = 0.2  # [s] (after 1.0 s at p_start when p_start > 0)
+    length: float = 1.0  # [s] after the step
+
+    def profile(self) -> Callable[[float], float]:
+        t0 = self.step_time
+
+        def f(t: float) -> float:
+            return self.p_end if t >= t0 else self.p_start
+
+        return f
+
+    @property
+    def step_time(self) -> float:
+        return self.t_step + (1.0 if self.p_start > 0.0 else 0.0)
+
+    @property
+    def duration(self) -> float:
+        return self.step_time + self.length
+
+
+@dataclass(frozen=True)
+class SineTest:
+    name: str
+    freq: float  # [Hz]
+    p_lo: float = 10 * BAR
+    p_hi: float = 50 * BAR
+    t_start: float = 1.0  # [s] first 1 s at the mean, then the sine
+    cycles_skipped: int = 1
+    cycles: int = 3
+
+    def profile(self) -> Callable[[float], float]:
+        mean, amp = 0.5 * (self.p_lo + self.p_hi), 0.5 * (self.p_hi - self.p_lo)
+
+        def f(t: float) -> float:
+            if t < self.t_start:
+                return mean
+            return mean + amp * math.sin(2 * math.pi * self.freq * (t - self.t_start))
+
+        return f
+
+    @property
+    def duration(self) -> float:
+        return self.t_start + (self.cycles_skipped + self.cycles) / self.freq
+
+
+STEPS = (
+    StepTest("step 0->20 bar", 0.0, 20 * BAR),
+    StepTest("step 0->50 bar", 0.0, 50 * BAR),
+    StepTest("step 0->80 bar", 0.0, 80 * BAR),
+    StepTest("step 80->20 bar", 80 * BAR, 20 * BAR),
+)
+SINES = (SineTest("sine 10-50 bar 1 Hz", 1.0), SineTest("sine 10-50 bar 2 Hz", 2.0))
+
+
+def step_figures(run: PressureRun, test: StepTest) -> dict[str, float]:
+    """10-90 % rise [s], overshoot past the target [bar], 1-bar settling time [s] (after the
+    step), steady error = mean |error| over the last 0.2 s [bar]."""
+    t, p = run.t, run.wheel
+    after = t >= test.step_time
+    ta, pa = t[after] - test.step_time, p[after]
+    span = test.p_end - test.p_start
+    frac = (pa - test.p_start) / span
+    i10 = int(np.argmax(frac >= 0.1)) if np.any(frac >= 0.1) else -1
+    i90 = int(np.argmax(frac >= 0.9)) if np.any(frac >= 0.9) else -1
+    rise = float(ta[i90] - ta[i10]) if i10 >= 0 and i90 >= 0 else math.inf
+    sign = 1.0 if span > 0 else -1.0
+    overshoot = max(0.0, float(np.max(sign * (pa - test.p_end)))) / BAR
+    outside = np.abs(pa - test.p_end) > 1 * BAR
+    settle = float(ta[np.nonzero(outside)[0][-1]]) if np.any(outside) else 0.0
+    last = ta >= ta[-1] - 0.2
+    steady = float(np.mean(np.abs(pa[last] - test.p_end))) / BAR
+    return {"rise": rise, "overshoot": overshoot, "settle": settle, "steady": steady}
+
+
+def sine_figures(run: PressureRun, test: SineTest) -> dict[str, float]:
+    """RMS error [bar] and phase lag [deg] over the last ``cycles`` whole cycles; phase and gain
+    from a least-squares fit of the fundamental to the target and to the response."""
+    t0 = test.t_start + test.cycles_skipped / test.freq
+    sel = run.t >= t0
+    t, p, r = run.t[sel], run.wheel[sel], run.target[sel]
+    # The target is the continuous sine (the 100 Hz hold is the command path's own lag).
+    ref = np.array([test.profile()(x) for x in t])
+    rms = float(np.sqrt(np.mean((p - ref) ** 2))) / BAR
+    w = 2 * math.pi * test.freq
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    cr = np.linalg.lstsq(basis, ref, rcond=None)[0]
+    cp = np.linalg.lstsq(basis, p, rcond=None)[0]
+    lag = math.degrees(math.atan2(cr[1], cr[0]) - math.atan2(cp[1], cp[0]))
+    lag = (lag + 180.0) % 360.0 - 180.0
+    gain = math.hypot(cp[0], cp[1]) / math.hypot(cr[0], cr[1])
+    del r
+    return {"rms": rms, "lag": lag, "gain": gain}
+
+
+# --- Fig. 10 -------------------------------------------------------------------------------
+def fig10_scenario(kind: str) -> scenario_mod.Scenario:
+    """The scenario file if the scenario library has it, else this benchmark's own profile.
+
+    Own profiles (the paper shows them only as plots; shapes as in its Fig. 10): from 20 m/s,
+    sinusoidal: d(t) = 1.5 + 1.0 sin(2 pi 0.2 (t - 1)) m/s^2 for 1 < t < 6 s; trapezoidal:
+    ramp to 3 m/s^2 in 1 s, hold 3 s, ramp out in 1 s."""
+    path = CONFIG / "scenarios" / f"fig10_{kind}.yaml"
+    if path.exists():
+        return scenario_mod.load(path)
+    if kind == "sine":
+        cmds = [[1.0, 0.0]] + [
+            [1.0 + 0.05 * i, 1.5 + 1.0 * math.sin(2 * math.pi * 0.2 * 0.05 * i)]
+            for i in range(0, 101)
+        ]
+        cmds += [[6.05, 0.0]]
+    else:
+        cmds = [[0.0, 0.0], [1.0, 0.0], [2.0, 3.0], [5.0, 3.0], [6.0, 0.0]]
+    return scenario_mod.parse(
+        {
+            "duration": 8.0,
+            "road": {"mu": 1.0, "grade": 0.0},
+            "ego": {"speed": 20.0},
+            "acc": {"enabled": False, "set_speed": 0.0, "time_gap": 1.8},
+            "commands": cmds,
+        },
+        f"fig10_{kind}",
+    )
+
+
+@dataclass
+class Fig10Run:
+    t: np.ndarray
+    speed: np.ndarray
+    speed_ref: np.ndarray
+    accel: np.ndarray
+    decel_cmd: np.ndarray
+    target: np.ndarray
+    wheel: np.ndarray
+
+
+def fig10_run(
+    sc: scenario_mod.Scenario, pp: PlantParams, cp: ControllerParams, config: Path = CONFIG
+) -> Fig10Run:
+    tr = offline.run(sc, config, plant_params=pp, ctrl_params=cp)
+    t = np.asarray(tr.t)
+    # The speed the command asks for: the initial speed minus the integral of the commanded
+    # deceleration (the profile itself, sampled finely; the 50 Hz command samples are a hold).
+    prof = scenario_mod_profile(sc)
+    d = np.array([max(0.0, prof(x)) for x in t])
+    dt = np.diff(t, prepend=0.0)
+    v_ref = np.maximum(sc.ego_speed - np.cumsum(d * dt), 0.0)
+    return Fig10Run(
+        t,
+        np.asarray(tr.speed),
+        v_ref,
+        np.asarray(tr.accel),
+        d,
+        np.asarray(tr.p_target),
+        np.asarray(tr.p_wheel),
+    )
+
+
+def scenario_mod_profile(sc: scenario_mod.Scenario) -> Callable[[float], float]:
+    from ebooster_plant.world import Profile
+
+    prof = Profile(sc.commands)
+    t_end = sc.commands[-1][0]
+
+    def f(t: float) -> float:
+        return prof(t) if t <= t_end else 0.0
+
+    return f
+
+
+def plateau_window(sc: scenario_mod.Scenario, settle: float = 0.5) -> tuple[float, float]:
+    """The longest span over which the command is constant and > 0, minus ``settle`` at its
+    start (the pressure's transient) [s]."""
+    best = (0.0, 0.0)
+    for (ta, da), (tb, db) in zip(sc.commands, sc.commands[1:]):
+        if da == db and da > 0 and tb - ta > best[1] - best[0]:
+            best = (ta, tb)
+    return best[0] + settle, best[1]
+
+
+def fig10_figures(run: Fig10Run, sc: scenario_mod.Scenario) -> dict[str, float]:
+    """Speed following error max |v - v_ref| [m/s] while braking (until 0.5 s after the last
+    command); pressure error RMS [bar] over the whole braking; for the trapezoid, the plateau
+    error RMS [bar] (true wheel pressure against the published target, plateau minus 0.5 s)."""
+    t_end = sc.commands[-1][0] + 0.5
+    sel = run.t <= t_end
+    f = {"speed_err": float(np.max(np.abs(run.speed[sel] - run.speed_ref[sel])))}
+    braking = sel & (run.target > 1 * BAR)
+    if np.any(braking):
+        e = run.wheel[braking] - run.target[braking]
+        f["p_rms"] = float(np.sqrt(np.mean(e**2))) / BAR
+    t0, t1 = plateau_window(sc)
+    if t1 > t0:
+        pl = (run.t >= t0) & (run.t <= t1)
+        e = run.wheel[pl] - run.target[pl]
+        f["plateau_rms"] = float(np.sqrt(np.mean(e**2))) / BAR
+        f["plateau_max"] = float(np.max(np.abs(e))) / BAR
+    return f
+
+
+# --- the physical limit --------------------------------------------------------------------
+def physical_rise_limit(pp: PlantParams, p_target: float) -> float | None:
+    """The plant's physical 10-90 % rise limit [s], if ``ebooster_plant.limits`` exists."""
+    try:
+        from ebooster_plant.limits import pressure_step_limit  # type: ignore[import-not-found]
+    except ImportError:
+        return None
+    return float(pressure_step_limit(pp, p_target, p_start=0.0).t_10_90)
+
+
+# --- the whole benchmark -------------------------------------------------------------------
+@dataclass
+class Results:
+    figures: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+    runs: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def put(self, test: str, who: str, figs: dict[str, float], run: Any = None) -> None:
+        self.figures.setdefault(test, {})[who] = figs
+        if run is not None:
+            self.runs.setdefault(test, {})[who] = run
+
+
+def worst(old: dict[str, float] | None, new: dict[str, float]) -> dict[str, float]:
+    """Figure-wise worst of two figure sets (larger is worse; for the gain, farther from 1)."""
+    if old is None:
+        return dict(new)
+    out = {}
+    for k, v in new.items():
+        o = old.get(k, v)
+        if k == "gain":
+            out[k] = v if abs(v - 1) > abs(o - 1) else o
+        elif k == "lag":
+            out[k] = v if abs(v) > abs(o) else o
+        else:
+            out[k] = max(v, o)
+    return out
+
+
+def run_all(corners: Sequence[Spread], log: Callable[[str], None] = print) -> Results:
+    pp, cp = load_params()
+    cb = baseline(cp)
+    res = Results()
+    plants = [(s, spread_plant(pp, s)) for s in corners]
+    for st in STEPS:
+        for who, c in (("this", cp), ("baseline", cb)):
+            r = pressure_loop(pp, c, st.profile(), st.duration, PRESSURE_TEST_PERIOD)
+            res.put(st.name, who, step_figures(r, st), r)
+        w: dict[str, float] | None = None
+        for s, ps in plants:
+            if s.pad_mu != corners[0].pad_mu or s.mass != corners[0].mass:
+                continue  # pad mu and mass do not act on the booster at rest
+            r = pressure_loop(ps, cp, st.profile(), st.duration, PRESSURE_TEST_PERIOD)
+            w = worst(w, step_figures(r, st))
+        res.put(st.name, "spread", w or {})
+        log(f"  {st.name}: {res.figures[st.name]}")
+    for sn in SINES:
+        for who, c in (("this", cp), ("baseline", cb)):
+            r = pressure_loop(pp, c, sn.profile(), sn.duration, PRESSURE_TEST_PERIOD)
+            res.put(sn.name, who, sine_figures(r, sn), r)
+            r100 = pressure_loop(pp, c, sn.profile(), sn.duration, TARGET_PERIOD)
+            res.put(sn.name + " (100 Hz target)", who, sine_figures(r100, sn))
+        w = None
+        for s, ps in plants:
+            if s.pad_mu != corners[0].pad_mu or s.mass != corners[0].mass:
+                continue
+            r = pressure_loop(ps, cp, sn.profile(), sn.duration, PRESSURE_TEST_PERIOD)
+            w = worst(w, sine_figures(r, sn))
+        res.put(sn.name, "spread", w or {})
+        log(f"  {sn.name}: {res.figures[sn.name]}")
+    for kind in ("sine", "trapezoid"):
+        sc = fig10_scenario(kind)
+        name = f"Fig. 10 {kind}"
+        for who, c in (("this", cp), ("baseline", cb)):
+            r10 = fig10_run(sc, pp, c)
+            res.put(name, who, fig10_figures(r10, sc), r10)
+        w = None
+        for _, ps in plants:
+            w = worst(w, fig10_figures(fig10_run(sc, ps, cp), sc))
+        res.put(name, "spread", w or {})
+        log(f"  {name}: {res.figures[name]}")
+    lim = physical_rise_limit(pp, 80 * BAR)
+    if lim is not None:
+        res.figures["step 0->80 bar"]["limit"] = {"rise": lim}
+    return res
+
+
+# --- the report ----------------------------------------------------------------------------
+def _fmt(v: float | None, unit: str) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if math.isinf(v):
+        return "not reached"
+    return f"{v:.3g} {unit}".strip()
+
+
+def table_rows(res: Results) -> list[tuple[str, str, str, float | None, float | None, float | None,
+                                           str, bool | None]]:
+    """(figure, paper, goal, this, baseline, spread worst, unit, goal met)."""
+    F = res.figures
+    rows: list[tuple[str, str, str, float | None, float | None, float | None, str,
+                     bool | None]] = []
+
+    def g(test: str, who: str, key: str) -> float | None:
+        return F.get(test, {}).get(who, {}).get(key)
+
+    def add(test: str, key: str, label: str, paper: str, goal: str, unit: str,
+            ok: Callable[[float, float | None], bool] | None = None) -> None:
+        this, base, spr = g(test, "this", key), g(test, "baseline", key), g(test, "spread", key)
+        met = None
+        if ok is not None and this is not None:
+            met = ok(this, spr)
+        rows.append((f"{test}: {label}", paper, goal, this, base, spr, unit, met))
+
+    def within2(nom: float, spr: float | None, absval: bool = False) -> bool:
+        if spr is None:
+            return True
+        return (abs(spr) if absval else spr) <= 2 * max(abs(nom) if absval else nom, 1e-9)
+
+    lim = g("step 0->80 bar", "limit", "rise")
+    for st in STEPS:
+        if st.name == "step 0->80 bar":
+            def rise_ok(v: float, s: float | None) -> bool:
+                return lim is not None and v <= 1.25 * lim and within2(v, s)
+
+            goal = "<= 1.25 x limit" + (f" = {1.25 * lim:.3g} s" if lim else " (limit n/a)")
+            add(st.name, "rise", "10-90 % rise", "-", goal, "s", rise_ok)
+            add(st.name, "overshoot", "overshoot", "-", "<= 1 bar", "bar",
+                lambda v, s: v <= 1.0 and within2(v, s))
+        else:
+            add(st.name, "rise", "10-90 % rise", "-", "-", "s")
+            add(st.name, "overshoot", "overshoot", "-", "-", "bar")
+        add(st.name, "settle", "settling (+-1 bar)", "-", "-", "s")
+        add(st.name, "steady", "steady error", "-", "-", "bar")
+    for sn in SINES:
+        goal_rms = "<= 0.5 bar" if sn.freq == 1.0 else "-"
+        goal_lag = "<= 10 deg" if sn.freq == 1.0 else "-"
+        if sn.freq == 1.0:
+            add(sn.name, "rms", "RMS error", "-", goal_rms, "bar",
+                lambda v, s: v <= 0.5 and within2(v, s))
+            add(sn.name, "lag", "phase lag", "-", goal_lag, "deg",
+                lambda v, s: abs(v) <= 10.0 and within2(v, s, True))
+        else:
+            add(sn.name, "rms", "RMS error", "-", goal_rms, "bar")
+            add(sn.name, "lag", "phase lag", "-", goal_lag, "deg")
+        add(sn.name, "gain", "amplitude ratio", "-", "-", "")
+    for kind in ("sine", "trapezoid"):
+        name = f"Fig. 10 {kind}"
+        add(name, "speed_err", "speed following error (max)", "within 1.5 m/s", "<= 0.3 m/s",
+            "m/s", lambda v, s: v <= 0.3 and within2(v, s))
+        add(name, "p_rms", "pressure error RMS while braking", "-", "-", "bar")
+        if kind == "trapezoid":
+            add(name, "plateau_rms", "plateau pressure error RMS", "within 0.5 bar",
+                "<= 0.1 bar", "bar", lambda v, s: v <= 0.1 and within2(v, s))
+            add(name, "plateau_max", "plateau pressure error max", "within 0.5 bar", "-", "bar")
+    return rows
+
+
+def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
+    lines = [
+        "# Pressure controller benchmark (offline, true pressure and speed)",
+        "",
+        f"Made by `{command}`. Controller core + plant core in one process with the graph's "
+        "timing (100 Hz target hold, one 1 ms sample of transport delay); figures on the "
+        "plant's true FL wheel pressure and true vehicle speed. *Baseline*: the same controller "
+        "with every `features` flag off (plain cascaded PI, no feed-forward, compensation or "
+        "scheduling). *Spread worst*: this controller, not retuned, on the worst of "
+        f"{len(corners)} spread plants ({', '.join(s.label for s in corners)}); the pressure "
+        "tests use only the corners that act on the booster (stiffness, friction).",
+        "",
+        "| figure | paper | goal | this controller | baseline | spread worst | goal met |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for fig, paper, goal, this, base, spr, unit, met in table_rows(res):
+        mark = "-" if met is None else ("yes" if met else "**no**")
+        lines.append(
+            f"| {fig} | {paper} | {goal} | {_fmt(this, unit)} | {_fmt(base, unit)} | "
+            f"{_fmt(spr, unit)} | {mark} |"
+        )
+    lines += [
+        "",
+        "Definitions: rise = 10-90 % of the step; overshoot past the target; settling = last "
+        "time outside +-1 bar after the step; steady error = mean |error| over the last 0.2 s; "
+        "sine RMS and phase over 3 cycles after 1 skipped cycle, phase and amplitude from a "
+        "least-squares fit of the fundamental; speed following error = max |v - v_ref| with "
+        "v_ref the initial speed minus the integral of the commanded deceleration; plateau "
+        "error = RMS of true wheel pressure minus the published target over the trapezoid's "
+        "plateau after 0.5 s of transient. Spread goal: the spread worst within 2 x the "
+        "nominal figure.",
+        "",
+        "Plots: `docs/img/control_steps.png`, `docs/img/control_sines.png`, "
+        "`docs/img/control_fig10_sine.png`, `docs/img/control_fig10_trapezoid.png`.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def plots(res: Results, out_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for group, tests, fname in (("steps", STEPS, "control_steps.png"),
+                                ("sines", SINES, "control_sines.png")):
+        fig, axes = plt.subplots(len(tests), 1, figsize=(8, 2.4 * len(tests)), squeeze=False)
+        for ax, test in zip(axes[:, 0], tests):
+            runs = res.runs[test.name]
+            ax.plot(runs["this"].t, runs["this"].target / BAR, "k--", lw=1, label="target")
+            ax.plot(runs["this"].t, runs["this"].wheel / BAR, "C0", lw=1.2, label="this")
+            ax.plot(runs["baseline"].t, runs["baseline"].wheel / BAR, "C3", lw=0.9,
+                    label="baseline")
+            ax.set_ylabel("pressure [bar]")
+            ax.set_title(test.name, fontsize=9)
+            ax.grid(alpha=0.3)
+        axes[0, 0].legend(fontsize=8, loc="best")
+        axes[-1, 0].set_xlabel("time [s]")
+        fig.suptitle(f"Pressure {group}: target vs true FL wheel pressure", fontsize=10)
+        fig.tight_layout()
+        p = out_dir / fname
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    for kind in ("sine", "trapezoid"):
+        runs = res.runs[f"Fig. 10 {kind}"]
+        fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+        r, b = runs["this"], runs["baseline"]
+        axes[0].plot(r.t, r.speed_ref, "k--", lw=1, label="target speed")
+        axes[0].plot(r.t, r.speed, "C0", label="this")
+        axes[0].plot(b.t, b.speed, "C3", lw=0.9, label="baseline")
+        axes[0].set_ylabel("(a) speed [m/s]")
+        axes[1].plot(r.t, -r.decel_cmd, "k--", lw=1, label="commanded")
+        axes[1].plot(r.t, r.accel, "C0", lw=0.8, label="this")
+        axes[1].plot(b.t, b.accel, "C3", lw=0.6, label="baseline")
+        axes[1].set_ylabel("(b) acceleration [m/s^2]")
+        axes[2].plot(r.t, r.target / BAR, "k--", lw=1, label="target")
+        axes[2].plot(r.t, r.wheel / BAR, "C0", label="this")
+        axes[2].plot(b.t, b.wheel / BAR, "C3", lw=0.9, label="baseline")
+        axes[2].set_ylabel("(c) pressure [bar]")
+        axes[2].set_xlabel("time [s]")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, loc="best")
+        fig.suptitle(f"Fig. 10 {kind}: speed, acceleration and pressure following", fontsize=10)
+        fig.tight_layout()
+        p = out_dir / f"control_fig10_{kind}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="two spread corners instead of eight")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "control_benchmark.md")
+    ap.add_argument("--img", type=Path, default=ROOT / "docs" / "img")
+    ap.add_argument("--no-write", action="store_true", help="print only")
+    ns = ap.parse_args(argv)
+    corners = spread_corners(ns.quick)
+    res = run_all(corners)
+    cmd = "python benchmarks/bench_control.py" + (" --quick" if ns.quick else "")
+    md = markdown(res, corners, cmd)
+    print(md)
+    if not ns.no_write:
+        ns.out.parent.mkdir(parents=True, exist_ok=True)
+        ns.out.write_text(md)
+        for p in plots(res, ns.img):
+            print(f"wrote {p.relative_to(ROOT) if p.is_relative_to(ROOT) else p}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,221 @@
+"""Lockstep: a graph run whose sim time advances only when every node has answered the last tick.
+
+The mechanism (both sides live here, so that it is in one place):
+
+* The plant publishes a tick's data (/ebooster/state, /plant/truth, ...) and then /clock, and
+  waits until every peer named in its ``lockstep_peers`` parameter has answered that tick on
+  ``/lockstep/ack`` (``ebooster_msgs/LockstepAck``), or has said that it has no work before a
+  later sim time (``next_due``: a 100 Hz node is waited for at its own ticks only).
+* A peer (:class:`LockstepPeer`) answers a tick after it has run every callback that was ready,
+  i.e. after its timers due at that tick have published. Inputs from other nodes are *gated by
+  stamp*: an input stamped at or after the node's current time is used from the next tick on,
+  whatever the order in which DDS delivers it. With every output of a tick sent before its
+  sender's answer, and the plant's next tick sent after all answers, each node sees the same
+  inputs at the same sim time in every run: the bag's contents repeat exactly (the
+  /diagnostics values that report wall-clock figures excepted).
+* Cost: one round trip per tick (plant -> controller -> plant) plus the answers; on the
+  project's 2-core machine a lockstep run is about as fast as real time (see README).
+
+Outside lockstep (the default, real-time runs) the gate passes inputs straight through and the
+node publishes no answers.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from ebooster_msgs.msg import LockstepAck
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ShutdownException, SingleThreadedExecutor, TimeoutException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ebooster_common.node_tools import lean_publisher, lean_subscription, ns_to_stamp, stamp_to_ns
+
+ACK_TOPIC = "/lockstep/ack"
+#: ``next_due`` of a node that has left the run (year 2200).
+NEVER_NS = 7_258_118_400 * 1_000_000_000
+#: Answers must all arrive: reliable, deep enough for every peer's answers of many ticks.
+QOS_ACK = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def declare_lockstep(node: Node) -> bool:
+    """The ``lockstep`` run-mode parameter (false unless a script starts a lockstep graph)."""
+    d = ParameterDescriptor(
+        description="answer every sim-time tick on /lockstep/ack and gate inputs by stamp "
+        "(set by scripts/start_graph.sh --lockstep) [-]",
+        read_only=True,
+    )
+    return bool(node.declare_parameter("lockstep", False, d).value)
+
+
+class LockstepPeer:
+    """The node side: stamp-gated inputs, work after the queue is drained, answers."""
+
+    def __init__(self, node: Node, every_tick: bool, answer_period: float = 0.0) -> None:
+        """``every_tick``: the node works on every sample (the controller); otherwise it is
+        waited for at its timers' due times, or every ``answer_period`` [s] if that is set
+        (the recorder: it only has to keep up within its queue depth)."""
+        self.node = node
+        self.enabled = declare_lockstep(node)
+        self.every_tick = every_tick
+        self._answer_ns = round(answer_period * 1e9)
+        self._deferred: list[tuple[int, str, int, Callable[[], None]]] = []
+        self._order = 0
+        self._idle: list[Callable[[], None]] = []
+        self._periodic: list[list[Any]] = []  # [period ns, next due ns, step]
+        self._acked = -1
+        self._announced = 0  # the next_due last sent: the plant does not wait before it
+        self._first_ns: int | None = None
+        self._pub = lean_publisher(node, LockstepAck, ACK_TOPIC, QOS_ACK) if self.enabled else None
+
+    def now_ns(self) -> int:
+        return int(self.node.get_clock().now().nanoseconds)
+
+    def pre_roll(self) -> bool:
+        """True in lockstep until the plant's start tick (while the clock is unset or still at
+        the first value seen, the plant's pre-roll), when discovery may still be racing."""
+        if not self.enabled:
+            return False
+        now = self.now_ns()
+        if self._first_ns is None and now:
+            self._first_ns = now
+        return self._first_ns is None or now <= self._first_ns
+
+    def gate(self, stamp_ns: int, key: str, fn: Callable[[], None]) -> None:
+        """Run ``fn`` now, or in lockstep once the node's time is past ``stamp_ns`` (a zero stamp
+        counts as the current time). Same-stamp inputs run in ``key`` order."""
+        if not self.enabled:
+            fn()
+            return
+        stamp = stamp_ns or self.now_ns()
+        heapq.heappush(self._deferred, (stamp, key, self._order, fn))
+        self._order += 1
+
+    def flush(self, now_ns: int) -> None:
+        """Apply the gated inputs stamped before ``now_ns`` (call first in a periodic step)."""
+        q = self._deferred
+        while q and q[0][0] < now_ns:
+            heapq.heappop(q)[3]()
+
+    def on_idle(self, fn: Callable[[], None]) -> None:
+        """In lockstep, ``fn`` runs each time the node has drained its ready callbacks."""
+        self._idle.append(fn)
+
+    def create_timer(self, period: float, fn: Callable[[], None]) -> None:
+        """A periodic step on sim time. Outside lockstep an ordinary rclpy timer; in lockstep
+        the peer runs it itself, at sim times that are whole multiples of ``period``, after
+        every input that arrived before the tick has been taken (an rclpy timer may be served
+        before a subscription that is ready at the same time, which would make runs differ)."""
+        if not self.enabled:
+            self.node.create_timer(period, fn)
+            return
+        self._periodic.append([round(period * 1e9), 0, fn])
+
+    def _run_periodic(self, now: int) -> None:
+        for entry in self._periodic:
+            period, due, fn = entry
+            if due == 0:
+                due = -(-now // period) * period  # the first multiple of the period >= now
+            if now >= due:
+                fn()
+                due = (now // period + 1) * period
+            entry[1] = due
+
+    def _next_due_ns(self, now: int) -> int:
+        if self.every_tick:
+            return 0
+        dues = [int(e[1]) for e in self._periodic]
+        if self._answer_ns:
+            dues.append(now + self._answer_ns)
+        return min(dues) if dues else 0
+
+    def _answer(self) -> None:
+        now = self.now_ns()
+        if now:
+            self._run_periodic(now)
+        for fn in self._idle:
+            fn()
+        # Answer when the plant waits for this node: every tick, or from the announced due on.
+        if now > self._acked and now >= self._announced and self._pub is not None:
+            m = LockstepAck()
+            m.header.stamp = ns_to_stamp(now)
+            m.node = self.node.get_name()
+            due = self._next_due_ns(now)
+            m.next_due = ns_to_stamp(due)
+            self._pub.publish(m)
+            self._acked = now
+            self._announced = due
+
+    def leave(self) -> None:
+        """Tell the plant not to wait for this node any more (it has no further work)."""
+        if self._pub is not None:
+            m = LockstepAck()
+            now = self.now_ns()
+            m.header.stamp = ns_to_stamp(now)
+            m.node = self.node.get_name()
+            m.next_due = ns_to_stamp(NEVER_NS)
+            self._pub.publish(m)
+
+    def spin(
+        self, executor: SingleThreadedExecutor, until: Callable[[], bool] = lambda: False
+    ) -> None:
+        """Spin the node (until ``until()``); in lockstep, answer after each drained burst."""
+        if not self.enabled:
+            while rclpy.ok() and not until():
+                executor.spin_once(timeout_sec=0.1)
+            return
+        busy = False
+        while rclpy.ok() and not until():
+            try:
+                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0 if busy else 0.2)
+            except TimeoutException:
+                if busy:
+                    self._answer()
+                busy = False
+                continue
+            except ShutdownException:
+                return
+            handler()
+            exc = handler.exception()
+            if exc is not None:
+                raise exc
+            busy = True
+
+
+class LockstepBarrier:
+    """The plant side: which peers have answered which sim time."""
+
+    def __init__(self, node: Node, peers: list[str]) -> None:
+        self.peers = list(peers)
+        self.acked: dict[str, int] = {p: -1 for p in self.peers}
+        self.due: dict[str, int] = {p: 0 for p in self.peers}
+        self.unknown: set[str] = set()
+        lean_subscription(node, LockstepAck, ACK_TOPIC, self._on_ack, QOS_ACK)
+
+    def _on_ack(self, msg: Any) -> None:
+        name = msg.node
+        if name not in self.acked:
+            self.unknown.add(name)
+            return
+        stamp = stamp_to_ns(msg.header.stamp)
+        due = stamp_to_ns(msg.next_due)
+        self.acked[name] = max(self.acked[name], stamp)
+        self.due[name] = due if due > stamp else stamp + 1
+
+    def waiting_for(self, t_ns: int) -> list[str]:
+        """The peers that have not answered sim time ``t_ns`` and have work due by then."""
+        return [p for p in self.peers if self.acked[p] < t_ns and self.due[p] <= t_ns]
+
+    def drop(self, name: str) -> None:
+        """Stop waiting for a peer that stopped answering (the run goes on, reported)."""
+        if name in self.peers:
+            self.peers.remove(name)

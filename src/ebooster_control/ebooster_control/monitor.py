@@ -1,0 +1,328 @@
+"""Plausibility monitor of the booster's sensors and drive (no ROS): detection and degradation.
+
+Stepped with every /ebooster/state sample, before the cascade. Three sensors measure one
+motion (rotor angle theta, rod travel y, master-cylinder pressure p) and the drive reports
+the current it delivers (i_q) for the one it was asked for (I*); the checks compare them:
+
+    angle      |theta / N - y| > angle_travel_mismatch            for angle_debounce
+               -> rotor angle sensor (the drive cannot commutate without it)      BOOSTER_OFF
+    current    i_q,f < current_ratio * I*_f, |I*_f| > current_min,
+               |w| < static_speed (no back-EMF limit)              for current_debounce
+               -> torque deficit (phase loss, drive stage)                         BOOSTER_OFF
+    dropout    p < dropout_pressure while PV_learned(y) > dropout_travel_pressure
+                                                                  for dropout_debounce
+               -> pressure sensor dropout (open circuit, reads 0)                  PRESSURE_OFF
+    stuck      the quantised reading is bit-identical for stuck_samples while the rod moved
+               by more than the nominal PV says is stuck_pressure_change of pressure
+               -> pressure sensor stuck                                            PRESSURE_OFF
+    pv         r = y - PV_nom^-1(p) leaves r_0 +- pv_band (quasi-static, p > pv_min_pressure)
+                                                                  for pv_debounce
+               -> pressure reading inconsistent with the travel: sensor drift, or a
+                  hydraulic fault (a stuck-closed inlet valve makes the circuit stiffer)
+                                                                                   PRESSURE_OFF
+The three pressure checks pause while the HCU's backup or ABS works the valves (and for
+``ABS_SETTLE`` after), because the MC then no longer sees the whole circuit.
+
+``r_0`` is the learned offset between the nominal PV curve and this car's (the nominal curve
+is an end-of-line fit; the real one moves with temperature, wear and air): learned quickly
+(``pv_learn_fast``) over the first ``pv_learn_time`` of healthy quasi-static braking, then
+slowly (``pv_learn_slow``) so that a drift is not learned away. The pv check runs only once
+learned; a learned offset beyond ``pv_offset_max`` is itself a fault.
+
+Degraded modes (latched until the node restarts, as an ECU latches until the next ignition):
+  PRESSURE_OFF: the pressure reading is replaced by the learned PV curve's pressure at the
+    measured travel, p_est = PV_nom(y - r_0): the cascade then does position control on the
+    PV curve; the drive stays on.
+  BOOSTER_OFF: the drive is released (the controller sends MODE_FAULT, zero current, which
+    does not feed the drive's watchdog) and the HCU's pump backup brakes from
+    /ebooster/pressure_target.
+The HCU's return pump is not observable here (it runs only in ABS and backup); its own motor
+current monitoring in the ESC has to detect a pump failure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from ebooster_common.paramspec import ConfigError, param
+from ebooster_control.cascade import (
+    DRIVE_FAULT,
+    DRIVE_OK,
+    ControllerInput,
+    ControllerOutput,
+    NominalModel,
+    PressureController,
+    interp,
+)
+
+OK, PRESSURE_OFF, BOOSTER_OFF = 0, 1, 2
+ABS_SETTLE = 0.2  # [s] after ABS or backup the pressure checks wait this long (valves, LPA)
+LEVEL_NAMES = ("ok", "pressure sensor not trusted", "booster not trusted")
+
+
+@dataclass(frozen=True)
+class MonitorParams:
+    enabled: bool = param("-", "run the plausibility checks and their degraded modes")
+    angle_travel_mismatch: float = param(
+        "m", "largest rotor-angle vs rod-travel disagreement", 1e-5, 5e-3
+    )
+    angle_debounce: float = param("s", "angle mismatch persists this long", 0.0, 0.1)
+    current_ratio: float = param("-", "delivered / commanded current below this", 0.1, 0.95)
+    current_min: float = param("A", "commanded current above which it is checked", 1.0, 100.0)
+    current_filter: float = param("s", "low-pass of both currents", 1e-4, 0.1)
+    current_debounce: float = param("s", "torque deficit persists this long", 0.0, 0.2)
+    static_speed: float = param("rad/s", "motor speed below which it counts as static", 1, 500)
+    dropout_pressure: float = param("Pa", "reading below this is a dropout...", 0.0, 1e6)
+    dropout_travel_pressure: float = param(
+        "Pa", "...while the travel says more than this", 1e5, 1e7
+    )
+    dropout_debounce: float = param("s", "dropout persists this long", 0.0, 0.1)
+    stuck_samples: int = param("-", "bit-identical pressure readings in a row", 3, 1000)
+    stuck_pressure_change: float = param(
+        "Pa", "pressure change the rod motion implies meanwhile", 1e4, 1e7
+    )
+    pv_band: float = param("m", "travel residual band around the learned PV offset", 1e-5, 0.01)
+    pv_min_pressure: float = param("Pa", "PV check runs above this pressure", 0.0, 5e6)
+    pv_debounce: float = param("s", "PV residual out of band this long", 0.0, 1.0)
+    pv_learn_time: float = param("s", "qualified time of fast PV-offset learning", 0.0, 10.0)
+    pv_learn_fast: float = param("s", "time constant of the fast learning", 1e-3, 10.0)
+    pv_learn_slow: float = param("s", "time constant of the slow learning", 1.0, 1e4)
+    pv_offset_max: float = param("m", "largest plausible PV offset", 1e-4, 0.01)
+
+    def validate(self) -> None:
+        if self.pv_learn_slow <= self.pv_learn_fast:
+            raise ConfigError("monitor.pv_learn_slow must be longer than pv_learn_fast")
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """Root of the monitor's parameters (ROS names ``monitor.*``)."""
+
+    monitor: MonitorParams
+
+
+@dataclass(frozen=True)
+class MonitorResult:
+    level: int  # OK / PRESSURE_OFF / BOOSTER_OFF (latched)
+    reason: str  # what tripped, with the figures ("" while OK)
+    detected_now: bool  # true on the sample a new fault was detected
+    pressure_estimate: float  # pressure the cascade gets [Pa] (the sensor, or the PV estimate)
+    pv_residual: float  # r - r_0 [m]
+    pv_offset: float  # learned r_0 [m]
+    pv_learned: bool
+
+
+class _Debounce:
+    """A condition that must hold for ``time`` before it counts."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def update(self, cond: bool, dt: float, time: float) -> bool:
+        self.t = self.t + dt if cond else 0.0
+        return cond and self.t >= time - 1e-12
+
+
+class PlausibilityMonitor:
+    def __init__(self, p: MonitorParams, nominal: NominalModel) -> None:
+        self.p = p
+        self.nominal = nominal
+        self._n = nominal.ratio
+        self.level = OK
+        self.reason = ""
+        self.offset = 0.0
+        self._learned_t = 0.0
+        self._db = {k: _Debounce() for k in ("angle", "current", "dropout", "pv")}
+        self._i_ref_f = 0.0
+        self._i_q_f = 0.0
+        self._p_last = math.nan
+        self._frozen = 0
+        self._y_frozen = 0.0
+        self._abs_quiet = ABS_SETTLE
+        self._last: MonitorResult | None = None
+
+    @property
+    def learned(self) -> bool:
+        return self._learned_t >= self.p.pv_learn_time
+
+    def travel_for(self, pressure: float) -> float:
+        n = self.nominal
+        return interp(pressure, n.pv_pressure, n.pv_travel)
+
+    def pressure_for(self, travel: float) -> float:
+        n = self.nominal
+        return interp(travel, n.pv_travel, n.pv_pressure)
+
+    def _compliance(self, pressure: float) -> float:
+        """dy/dp of the nominal PV curve near ``pressure`` [m/Pa]."""
+        dp = 1e5
+        return (self.travel_for(pressure + dp) - self.travel_for(max(pressure - dp, 0.0))) / (
+            pressure + dp - max(pressure - dp, 0.0)
+        )
+
+    def _trip(self, level: int, why: str) -> bool:
+        if level <= self.level:
+            return False
+        self.level = level
+        self.reason = why
+        return True
+
+    def step(
+        self, dt: float, u: ControllerInput, current_q: float, current_ref: float
+    ) -> MonitorResult:
+        """Check one sample. ``current_ref`` is the I* sent with the previous sample [A]."""
+        p = self.p
+        if dt < 0.0:
+            raise ValueError(f"dt must be >= 0, got {dt}")
+        if not p.enabled:
+            return self._result(False, u.mc_pressure, 0.0)
+        new = False
+        y = u.rod_travel
+        finite = all(
+            math.isfinite(v) for v in (u.motor_angle, u.rod_travel, u.mc_pressure, current_q)
+        )
+        static = math.isfinite(u.motor_speed) and abs(u.motor_speed) < p.static_speed
+        drive_on = u.drive_state == DRIVE_OK and self.level < BOOSTER_OFF
+        if u.drive_state == DRIVE_FAULT:
+            new |= self._trip(BOOSTER_OFF, "motor drive reports a fault (DRIVE_FAULT)")
+        if finite and drive_on:
+            new |= self._check_drive(dt, u, current_q, current_ref, static)
+        residual = 0.0
+        # The PV relation holds only while the booster alone drives the MC: not in HCU backup,
+        # not while ABS closes inlet valves (the circuit is stiffer then), nor just after.
+        valves_busy = u.abs_active or u.drive_state != DRIVE_OK
+        self._abs_quiet = 0.0 if valves_busy else self._abs_quiet + dt
+        hydraulics_normal = self._abs_quiet >= ABS_SETTLE
+        if finite and self.level == OK and hydraulics_normal:
+            residual, tripped = self._check_pressure(dt, u, static)
+            new |= tripped
+        if self.level >= PRESSURE_OFF and math.isfinite(y):
+            p_est = self.pressure_for(y - self.offset)
+        else:
+            p_est = u.mc_pressure
+        return self._result(new, p_est, residual)
+
+    def _check_drive(
+        self, dt: float, u: ControllerInput, i_q: float, i_ref: float, static: bool
+    ) -> bool:
+        p = self.p
+        new = False
+        mismatch = u.motor_angle / self._n - u.rod_travel
+        if self._db["angle"].update(abs(mismatch) > p.angle_travel_mismatch, dt, p.angle_debounce):
+            new |= self._trip(
+                BOOSTER_OFF,
+                f"rotor angle sensor: angle says {u.motor_angle / self._n * 1e3:.2f} mm, rod "
+                f"travel sensor {u.rod_travel * 1e3:.2f} mm",
+            )
+        a = min(1.0, dt / p.current_filter) if dt > 0.0 else 0.0
+        if math.isfinite(i_ref):
+            self._i_ref_f += a * (i_ref - self._i_ref_f)
+        self._i_q_f += a * (i_q - self._i_q_f)
+        ref = self._i_ref_f
+        deficit = (
+            static
+            and abs(ref) > p.current_min
+            and self._i_q_f * math.copysign(1.0, ref) < p.current_ratio * abs(ref)
+        )
+        if self._db["current"].update(deficit, dt, p.current_debounce):
+            new |= self._trip(
+                BOOSTER_OFF,
+                f"torque deficit: the drive delivers {self._i_q_f:.1f} A of {ref:.1f} A "
+                "commanded (phase loss or drive stage fault)",
+            )
+        return new
+
+    def _check_pressure(self, dt: float, u: ControllerInput, static: bool) -> tuple[float, bool]:
+        p = self.p
+        y, pm = u.rod_travel, u.mc_pressure
+        new = False
+        # Dropout: the sensor reads (about) nothing while the travel says there is pressure.
+        p_travel = self.pressure_for(y - self.offset)
+        dropout = pm < p.dropout_pressure and p_travel > p.dropout_travel_pressure
+        if self._db["dropout"].update(dropout, dt, p.dropout_debounce):
+            new |= self._trip(
+                PRESSURE_OFF,
+                f"pressure sensor dropout: reads {pm / 1e5:.2f} bar, travel "
+                f"{y * 1e3:.2f} mm says {p_travel / 1e5:.1f} bar",
+            )
+        # Stuck: a live sensor's quantised reading flickers with its noise, and it must change
+        # when the rod moves. Exact equality is deliberate: a frozen value repeats bit for bit.
+        if pm == self._p_last:
+            self._frozen += 1
+        else:
+            self._frozen, self._y_frozen = 0, y
+        self._p_last = pm
+        implied = abs(y - self._y_frozen) / self._compliance(max(pm, 0.0))
+        stuck = self._frozen >= p.stuck_samples and pm > p.pv_min_pressure
+        if stuck and implied > p.stuck_pressure_change:
+            new |= self._trip(
+                PRESSURE_OFF,
+                f"pressure sensor stuck at {pm / 1e5:.2f} bar for {self._frozen} samples while "
+                f"the rod moved {(y - self._y_frozen) * 1e3:.3f} mm",
+            )
+        # PV consistency, quasi-static only (in fast transients the MC pressure leads the
+        # wheels and the static PV curve does not hold).
+        residual = 0.0
+        if static and pm > p.pv_min_pressure and self.level == OK:
+            r = y - self.travel_for(pm)
+            residual = r - self.offset
+            if not self.learned:
+                tc = p.pv_learn_fast
+                self._learned_t += dt
+            else:
+                tc = p.pv_learn_slow
+            out = self.learned and abs(residual) > p.pv_band
+            if self._db["pv"].update(out, dt, p.pv_debounce):
+                side = "high" if residual < 0.0 else "low"
+                new |= self._trip(
+                    PRESSURE_OFF,
+                    f"pressure reads {side} for the travel: residual {residual * 1e3:+.2f} mm "
+                    f"beyond +-{p.pv_band * 1e3:.2f} mm of the learned PV curve (sensor drift "
+                    "or a hydraulic fault such as a stuck valve)",
+                )
+            elif not out:
+                self.offset += min(1.0, dt / tc) * (r - self.offset)
+            if abs(self.offset) > p.pv_offset_max:
+                new |= self._trip(
+                    PRESSURE_OFF,
+                    f"PV curve offset {self.offset * 1e3:.2f} mm beyond "
+                    f"+-{p.pv_offset_max * 1e3:.2f} mm: pressure sensor or hydraulics",
+                )
+        else:
+            self._db["pv"].update(False, dt, p.pv_debounce)
+        return residual, new
+
+    def degrade(self, u: ControllerInput, r: MonitorResult) -> ControllerInput:
+        """The cascade's input in the current degraded mode."""
+        if r.level >= BOOSTER_OFF:
+            return dataclasses.replace(u, drive_state=DRIVE_FAULT)
+        if r.level >= PRESSURE_OFF:
+            return dataclasses.replace(u, mc_pressure=r.pressure_estimate)
+        return u
+
+    def _result(self, new: bool, p_est: float, residual: float) -> MonitorResult:
+        out = MonitorResult(
+            self.level, self.reason, new, p_est, residual, self.offset, self.learned
+        )
+        self._last = out
+        return out
+
+
+def supervised_step(
+    ctrl: PressureController,
+    mon: PlausibilityMonitor,
+    dt: float,
+    u: ControllerInput,
+    current_q: float,
+    last_current_ref: float,
+) -> tuple[ControllerOutput, MonitorResult]:
+    """The pressure controller's step with the monitor in front (what the node runs).
+
+    In BOOSTER_OFF the cascade sees a faulted drive and answers MODE_FAULT with zero current;
+    the plant does not count a MODE_FAULT command as a watchdog refresh, so the drive's
+    watchdog trips and the HCU backup brakes.
+    """
+    r = mon.step(dt, u, current_q, last_current_ref)
+    return ctrl.step(dt, mon.degrade(u, r)), r

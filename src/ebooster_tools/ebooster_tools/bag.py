@@ -1,0 +1,522 @@
+"""rosbag2 bags (folder + metadata.yaml + .mcap files): writing, streaming reading, recovery.
+
+No ROS needed. Writing: :class:`BagWriter` puts raw CDR into MCAP files (:mod:`mcapio`) with
+chunk compression (zstd, lz4 or none), splits by size or duration (``<bag>_0.mcap``,
+``<bag>_1.mcap``, ... as ``ros2 bag record`` names them) and writes ``metadata.yaml`` (rosbag2
+version 9) at the start, at each split and on close, so a killed recorder still leaves a
+listed set of files. Reading: :class:`BagReader` takes a bag folder (with or without
+metadata.yaml) or one .mcap file, builds its types from the definitions embedded in the bag
+(rosbags' msg parser, no workspace needed) and streams chunk by chunk: bulk-decoded numpy
+columns per topic (:mod:`bulk`) or raw messages in time order (replay). :func:`recover` makes a
+killed recorder's bag whole.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+from ebooster_tools import mcapio
+from ebooster_tools.bulk import BulkDecoder
+
+Columns = dict[str, np.ndarray]
+_Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
+SEP = "=" * 80 + "\n"
+
+
+def qos_dict(reliable: bool, depth: int = 10, transient_local: bool = False) -> dict[str, Any]:
+    """One offered QoS profile in rosbag2 v9 metadata form."""
+    zero = {"sec": 0, "nsec": 0}
+    return {
+        "history": "keep_last",
+        "depth": depth,
+        "reliability": "reliable" if reliable else "best_effort",
+        "durability": "transient_local" if transient_local else "volatile",
+        "deadline": dict(zero),
+        "lifespan": dict(zero),
+        "liveliness": "automatic",
+        "liveliness_lease_duration": dict(zero),
+        "avoid_ros_namespace_conventions": False,
+    }
+
+
+@dataclass
+class TopicMeta:
+    name: str
+    msgtype: str
+    msgdef: str  # ros2msg text with dependencies (the MCAP schema)
+    rihs01: str = ""
+    qos: list[dict[str, Any]] = field(default_factory=list)
+    count: int = 0
+
+
+@dataclass
+class FileStat:
+    path: str
+    start: int = 2**63 - 1
+    end: int = 0
+    count: int = 0
+
+
+def metadata_yaml(
+    topics: Sequence[TopicMeta], files: Sequence[FileStat], custom: dict[str, str]
+) -> str:
+    starts = [f.start for f in files if f.count]
+    ends = [f.end for f in files if f.count]
+    start = min(starts) if starts else 0
+    end = max(ends) if ends else 0
+    info = {
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": max(0, end - start)},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(f.count for f in files),
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.msgtype,
+                    "serialization_format": "cdr",
+                    "offered_qos_profiles": t.qos,
+                    "type_description_hash": t.rihs01,
+                },
+                "message_count": t.count,
+            }
+            for t in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f.path for f in files],
+        "files": [
+            {
+                "path": f.path,
+                "starting_time": {"nanoseconds_since_epoch": f.start if f.count else 0},
+                "duration": {"nanoseconds": max(0, f.end - f.start) if f.count else 0},
+                "message_count": f.count,
+            }
+            for f in files
+        ],
+        "custom_data": dict(custom) or None,
+        "ros_distro": "jazzy",
+    }
+    return yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_suffix(".yaml.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+class BagWriter:
+    """Writes a rosbag2 MCAP bag from raw CDR; see the module docstring.
+
+    ``split_size`` [bytes] and ``split_duration`` [ns of log time]: 0 = no split.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        compression: str = "zstd",
+        chunk_size: int = 1 << 20,
+        chunk_interval: int = 1_000_000_000,
+        split_size: int = 0,
+        split_duration: int = 0,
+        custom_data: dict[str, str] | None = None,
+    ) -> None:
+        if path.exists():
+            raise FileExistsError(f"{path} exists; a bag is never overwritten")
+        if compression not in mcapio.COMPRESSIONS:
+            raise ValueError(f"compression must be one of zstd, lz4 or '' (none): {compression!r}")
+        if split_size < 0 or split_duration < 0:
+            raise ValueError("split_size and split_duration must be >= 0")
+        path.mkdir(parents=True)
+        self.path = path
+        self.opts = (compression, chunk_size, chunk_interval)
+        self.split_size = split_size
+        self.split_duration = split_duration
+        self.custom = dict(custom_data or {})
+        self.topics: list[TopicMeta] = []
+        self.files: list[FileStat] = []
+        self.writer: mcapio.McapWriter | None = None
+        self._open_file()
+
+    def _open_file(self) -> None:
+        name = f"{self.path.name}_{len(self.files)}.mcap"
+        c, size, interval = self.opts
+        self.writer = mcapio.McapWriter(self.path / name, c, size, interval)
+        self.files.append(FileStat(name))
+        for i, t in enumerate(self.topics, start=1):
+            self._declare(i, t)
+        self.write_metadata()
+
+    def _declare(self, tid: int, t: TopicMeta) -> None:
+        assert self.writer is not None
+        self.writer.add_schema(mcapio.Schema(tid, t.msgtype, "ros2msg", t.msgdef.encode()))
+        meta = {"offered_qos_profiles": yaml.safe_dump(t.qos, sort_keys=False).strip()}
+        self.writer.add_channel(mcapio.Channel(tid, tid, t.name, "cdr", meta))
+
+    def add_topic(
+        self,
+        name: str,
+        msgtype: str,
+        msgdef: str,
+        rihs01: str = "",
+        qos: list[dict[str, Any]] | None = None,
+    ) -> int:
+        """Declare a topic; returns its id for :meth:`write`."""
+        if any(t.name == name for t in self.topics):
+            raise ValueError(f"topic {name} added twice")
+        t = TopicMeta(name, msgtype, msgdef, rihs01, list(qos or []))
+        self.topics.append(t)
+        self._declare(len(self.topics), t)
+        self.write_metadata()  # a killed recorder's bag still lists its topics
+        return len(self.topics)
+
+    def write(self, topic_id: int, log_time: int, data: bytes) -> None:
+        w = self.writer
+        assert w is not None, "bag closed"
+        f = self.files[-1]
+        if (self.split_size and w.bytes_written + w.pending_bytes >= self.split_size) or (
+            self.split_duration and f.count and log_time - f.start >= self.split_duration
+        ):
+            self._close_file()
+            self._open_file()
+            w = self.writer
+            assert w is not None
+            f = self.files[-1]
+        w.write(topic_id, log_time, data)
+        self.topics[topic_id - 1].count += 1
+        f.count += 1
+        if log_time < f.start:
+            f.start = log_time
+        if log_time > f.end:
+            f.end = log_time
+
+    def write_block(self, topic_id: int, log_times: np.ndarray, payload: np.ndarray) -> None:
+        """Many messages of one topic, one size, at once (see McapWriter.write_block)."""
+        w = self.writer
+        assert w is not None, "bag closed"
+        f = self.files[-1]
+        t0 = int(log_times[0])
+        if (self.split_size and w.bytes_written + w.pending_bytes >= self.split_size) or (
+            self.split_duration and f.count and t0 - f.start >= self.split_duration
+        ):
+            self._close_file()
+            self._open_file()
+            w = self.writer
+            assert w is not None
+            f = self.files[-1]
+        w.write_block(topic_id, log_times, payload)
+        n = len(log_times)
+        self.topics[topic_id - 1].count += n
+        f.count += n
+        f.start = min(f.start, int(np.min(log_times)))
+        f.end = max(f.end, int(np.max(log_times)))
+
+    def _close_file(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+    def write_metadata(self) -> None:
+        _write_atomic(
+            self.path / "metadata.yaml", metadata_yaml(self.topics, self.files, self.custom)
+        )
+
+    @property
+    def message_count(self) -> int:
+        return sum(f.count for f in self.files)
+
+    def close(self) -> None:
+        self._close_file()
+        self.write_metadata()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _natural(p: Path) -> tuple[Any, ...]:
+    return tuple(int(x) if x.isdigit() else x for x in re.split(r"(\d+)", p.name))
+
+
+def bag_files(path: Path) -> list[Path]:
+    """The .mcap files of a bag folder (in metadata order when it lists them) or one file."""
+    if path.is_file():
+        return [path]
+    if not path.is_dir():
+        raise FileNotFoundError(f"{path}: no such bag")
+    meta = path / "metadata.yaml"
+    found = sorted(path.glob("*.mcap"), key=_natural)
+    if meta.exists():
+        try:
+            info = yaml.load(meta.read_text(), Loader=_Loader)["rosbag2_bagfile_information"]
+            listed = [path / p for p in info.get("relative_file_paths", [])]
+        except (yaml.YAMLError, KeyError, TypeError):
+            listed = []
+        if listed and all(p.exists() for p in listed):
+            extra = [p for p in found if p not in listed]
+            return listed + extra
+    if not found:
+        raise FileNotFoundError(f"{path}: no .mcap files (only MCAP storage is read)")
+    return found
+
+
+def typestore_from_schemas(schemas: dict[str, tuple[str, str]]) -> Typestore:
+    """A rosbags type store built only from definitions found in the bag."""
+    ts = get_typestore(Stores.EMPTY)
+    types: dict[str, Any] = {}
+    for msgtype, (encoding, text) in schemas.items():
+        if encoding == "ros2msg":
+            types.update(get_types_from_msg(text, msgtype))
+        elif encoding == "ros2idl":
+            for part in text.split(SEP) if text.startswith(SEP) else [text]:
+                if part.startswith("IDL: "):
+                    part = part.split("\n", 1)[1]
+                if part.strip():
+                    types.update(get_types_from_idl(part))
+    ts.register(types)
+    return ts
+
+
+@dataclass
+class Batch:
+    """The messages of one topic in one chunk: log times [ns] and decoded columns."""
+
+    topic: str
+    t: np.ndarray
+    columns: Columns
+
+
+class BagReader:
+    """Streaming reader of a rosbag2 MCAP bag; see the module docstring."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.files = bag_files(self.path)
+        self.readers = [mcapio.McapReader(p) for p in self.files]
+        self.complete = all(r.complete for r in self.readers)
+        self.topics: dict[str, TopicMeta] = {}
+        self._chan: list[dict[int, str]] = []  # per file: channel id -> topic
+        schemas: dict[str, tuple[str, str]] = {}
+        for r in self.readers:
+            s = r.summary
+            cmap: dict[int, str] = {}
+            for cid, ch in s.channels.items():
+                sch = s.schemas.get(ch.schema_id)
+                msgtype = _ros2_name(sch.name) if sch else ""
+                cmap[cid] = ch.topic
+                if ch.topic not in self.topics:
+                    qos: list[dict[str, Any]] = []
+                    if "offered_qos_profiles" in ch.metadata:
+                        try:
+                            qos = (
+                                yaml.load(ch.metadata["offered_qos_profiles"], Loader=_Loader)
+                                or []
+                            )
+                        except yaml.YAMLError:
+                            qos = []
+                    text = sch.data.decode() if sch else ""
+                    self.topics[ch.topic] = TopicMeta(ch.topic, msgtype, text, "", qos)
+                    if sch and msgtype not in schemas:
+                        schemas[msgtype] = (sch.encoding, text)
+                self.topics[ch.topic].count += s.counts.get(cid, 0)
+            self._chan.append(cmap)
+        self.typestore = typestore_from_schemas(schemas)
+        stats = [r.summary for r in self.readers if r.summary.message_count]
+        self.start_time = min((s.start_time for s in stats), default=0)
+        self.end_time = max((s.end_time for s in stats), default=0)
+        self._decoders: dict[str, BulkDecoder] = {}
+
+    @property
+    def duration(self) -> float:
+        return max(0, self.end_time - self.start_time) * 1e-9
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics.values())
+
+    def close(self) -> None:
+        for r in self.readers:
+            r.close()
+
+    def __enter__(self) -> BagReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def deserialize(self, raw: bytes, msgtype: str) -> Any:
+        return self.typestore.deserialize_cdr(raw, msgtype)
+
+    def decoder(self, topic: str) -> BulkDecoder:
+        if topic not in self._decoders:
+            mt = self.topics[topic].msgtype
+            self._decoders[topic] = BulkDecoder(
+                self.typestore.fielddefs, mt, lambda raw, mt=mt: self.deserialize(raw, mt)
+            )
+        return self._decoders[topic]
+
+    def _selected(
+        self, topics: Sequence[str] | None
+    ) -> list[tuple[mcapio.McapReader, dict[int, str], set[int]]]:
+        out = []
+        for r, cmap in zip(self.readers, self._chan, strict=True):
+            ids = {c for c, t in cmap.items() if topics is None or t in topics}
+            out.append((r, cmap, ids))
+        return out
+
+    def _chunks(
+        self, topics: Sequence[str] | None, progress: Callable[[float], None] | None
+    ) -> Iterator[tuple[mcapio.Chunk, dict[int, str]]]:
+        sel = self._selected(topics)
+        work = [(info, r, cmap, ids) for r, cmap, ids in sel if ids for info in r.chunk_infos()]
+        work.sort(key=lambda w: w[0].start_time)
+        total = sum(w[0].length for w in work) or 1
+        done = 0
+        for info, r, cmap, ids in work:
+            if not (set(info.index_offsets) & ids) and info.index_offsets:
+                done += info.length
+                continue
+            yield r.read_chunk(info, ids), cmap
+            done += info.length
+            if progress is not None:
+                progress(done / total)
+        for r, cmap, ids in sel:
+            if ids and getattr(r, "_loose_data", None):
+                loose = {c: a for c, a in r._loose_index.items() if c in ids}
+                yield mcapio.Chunk(r._loose_data, loose), cmap
+
+    def batches(
+        self,
+        fields: dict[str, Sequence[str] | None],
+        progress: Callable[[float], None] | None = None,
+    ) -> Iterator[Batch]:
+        """Per chunk and topic: log times and the chosen fields (None: all) as numpy columns."""
+        topics = [t for t in fields if t in self.topics]
+        for chunk, cmap in self._chunks(topics, progress):
+            buf = np.frombuffer(chunk.data, dtype=np.uint8)
+            for cid, idx in chunk.index.items():
+                topic = cmap[cid]
+                offs = idx["off"].astype(np.int64)
+                sizes = mcapio.message_lengths(chunk, offs)
+                cols = self.decoder(topic).decode(buf, offs + 31, sizes, fields[topic])
+                yield Batch(topic, idx["t"].astype(np.int64), cols)
+
+    def read(
+        self,
+        fields: dict[str, Sequence[str] | None],
+        progress: Callable[[float], None] | None = None,
+    ) -> dict[str, tuple[np.ndarray, Columns]]:
+        """Whole topics in memory (small bags, tests): topic -> (log times, columns)."""
+        parts: dict[str, list[Batch]] = {}
+        for b in self.batches(fields, progress):
+            parts.setdefault(b.topic, []).append(b)
+        out = {}
+        for topic, bs in parts.items():
+            t = np.concatenate([b.t for b in bs])
+            order = np.argsort(t, kind="stable")
+            cols = {k: np.concatenate([b.columns[k] for b in bs])[order] for k in bs[0].columns}
+            out[topic] = (t[order], cols)
+        return out
+
+    def raw_messages(
+        self, topics: Sequence[str] | None = None, progress: Callable[[float], None] | None = None
+    ) -> Iterator[tuple[str, int, bytes]]:
+        """(topic, log time [ns], raw CDR) in log-time order within each chunk, chunks by start."""
+        for chunk, cmap in self._chunks(topics, progress):
+            if not chunk.index:
+                continue
+            cids = np.concatenate(
+                [np.full(len(a), c, dtype=np.int64) for c, a in chunk.index.items()]
+            )
+            idx = np.concatenate(list(chunk.index.values()))
+            order = np.argsort(idx["t"], kind="stable")
+            offs = idx["off"].astype(np.int64)[order]
+            sizes = mcapio.message_lengths(chunk, offs)
+            data = chunk.data
+            for cid, t, o, n in zip(
+                cids[order].tolist(),
+                idx["t"][order].tolist(),
+                offs.tolist(),
+                sizes.tolist(),
+                strict=True,
+            ):
+                yield cmap[cid], t, data[o + 31 : o + 31 + n]
+
+
+def _ros2_name(name: str) -> str:
+    """'pkg/Name' (ros2 bag record) or 'pkg/msg/Name' (rosbags) -> 'pkg/msg/Name'."""
+    parts = name.split("/")
+    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else name
+
+
+def _rihs01(r: BagReader, t: TopicMeta) -> str:
+    """The type's RIHS01 hash, computed from the definition embedded in the bag."""
+    try:
+        return str(r.typestore.hash_rihs01(t.msgtype))
+    except (KeyError, ValueError):
+        return ""
+
+
+def recover(path: Path) -> list[str]:
+    """Make a killed recorder's bag whole: close each torn .mcap file, rewrite metadata.yaml.
+
+    Returns a line per file saying what was done. Works on any MCAP rosbag2 folder (also to
+    write a missing metadata.yaml: ``reindex``).
+    """
+    lines = []
+    for p in bag_files(path):
+        try:
+            changed, s = mcapio.recover(p)
+        except mcapio.McapError as exc:
+            lines.append(f"{p.name}: cannot recover: {exc}")
+            continue
+        lines.append(
+            f"{p.name}: {'recovered' if changed else 'intact'}, {s.message_count} messages, "
+            f"{len(s.chunks)} chunks"
+        )
+    if path.is_dir():
+        reindex(path)
+        lines.append("metadata.yaml rewritten")
+    return lines
+
+
+def reindex(path: Path) -> None:
+    """Write metadata.yaml from the .mcap files of a bag folder (which must be complete)."""
+    with BagReader(path) as r:
+        old_custom: dict[str, str] = {}
+        meta = path / "metadata.yaml"
+        if meta.exists():
+            try:
+                info = yaml.load(meta.read_text(), Loader=_Loader)["rosbag2_bagfile_information"]
+                old_custom = dict(info.get("custom_data") or {})
+                hashes = {
+                    t["topic_metadata"]["name"]: t["topic_metadata"].get(
+                        "type_description_hash", ""
+                    )
+                    for t in info.get("topics_with_message_count", [])
+                }
+            except (yaml.YAMLError, KeyError, TypeError):
+                hashes = {}
+        else:
+            hashes = {}
+        files = []
+        for p, rd in zip(r.files, r.readers, strict=True):
+            s = rd.summary
+            files.append(FileStat(p.name, s.start_time, s.end_time, s.message_count))
+        topics = list(r.topics.values())
+        for t in topics:
+            t.rihs01 = hashes.get(t.name) or _rihs01(r, t)
+        _write_atomic(meta, metadata_yaml(topics, files, old_custom))

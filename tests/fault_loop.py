@@ -1,0 +1,114 @@
+"""Closed loop of the plant core, the plausibility monitor and the pressure controller core,
+wired as the graph wires them (used by tests/test_faults.py and benchmarks/fault_matrix.py).
+
+Timing as in the graph: the controller answers each booster sample, the plant applies the
+answer on its next tick; a MODE_FAULT answer does not refresh the drive's watchdog (as in
+plant_node), and the HCU's backup path always gets the pressure target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ebooster_common.scenario import Scenario
+from ebooster_control.cascade import (
+    MODE_FAULT,
+    ControllerInput,
+    ControllerParams,
+    PressureController,
+)
+from ebooster_control.monitor import (
+    MonitorParams,
+    MonitorResult,
+    PlausibilityMonitor,
+    supervised_step,
+)
+from ebooster_plant.params import PlantParams
+from ebooster_plant.plant import Plant
+
+
+@dataclass
+class FaultTrace:
+    t: list[float] = field(default_factory=list)
+    target: list[float] = field(default_factory=list)
+    p_mc: list[float] = field(default_factory=list)  # truth [Pa]
+    p_wheel: list[list[float]] = field(default_factory=list)  # truth [Pa]
+    level: list[int] = field(default_factory=list)
+    mode: list[int] = field(default_factory=list)
+    backup: list[bool] = field(default_factory=list)
+    drive_state: list[int] = field(default_factory=list)
+    current_ref: list[float] = field(default_factory=list)
+    reasons: list[str] = field(default_factory=list)
+    detected_at: float | None = None
+
+    def first(self, pred: object, after: float = 0.0) -> float | None:
+        for t, v in zip(self.t, pred):  # type: ignore[call-overload]
+            if t >= after and v:
+                return t
+        return None
+
+
+def run_loop(
+    plant_params: PlantParams,
+    ctrl_params: ControllerParams,
+    mon_params: MonitorParams,
+    sc: Scenario,
+    target: object,
+    duration: float,
+    controller_alive: object = None,
+) -> FaultTrace:
+    """``target(t)`` gives the pressure target [Pa]; ``controller_alive(t)`` False = silent."""
+    plant = Plant(plant_params, sc)
+    ctrl = PressureController(ctrl_params)
+    mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
+    period = plant_params.sim.state_period
+    out = plant.tick()
+    pending: tuple[float, int] | None = None
+    last_ref = 0.0
+    tr = FaultTrace()
+    r: MonitorResult | None = None
+    for _ in range(round(duration / period)):
+        t = out.t
+        if pending is not None and pending[1] != MODE_FAULT:
+            plant.command_current(pending[0])
+        p_t = float(target(t))  # type: ignore[operator]
+        plant.request_pressure(p_t)
+        alive = controller_alive is None or bool(controller_alive(t))  # type: ignore[operator]
+        b = out.booster
+        if alive and pending is None and tr.t:
+            # The controller comes back: a restarted process starts from a fresh state.
+            ctrl = PressureController(ctrl_params)
+            mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
+            last_ref = 0.0
+        if alive:
+            u = ControllerInput(
+                p_t,
+                1 if p_t > 0.0 else 0,
+                b.mc_pressure,
+                b.motor_angle,
+                b.motor_speed,
+                b.pedal_travel,
+                b.rod_travel,
+                b.abs_active,
+                b.drive_state,
+            )
+            o, r = supervised_step(ctrl, mon, period, u, b.current_q, last_ref)
+            last_ref = o.current_ref
+            pending = (o.current_ref, o.mode)
+            if r.detected_now and tr.detected_at is None:
+                tr.detected_at = t
+                tr.reasons.append(r.reason)
+        else:
+            pending = None
+        out = plant.tick()
+        tru = out.truth
+        tr.t.append(t)
+        tr.target.append(p_t)
+        tr.p_mc.append(tru.mc_pressure)
+        tr.p_wheel.append(list(tru.wheel_pressure))
+        tr.level.append(r.level if r is not None else 0)
+        tr.mode.append(pending[1] if pending is not None else -1)
+        tr.backup.append(out.booster.backup_active)
+        tr.drive_state.append(out.booster.drive_state)
+        tr.current_ref.append(pending[0] if pending is not None else 0.0)
+    return tr

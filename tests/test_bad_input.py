@@ -1,0 +1,565 @@
+"""Bad-input matrix (issue #7): every subscriber and every parameter of the four nodes.
+
+Each case asserts the rejection (or the documented clamping), the diagnostic naming the input
+and the reason, its count, and a safe output (the pressure stays within its bound). Most cases
+run through the ROS-free cores and the nodes in-process on a private context; the flood and a
+wrong message type on a topic are checked against a real inverse_model process.
+The matrix with the documented reactions is in docs/reliability.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import os
+import random
+import subprocess
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, get_type_hints
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from conftest import CONFIG, ROOT, make_scenario
+from ebooster_common import paramspec
+from ebooster_control.cascade import MODE_FAULT, ControllerInput, PressureController
+from ebooster_control.inverse_model import (
+    SOURCE_EXTERNAL,
+    BrakeRequestManager,
+    pressure_for_deceleration,
+)
+
+NOW = 1_000.0  # [s] node clock of the core cases
+
+
+# --- the ROS-free cores ---------------------------------------------------------------------
+BAD_COMMANDS = [
+    # (what, decel, stamp, source, source_id, jerk, frame, reason pattern)
+    ("nan decel", math.nan, NOW, SOURCE_EXTERNAL, "external", None, "", "non-finite"),
+    ("+inf decel", math.inf, NOW, SOURCE_EXTERNAL, "external", None, "", "non-finite"),
+    ("-inf decel", -math.inf, NOW, SOURCE_EXTERNAL, "external", None, "", "non-finite"),
+    ("negative decel", -1.0, NOW, SOURCE_EXTERNAL, "external", None, "", "outside"),
+    ("absurd decel 50", 50.0, NOW, SOURCE_EXTERNAL, "external", None, "", "outside"),
+    ("stale stamp", 2.0, NOW - 1.0, SOURCE_EXTERNAL, "external", None, "", "stale"),
+    ("future stamp", 2.0, NOW + 1.0, SOURCE_EXTERNAL, "external", None, "", "future"),
+    ("nan stamp", 2.0, math.nan, SOURCE_EXTERNAL, "external", None, "", "non-finite stamp"),
+    ("wrong frame", 2.0, NOW, SOURCE_EXTERNAL, "external", None, "map", "frame"),
+    ("unknown source", 2.0, NOW, 7, "external", None, "", "unknown source"),
+    ("not allow-listed", 2.0, NOW, SOURCE_EXTERNAL, "intruder", None, "", "allow-list"),
+    ("nan jerk", 2.0, NOW, SOURCE_EXTERNAL, "external", math.nan, "", "jerk"),
+    ("zero jerk", 2.0, NOW, SOURCE_EXTERNAL, "external", 0.0, "", "jerk"),
+]
+
+
+@pytest.mark.parametrize("case", BAD_COMMANDS, ids=[c[0] for c in BAD_COMMANDS])
+def test_inverse_model_core_rejects_bad_commands(case: tuple[Any, ...], inv_params: Any) -> None:
+    _, decel, stamp, source, sid, jerk, frame, pattern = case
+    m = BrakeRequestManager(inv_params)
+    m.set_vehicle(10.0, 0.0)  # moving: no standstill hold
+    assert m.submit(NOW - 0.01, NOW - 0.01, 1.0, SOURCE_EXTERNAL, "external", None) == ""
+    why = m.submit(NOW, stamp, decel, source, sid, jerk, frame)
+    assert pattern in why
+    # Safe output: the earlier good request stands; the target is what 1 m/s^2 needs at most.
+    p_max, _, _ = pressure_for_deceleration(inv_params.vehicle, 1.0, 10.0, 0.0)
+    for k in range(50):
+        out = m.step(NOW + 0.01 * k, 0.01)
+        assert 0.0 <= out.pressure <= p_max + 1e-6
+        assert out.deceleration_request <= 1.0
+
+
+def test_inverse_model_core_zero_stamp_is_now_and_bad_vehicle_state_kept(
+    inv_params: Any,
+) -> None:
+    m = BrakeRequestManager(inv_params)
+    assert m.submit(NOW, None, 2.0, SOURCE_EXTERNAL, "external", None) == ""
+    m.set_vehicle(12.0, 0.0)
+    m.set_vehicle(math.nan, math.nan, math.nan)
+    assert m.speed == 12.0 and m.grade == 0.0
+
+
+def test_pressure_controller_core_non_finite_sensor_and_clamped_target(ctrl_params: Any) -> None:
+    c = PressureController(ctrl_params)
+    base = ControllerInput(30e5, 1, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0)
+    for field in ("mc_pressure", "motor_angle", "motor_speed", "rod_travel", "target_pressure"):
+        out = c.step(1e-3, dataclasses.replace(base, **{field: math.nan}))
+        assert out.mode == MODE_FAULT and out.current_ref == 0.0
+        assert field in out.fault
+    # Documented clamping: a target above limits.pressure_max is tracked as pressure_max.
+    lim = ctrl_params.limits
+    refs = [c.step(1e-3, dataclasses.replace(base, target_pressure=1e9)).pressure_ref]
+    for _ in range(400):
+        out = c.step(1e-3, dataclasses.replace(base, target_pressure=1e9))
+        refs.append(out.pressure_ref)
+        assert abs(out.current_ref) <= lim.current + 1e-9
+    assert max(refs) <= lim.pressure_max + 1e-6
+    with pytest.raises(ValueError, match="dt"):
+        c.step(-1e-3, base)
+
+
+def test_plant_core_ignores_non_finite_commands(plant_params: Any) -> None:
+    from ebooster_plant.plant import Plant
+
+    plant = Plant(plant_params, make_scenario())
+    plant.command_current(5.0)
+    plant.command_current(math.nan)
+    plant.request_pressure(math.inf)
+    plant.request_pressure(-3e5)
+    plant.command_drive(math.nan)
+    assert plant.current_ref == 5.0
+    assert plant.hcu.backup_request == 0.0
+    with pytest.raises(ValueError, match="unknown fault"):
+        plant.inject_fault("gremlins")
+
+
+# --- every parameter: out of range, non-finite, wrong type ------------------------------------
+def _param_classes() -> list[tuple[str, type]]:
+    from acc_planner.planner import AccParams
+    from ebooster_control.cascade import ControllerParams
+    from ebooster_control.inverse_model import InverseModelParams
+    from ebooster_control.monitor import MonitorConfig
+    from ebooster_plant.params import PlantParams
+    from ebooster_plant.plant_node import PlantNodeOptions
+
+    return [
+        ("pressure_controller", ControllerParams),
+        ("pressure_controller", MonitorConfig),
+        ("inverse_model", InverseModelParams),
+        ("acc_planner", AccParams),
+        ("plant", PlantParams),
+        ("plant", PlantNodeOptions),
+    ]
+
+
+def _leaf(cls: type, dotted: str) -> tuple[type, str]:
+    """The nested parameter set that holds ``dotted`` and its prefix (cheap to rebuild)."""
+    parts = dotted.split(".")
+    prefix = ""
+    for name in parts[:-1]:
+        cls = get_type_hints(cls)[name]
+        prefix += name + "."
+    return cls, prefix
+
+
+def test_every_parameter_out_of_range_or_invalid_is_refused_by_name(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # paramspec evaluates the type hints per field; cache them for these ~700 builds.
+    monkeypatch.setattr(
+        paramspec, "get_type_hints", functools.lru_cache(maxsize=None)(get_type_hints)
+    )
+    files = {
+        n: paramspec.read_params_file(CONFIG / f"{n}.yaml", n)
+        for n in ("pressure_controller", "inverse_model", "acc_planner", "plant")
+    }
+    checked = 0
+    for node, cls in _param_classes():
+        flat = files[node]
+        for spec in paramspec.field_specs(cls):
+            sub, prefix = _leaf(cls, spec.name)
+            bad: list[Any] = ["not a number"] if spec.kind is not str else [3]
+            if spec.kind in (float, int):
+                bad.append(math.nan if spec.kind is float else 1.5)
+                if math.isfinite(spec.hi):
+                    bad.append(spec.hi * 10 + 1 if spec.kind is float else int(spec.hi) * 10 + 1)
+                if math.isfinite(spec.lo):
+                    bad.append(spec.lo - abs(spec.lo) - 1)
+            if spec.kind is tuple:
+                bad += [[], [math.nan]]
+            for value in bad:
+                trial = dict(flat)
+                trial[spec.name] = value
+                with pytest.raises(paramspec.ConfigError, match=spec.name.replace(".", r"\.")):
+                    paramspec.from_flat(sub, trial, prefix)
+                checked += 1
+            trial = dict(flat)
+            del trial[spec.name]
+            with pytest.raises(paramspec.ConfigError, match="missing"):
+                paramspec.from_flat(sub, trial, prefix)
+    assert checked > 400  # every parameter of the four nodes, several bad values each
+
+
+# --- nodes in-process ---------------------------------------------------------------------------
+@contextmanager
+def in_process(
+    factory: Callable[[], Node], node_name: str, changes: dict[str, Any] | None = None
+) -> Iterator[tuple[Node, Node, SingleThreadedExecutor]]:
+    """One node built by its own constructor on a private context with its params file."""
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=random.randint(160, 200))
+    flat = paramspec.read_params_file(CONFIG / f"{node_name}.yaml", node_name)
+    flat.update(changes or {})
+    overrides = [Parameter(k, value=v) for k, v in flat.items()]
+    orig = Node.__init__
+
+    def patched(self: Node, name: str, **kw: Any) -> None:
+        kw.setdefault("context", ctx)
+        if name == node_name:
+            kw.setdefault("parameter_overrides", overrides)
+        orig(self, name, **kw)
+
+    Node.__init__ = patched  # type: ignore[method-assign]
+    try:
+        node = factory()
+        helper = Node("bad_input_helper")
+    except BaseException:
+        Node.__init__ = orig  # type: ignore[method-assign]
+        rclpy.shutdown(context=ctx)
+        raise
+    Node.__init__ = orig  # type: ignore[method-assign]
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ex.add_node(helper)
+    try:
+        yield node, helper, ex
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        helper.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def spin_until(ex: SingleThreadedExecutor, cond: Callable[[], bool], timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        ex.spin_once(timeout_sec=0.01)
+    return cond()
+
+
+def diagnostics(node: Any, helper: Node, ex: SingleThreadedExecutor) -> dict[str, str]:
+    """Publish the node's /diagnostics now and return its key/values (+ level, message)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    got: list[Any] = []
+    sub = helper.create_subscription(DiagnosticArray, "/diagnostics", got.append, 10)
+    name = node.get_fully_qualified_name()
+    mine = [s for a in got for s in a.status if s.name == name]
+    spin_until(ex, lambda: helper.count_publishers("/diagnostics") > 0, 2.0)
+    for _ in range(20):
+        node.diag.publish()
+        if spin_until(ex, lambda: any(s.name == name for a in got for s in a.status), 0.2):
+            break
+    helper.destroy_subscription(sub)
+    mine = [s for a in got for s in a.status if s.name == name]
+    assert mine, "no /diagnostics from the node"
+    st = mine[-1]
+    out = {kv.key: kv.value for kv in st.values}
+    out["_level"], out["_message"] = str(int.from_bytes(st.level, "little")), st.message
+    return out
+
+
+def _stamp(header: Any, t: float) -> None:
+    header.stamp.sec = int(t)
+    header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+
+
+def test_inverse_model_node_rejects_counts_and_stays_released() -> None:
+    from ebooster_msgs.msg import DecelerationCommand, PressureTarget
+    from geometry_msgs.msg import AccelStamped
+
+    from ebooster_common.node_tools import QOS_COMMAND
+    from ebooster_control.inverse_model_node import InverseModelNode
+
+    with in_process(InverseModelNode, "inverse_model") as (node, helper, ex):
+        targets: list[PressureTarget] = []
+        helper.create_subscription(PressureTarget, "/ebooster/pressure_target", targets.append, 50)
+        pub = helper.create_publisher(DecelerationCommand, "/ebooster/decel_cmd", QOS_COMMAND)
+        pub_a = helper.create_publisher(AccelStamped, "/ebooster/accel_cmd", QOS_COMMAND)
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 5.0)
+        now = time.time()
+        sent = 0
+        for _what, decel, stamp, source, sid, jerk, frame, _ in BAD_COMMANDS:
+            m = DecelerationCommand(deceleration=decel, source=source, source_id=sid)
+            if math.isfinite(stamp):
+                _stamp(m.header, now + (stamp - NOW))
+            else:
+                continue  # a ROS stamp is integer: it cannot be non-finite
+            m.header.frame_id = frame
+            if jerk is not None:
+                m.is_defined_jerk_limit, m.jerk_limit = True, jerk
+            pub.publish(m)
+            sent += 1
+            # One at a time: the command QoS keeps the last 10 (a burst is the flood case).
+            n_sent = sent
+            assert spin_until(ex, lambda n=n_sent: node.diag.counts["rejected_commands"] == n, 5.0)
+        a = AccelStamped()
+        a.accel.linear.x = math.nan
+        _stamp(a.header, now)
+        pub_a.publish(a)
+        sent += 1
+        assert spin_until(
+            ex, lambda: node.diag.counts["rejected_commands"] >= sent and len(targets) > 20, 10.0
+        )
+        assert node.diag.counts["rejected_commands"] == sent
+        assert max(t.pressure for t in targets) == 0.0  # nothing bad ever braked
+        # A zero stamp means "now": accepted and counted.
+        pub.publish(DecelerationCommand(deceleration=1.0, source=0, source_id="external"))
+        assert spin_until(ex, lambda: node.diag.counts["zero_stamp_as_now"] == 1, 5.0)
+        d = diagnostics(node, helper, ex)
+        assert d["rejected_commands"] == str(sent)
+        assert "accel_cmd" in d["rejected_commands.last"]  # names the input and the reason
+        assert "non-finite" in d["rejected_commands.last"]
+        assert d["zero_stamp_as_now"] == "1"
+
+
+def test_pressure_controller_node_rejects_targets_and_faults_on_bad_samples() -> None:
+    from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
+
+    from ebooster_control.pressure_controller_node import PressureControllerNode
+
+    with in_process(PressureControllerNode, "pressure_controller") as (node, helper, ex):
+        cmds: list[MotorCommand] = []
+        helper.create_subscription(MotorCommand, "/ebooster/motor_cmd", cmds.append, 100)
+        pub_t = helper.create_publisher(PressureTarget, "/ebooster/pressure_target", 10)
+        pub_s = helper.create_publisher(BoosterState, "/ebooster/state", 10)
+        assert spin_until(ex, lambda: pub_t.get_subscription_count() > 0, 5.0)
+        for p, mode in ((math.nan, 1), (-1e5, 1), (30e5, 9), (math.inf, 1)):
+            pub_t.publish(PressureTarget(pressure=p, mode=mode))
+        assert spin_until(ex, lambda: node.diag.counts["rejected_target"] == 4, 5.0)
+        assert node.target.pressure == 0.0
+        # A booster sample with a non-finite pressure: zero current, MODE_FAULT, counted.
+        st = BoosterState(seq=1, mc_pressure=math.nan)
+        _stamp(st.header, 100.0)
+        pub_s.publish(st)
+        assert spin_until(ex, lambda: len(cmds) >= 1, 5.0)
+        assert cmds[-1].mode == MotorCommand.MODE_FAULT and cmds[-1].current_ref == 0.0
+        assert "mc_pressure" in node.diag.values["faults.last"]
+        # A sample from the past (time jump) and a gap in seq: counted, dt assumed 1 ms.
+        st2 = BoosterState(seq=5)
+        _stamp(st2.header, 99.0)
+        pub_s.publish(st2)
+        assert spin_until(ex, lambda: node.diag.counts["state_time_jumps"] == 1, 5.0)
+        assert node.diag.counts["state_samples_missed"] == 1
+        d = diagnostics(node, helper, ex)
+        assert d["rejected_target"] == "4" and "pressure target" in d["rejected_target.last"]
+
+
+def test_acc_planner_node_rejects_non_finite_sensors_and_bad_runtime_parameters() -> None:
+    from ebooster_msgs.msg import RadarTarget, VehicleState
+    from rcl_interfaces.msg import Parameter as ParamMsg
+
+    from acc_planner.acc_planner_node import AccPlannerNode
+    from ebooster_common.node_tools import QOS_SENSOR
+
+    with in_process(AccPlannerNode, "acc_planner") as (node, helper, ex):
+        pub_v = helper.create_publisher(VehicleState, "/vehicle/state", QOS_SENSOR)
+        pub_r = helper.create_publisher(RadarTarget, "/vehicle/radar", QOS_SENSOR)
+        assert spin_until(ex, lambda: pub_v.get_subscription_count() > 0, 5.0)
+        pub_v.publish(VehicleState(speed=math.nan, acceleration=0.0))
+        pub_r.publish(RadarTarget(valid=True, range=math.inf, range_rate=0.0))
+        assert spin_until(
+            ex,
+            lambda: (
+                node.diag.counts["rejected_vehicle_state"] == 1
+                and node.diag.counts["rejected_radar"] == 1
+            ),
+            5.0,
+        )
+        assert node.ego is None  # the bad state was not used
+        # Run-time parameters out of range: refused with the reason, counted, old value kept.
+        old = node.params.set_speed
+        res = node.set_parameters([Parameter("set_speed", value=100.0)])
+        assert not res[0].successful
+        res = node.set_parameters([Parameter("time_gap", value=math.nan)])
+        assert not res[0].successful
+        assert node.params.set_speed == old
+        assert node.diag.counts["rejected_parameters"] == 2
+        assert isinstance(ParamMsg(), ParamMsg)
+        d = diagnostics(node, helper, ex)
+        assert (
+            "set_speed" in d["rejected_parameters.last"]
+            or "time_gap" in d["rejected_parameters.last"]
+        )
+
+
+def test_read_only_parameters_refuse_run_time_changes() -> None:
+    from ebooster_control.pressure_controller_node import PressureControllerNode
+
+    with in_process(PressureControllerNode, "pressure_controller") as (node, _, _):
+        kp = node.params.gains.position_kp
+        for name, value in (("gains.position_kp", 5000.0), ("monitor.enabled", False)):
+            res = node.set_parameters([Parameter(name, value=value)])
+            assert not res[0].successful and res[0].reason
+        assert node.params.gains.position_kp == kp and node.monitor.p.enabled
+        assert node.diag.counts["rejected_parameters"] == 2
+        assert "read-only" in node.diag.values["rejected_parameters.last"]
+
+
+@pytest.mark.parametrize(
+    "node_name,changes",
+    [
+        ("pressure_controller", {"gains.position_kp": 5000.0}),
+        ("pressure_controller", {"monitor.pv_band": -1.0}),
+        ("inverse_model", {"arbitration.max_deceleration": 50.0}),
+        ("acc_planner", {"time_gap": 0.1}),
+    ],
+)
+def test_out_of_range_at_start_up_stops_the_node(node_name: str, changes: dict[str, Any]) -> None:
+    from acc_planner.acc_planner_node import AccPlannerNode
+    from ebooster_control.inverse_model_node import InverseModelNode
+    from ebooster_control.pressure_controller_node import PressureControllerNode
+
+    factory = {
+        "pressure_controller": PressureControllerNode,
+        "inverse_model": InverseModelNode,
+        "acc_planner": AccPlannerNode,
+    }[node_name]
+    with pytest.raises(SystemExit) as exc:
+        with in_process(factory, node_name, changes):
+            pass
+    assert exc.value.code == 2
+
+
+def test_plant_node_rejects_bad_commands(monkeypatch: pytest.MonkeyPatch) -> None:
+    from ebooster_msgs.msg import DriveCommand, MotorCommand, PressureTarget
+
+    from ebooster_common.node_tools import QOS_COMMAND
+    from ebooster_plant.plant_node import PlantNode
+
+    monkeypatch.setenv("EBOOSTER_CONFIG", str(CONFIG))
+    with in_process(PlantNode, "plant", {"scenario": "smoke_follow"}) as (node, helper, ex):
+        pub_m = helper.create_publisher(MotorCommand, "/ebooster/motor_cmd", 10)
+        pub_d = helper.create_publisher(DriveCommand, "/vehicle/drive_cmd", QOS_COMMAND)
+        pub_t = helper.create_publisher(PressureTarget, "/ebooster/pressure_target", QOS_COMMAND)
+        assert spin_until(ex, lambda: pub_m.get_subscription_count() > 0, 5.0)
+        pub_m.publish(MotorCommand(current_ref=math.nan))
+        pub_m.publish(MotorCommand(current_ref=50.0, mode=MotorCommand.MODE_FAULT))
+        pub_d.publish(DriveCommand(torque=-100.0))
+        pub_t.publish(PressureTarget(pressure=math.nan))
+        assert spin_until(
+            ex,
+            lambda: (
+                node.diag.counts["rejected_motor_cmd"] == 1
+                and node.diag.counts["motor_cmd_fault_mode"] == 1
+                and node.diag.counts["rejected_drive_cmd"] == 1
+                and node.diag.counts["rejected_pressure_target"] == 1
+            ),
+            5.0,
+        )
+        plant = node.plant
+        assert plant.current_ref == 0.0  # neither the NaN nor the fault-mode command drove
+        assert plant.hcu.backup_request == 0.0
+        assert plant.vehicle.drive_request >= 0.0
+
+
+def test_wrong_message_type_on_a_topic_is_reported() -> None:
+    """A publisher of std_msgs/Float64 on /ebooster/decel_cmd (another participant): DDS never
+    delivers it; the node's type guard reports it and the node keeps working."""
+    from ebooster_msgs.msg import PressureTarget
+    from std_msgs.msg import Float64
+
+    from ebooster_control.inverse_model_node import InverseModelNode
+
+    with in_process(InverseModelNode, "inverse_model") as (node, helper, ex):
+        other = Context()
+        rclpy.init(context=other, domain_id=node.context.get_domain_id())
+        try:
+            intruder = Node("intruder", context=other)
+            pub = intruder.create_publisher(Float64, "/ebooster/decel_cmd", 10)
+            targets: list[PressureTarget] = []
+            helper.create_subscription(
+                PressureTarget, "/ebooster/pressure_target", targets.append, 10
+            )
+            found: list[str] = []
+
+            def seen() -> bool:
+                pub.publish(Float64(data=9.0))
+                found[:] = node.type_guard.check()
+                return bool(found)
+
+            assert spin_until(ex, seen, 10.0)
+            assert "/ebooster/decel_cmd" in found[0] and "std_msgs/msg/Float64" in found[0]
+            assert node.diag.counts["wrong_type_publishers"] == 1
+            n0 = len(targets)
+            assert spin_until(ex, lambda: len(targets) > n0 + 3, 5.0)
+            assert targets[-1].pressure == 0.0  # the foreign data never braked
+            d = diagnostics(node, helper, ex)
+            assert "Float64" in d["wrong_type_publishers.last"]
+            intruder.destroy_node()
+        finally:
+            rclpy.shutdown(context=other)
+
+
+# --- real process: a 10 kHz flood against the inverse model ------------------------------------
+def test_flood_of_10khz_commands_does_not_starve_the_inverse_model(tmp_path: Path) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ebooster_msgs.msg import DecelerationCommand, PressureTarget
+    from rclpy.qos import QoSProfile
+
+    domain = random.randint(201, 230)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), EBOOSTER_RUN_DIR=str(tmp_path / "run"))
+    subprocess.run(
+        [
+            str(ROOT / "scripts/start_node.sh"),
+            "inverse_model",
+            "--ros-args",
+            "-p",
+            "use_sim_time:=false",
+        ],
+        check=True,
+        env=env,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+    )
+    pid = int((tmp_path / "run" / "inverse_model.pid").read_text())
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        n = Node("flooder", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(n)
+        targets: list[tuple[float, float]] = []
+        diags: list[DiagnosticArray] = []
+        n.create_subscription(
+            PressureTarget,
+            "/ebooster/pressure_target",
+            lambda m: targets.append(
+                (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.pressure)
+            ),
+            100,
+        )
+        n.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+        pub = n.create_publisher(DecelerationCommand, "/ebooster/decel_cmd", QoSProfile(depth=10))
+        assert spin_until(ex, lambda: len(targets) > 10, 30.0), "inverse_model did not start"
+        msg = DecelerationCommand(deceleration=2.0, source=0, source_id="external")
+        msg.header.frame_id = "base_link"
+        t0 = time.time()
+        sent = 0
+        while time.time() - t0 < 3.0:  # 10 kHz: 10 messages per ms, paced
+            due = int((time.time() - t0) * 10_000)
+            while sent < due:
+                _stamp(msg.header, time.time())
+                pub.publish(msg)
+                sent += 1
+            ex.spin_once(timeout_sec=0.0)
+        t1 = time.time()
+        spin_until(ex, lambda: False, 2.0)  # the queued targets, one more diagnostics period
+        rate_sent = sent / (t1 - t0)
+        # The node's own stamps (its clock is the system clock here) show whether its 100 Hz
+        # tick kept running during the flood; the receiving test process lags behind.
+        during = [p for t, p in targets if t0 + 1.0 <= t <= t1]
+        os.kill(pid, 0)  # still alive
+        assert rate_sent > 5_000, f"the test could only send {rate_sent:.0f} Hz"
+        assert len(during) / (t1 - t0 - 1.0) > 50.0, f"{len(during)} targets in the flood"
+        assert during[-1] > 0.0 and max(p for _, p in targets) < 60e5  # 2 m/s^2, bounded
+        status = [s for a in diags for s in a.status if s.name == "/inverse_model"]
+        flood = [kv.value for s in status for kv in s.values if kv.key == "command_flood"]
+        assert flood and int(flood[-1]) >= 1
+        n.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        subprocess.run(
+            [str(ROOT / "scripts/stop_node.sh"), "inverse_model"],
+            env=env,
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+        )

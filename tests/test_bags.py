@@ -1,0 +1,307 @@
+"""Bags: writer/reader round trips, other writers' bags, bulk decode == rosbags, analysis
+figures against hand-computed values, and real recorder/replayer processes (SIGTERM, SIGKILL,
+replay timing)."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from ebooster_tools import analyse, bagtool, compare, mcapio, synth
+from ebooster_tools.bag import BagReader, BagWriter, bag_files, qos_dict, recover
+from ebooster_tools.bulk import get_path
+from ebooster_tools.replay import restamp, scenario_epoch
+from ebooster_tools.typestore import project_typestore
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _value(msg: Any, path: str) -> Any:
+    v = get_path(msg, path)
+    return v
+
+
+def _assert_same(bulk: np.ndarray, ref: list[Any], what: str) -> None:
+    if bulk.dtype == object:
+        assert list(bulk) == ref, what
+    else:
+        np.testing.assert_array_equal(bulk, np.asarray(ref), err_msg=what)
+
+
+def _compare_bulk_with_rosbags(bag: Path) -> int:
+    """Every field of every message: BagReader's bulk columns == rosbags' deserialised objects."""
+    checked = 0
+    with BagReader(bag) as r, AnyReader([bag]) as ar:
+        got = r.read({t: None for t in r.topics})
+        for topic, (t_bulk, cols) in got.items():
+            conns = [c for c in ar.connections if c.topic == topic]
+            ref_t, msgs = [], []
+            for conn, t, raw in ar.messages(connections=conns):
+                ref_t.append(t)
+                msgs.append(ar.deserialize(raw, conn.msgtype))
+            np.testing.assert_array_equal(t_bulk, np.asarray(ref_t, dtype=np.int64))
+            for f, col in cols.items():
+                _assert_same(col, [_value(m, f) for m in msgs], f"{topic} {f}")
+                checked += len(col)
+    return checked
+
+
+def test_round_trip_every_field_split_and_lz4(tmp_path: Path) -> None:
+    ts = project_typestore()
+    bag = tmp_path / "rt"
+    w = BagWriter(bag, compression="lz4", chunk_size=64 * 1024, split_size=400_000)
+    mt = "ebooster_msgs/msg/DecelerationCommand"
+    mt2 = "geometry_msgs/msg/AccelStamped"
+    a = w.add_topic("/ebooster/decel_cmd", mt, ts.generate_msgdef(mt)[0], "", [qos_dict(True)])
+    b = w.add_topic("/ebooster/accel_cmd", mt2, ts.generate_msgdef(mt2)[0], "", [qos_dict(True)])
+    cls, acc = ts.types[mt], ts.types[mt2]
+    hdr, tm = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    vec, tw = ts.types["geometry_msgs/msg/Vector3"], ts.types["geometry_msgs/msg/Accel"]
+    rng = np.random.default_rng(1)
+    written: list[tuple[str, int, bytes]] = []
+    for i in range(6000):
+        t = 1_000_000_000 + i * 1_000_000
+        h = hdr(stamp=tm(sec=i, nanosec=i * 7), frame_id="base_link" if i % 3 else "")
+        m = cls(
+            header=h,
+            deceleration=float(rng.normal()),
+            source=i % 3,
+            source_id="x" * (i % 5),  # variable length strings: several layouts + fallback
+            is_defined_jerk_limit=bool(i % 2),
+            jerk_limit=2.5,
+        )
+        raw = bytes(ts.serialize_cdr(m, mt))
+        w.write(a, t, raw)
+        written.append(("/ebooster/decel_cmd", t, raw))
+        if i % 2 == 0:
+            m2 = acc(
+                header=h, accel=tw(linear=vec(x=-float(i), y=0.5, z=0.0), angular=vec(0, 0, 1))
+            )
+            raw2 = bytes(ts.serialize_cdr(m2, mt2))
+            w.write(b, t, raw2)
+            written.append(("/ebooster/accel_cmd", t, raw2))
+    w.close()
+    files = bag_files(bag)
+    assert len(files) >= 2  # split by size
+    with BagReader(bag) as r:
+        assert r.complete
+        assert r.topics["/ebooster/decel_cmd"].count == 6000
+        back = list(r.raw_messages())
+    assert sorted(back) == sorted(written)  # raw bytes exactly as written
+    assert _compare_bulk_with_rosbags(bag) > 6000 * 6
+    with AnyReader([bag]) as ar:  # metadata and files readable by rosbags
+        assert ar.message_count == 9000
+        assert {c.topic for c in ar.connections} == {"/ebooster/decel_cmd", "/ebooster/accel_cmd"}
+
+
+def test_bags_written_by_rosbags_and_bulk_equals_rosbags(tmp_path: Path) -> None:
+    bag = tmp_path / "rb"
+    topics = ("/ebooster/state", "/plant/truth", "/ebooster/pressure_target", "/diagnostics")
+    synth.write_synthetic_bag(bag, 3.0, writer="rosbags", topics=topics)
+    with BagReader(bag) as r:
+        assert r.topics["/plant/truth"].count == 3000
+    assert _compare_bulk_with_rosbags(bag) > 3000 * 40
+    m = analyse.metrics(analyse.load(bag, progress=False))
+    assert m["speed_start_mps"] == pytest.approx(20.0)
+    assert m["pressure_target_max_bar"] == pytest.approx(50.0)
+
+
+def test_analysis_against_hand_values(tmp_path: Path) -> None:
+    bag = tmp_path / "syn"
+    dur = 40.0
+    synth.write_synthetic_bag(bag, dur)
+    out = tmp_path / "rep"
+    m = analyse.analyse(bag, out, progress=False)
+    # by hand, from the generator's formulas (see ebooster_tools.synth)
+    t = np.arange(0, round(dur * 1000)) / 1000.0
+    w = 2 * math.pi / synth.PERIOD
+    assert m["duration_s"] == pytest.approx(dur - 0.001, abs=1e-6)
+    assert m["speed_start_mps"] == pytest.approx(20.0)
+    assert m["speed_min_mps"] == pytest.approx(float((15 + 5 * np.cos(w * t)).min()), abs=1e-9)
+    assert m["max_deceleration_mps2"] == pytest.approx(5 * w, rel=1e-6)
+    assert m["min_gap_m"] == pytest.approx(float((30 + 10 * np.sin(2 * np.pi * t / 60)).min()))
+    assert m["collision"] is False
+    assert m["faults"] == {"3": pytest.approx(dur - 1.0)}
+    assert m["step_rise_time_s"] == pytest.approx(synth.TAU * math.log(9), abs=1.5e-3)
+    assert m["step_settling_time_s"] == pytest.approx(synth.TAU * math.log(50), abs=1.5e-3)
+    assert m["step_overshoot_bar"] == pytest.approx(0.0, abs=1e-9)
+    assert m["step_to_bar"] == pytest.approx(50.0)
+    assert m["current_max_a"] == pytest.approx(10.0, abs=1e-6)
+    assert m["current_rms_a"] == pytest.approx(10 / math.sqrt(2), rel=1e-3)
+    assert m["motor_mode_share"]["ACTIVE"] == pytest.approx(0.7, abs=2e-3)
+    # pressure error: plain recursion of the 1 ms first-order lag on the 10 ms-held target
+    a = math.exp(-0.001 / synth.TAU)
+    held = synth.target_pressure(np.floor(np.round(t * 1000) / 10) / 100) / 1e5
+    y, err = 0.0, []
+    for u in held:
+        y = a * y + (1 - a) * u
+        err.append(y - u)
+    e = np.asarray(err)
+    assert m["pressure_rms_error_bar"] == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-6)
+    assert m["pressure_max_abs_error_bar"] == pytest.approx(np.abs(e).max(), rel=1e-6)
+    for png in ("summary", "fig7_pressure", "fig8_step", "fig10_following", "current", "modes"):
+        p = out / f"{png}.png"
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
+        assert f"{png}.png" in (out / "report.html").read_text()
+    # bounded memory: coarse bins leave the full-rate (exact) figures unchanged
+    coarse = analyse.metrics(analyse.load(bag, progress=False, max_points=2000))
+    for k in ("max_deceleration_mps2", "current_rms_a", "pressure_rms_error_bar", "min_gap_m"):
+        assert coarse[k] == pytest.approx(m[k], rel=1e-9), k
+    # compare: a run against itself has zero deltas
+    res = compare.compare(bag, bag, tmp_path / "cmp", progress=False)
+    assert all(v["delta"] in (0.0, None) for v in res["metrics"].values())
+    assert (tmp_path / "cmp" / "compare.png").exists()
+
+
+def test_torn_file_is_read_and_recovered(tmp_path: Path) -> None:
+    bag = tmp_path / "torn"
+    synth.write_synthetic_bag(bag, 4.0, topics=("/ebooster/state", "/ebooster/decel_cmd"))
+    f = bag_files(bag)[0]
+    with mcapio.McapReader(f) as r:
+        chunks = r.chunk_infos()
+    assert len(chunks) >= 3
+    cut = chunks[-1].offset + chunks[-1].length // 2  # killed while writing the last chunk
+    f.write_bytes(f.read_bytes()[:cut])
+    with BagReader(bag) as r:
+        assert not r.complete
+        n = r.message_count
+    assert 0 < n < 4000 + 200  # the torn chunk's messages are gone, the others are there
+    assert "NOT closed" in bagtool.info(bag)
+    lines = recover(bag)
+    assert any("recovered" in x for x in lines)
+    with AnyReader([bag]) as ar:
+        assert ar.message_count == n
+    assert not (tmp_path / "nothing").exists()
+    assert bagtool.main(["info", str(tmp_path / "nothing")]) == 2
+    assert analyse.main([str(tmp_path / "nothing")]) == 2
+
+
+def test_restamp_and_epoch(tmp_path: Path) -> None:
+    ts = project_typestore()
+    mt = "ebooster_msgs/msg/DecelerationCommand"
+    cls = ts.types[mt]
+    hdr, tm = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    m = cls(
+        header=hdr(stamp=tm(sec=10, nanosec=900_000_000), frame_id="base_link"),
+        deceleration=1.5,
+        source=0,
+        source_id="a",
+        is_defined_jerk_limit=False,
+        jerk_limit=0.0,
+    )
+    raw = bytes(ts.serialize_cdr(m, mt))
+    back = ts.deserialize_cdr(restamp(raw, 250_000_000), mt)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec) == (11, 150_000_000)
+    assert back.deceleration == 1.5 and back.source_id == "a"
+    m.header.stamp = tm(sec=0, nanosec=0)
+    zero = bytes(ts.serialize_cdr(m, mt))
+    assert restamp(zero, 5) == zero  # a zero stamp means "now" and stays so
+    bag = tmp_path / "ep"
+    synth.write_synthetic_bag(bag, 1.0, topics=("/ebooster/state",))
+    with BagReader(bag) as r:
+        assert scenario_epoch(r) == synth.T0_NS
+
+
+# ---- real processes ----------------------------------------------------------------------------
+def _env(tmp_path: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = "56"
+    env["EBOOSTER_RUN_DIR"] = str(tmp_path / "run")
+    return env
+
+
+def _recorder(out: Path, env: dict[str, str], *extra: str) -> subprocess.Popen[bytes]:
+    exe = ROOT / "install/ebooster_tools/lib/ebooster_tools/recorder"
+    return subprocess.Popen(
+        [
+            str(exe),
+            "--ros-args",
+            "-p",
+            f"output:={out}",
+            "-p",
+            "chunk_interval_s:=0.2",
+            "-p",
+            "topics:=['/ebooster/decel_cmd']",
+            *extra,
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+@pytest.mark.graph
+def test_recorder_sigterm_sigkill_and_replay_timing(tmp_path: Path) -> None:
+    """Replay a bag (50 Hz commands) into two recorders: one stopped by SIGTERM
+    (everything there, the commands' timing as recorded), one killed by SIGKILL mid-run
+    (readable up to its last chunk, then recovered for rosbags)."""
+    src = tmp_path / "src"
+    synth.write_synthetic_bag(src, 6.0, topics=("/ebooster/decel_cmd",))
+    env = _env(tmp_path)
+    good, killed = tmp_path / "good", tmp_path / "killed"
+    rec1 = _recorder(good, env, "-p", "compression:=lz4")
+    rec2 = _recorder(killed, env)
+    try:
+        time.sleep(3.0)  # recorder start-up and discovery
+        play = subprocess.Popen(
+            [sys.executable, "-m", "ebooster_tools.replay", str(src), "--quiet", "--delay", "3"],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
+        time.sleep(7.0)  # 3 s discovery + about 4 s of the 6 s bag
+        rec2.send_signal(signal.SIGKILL)
+        rec2.wait(timeout=10)
+        assert play.wait(timeout=60) == 0, play.stderr.read() if play.stderr else ""
+        time.sleep(1.0)
+        rec1.send_signal(signal.SIGTERM)
+        assert rec1.wait(timeout=20) == 0
+    finally:
+        for p in (rec1, rec2):
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    with BagReader(src) as r:
+        orig = r.read({"/ebooster/decel_cmd": ["deceleration"]})["/ebooster/decel_cmd"][0]
+        orig_raw = [raw for _, _, raw in r.raw_messages(["/ebooster/decel_cmd"])]
+    with BagReader(good) as r:
+        assert r.complete
+        rec_t = r.read({"/ebooster/decel_cmd": ["deceleration"]})["/ebooster/decel_cmd"][0]
+        rec_raw = [raw for _, _, raw in r.raw_messages(["/ebooster/decel_cmd"])]
+    # reliable commands: all from the moment the recorder matched the publisher (discovery
+    # takes a moment on a loaded machine, as with ros2 bag), in order, byte for byte
+    k = len(orig_raw) - len(rec_raw)
+    assert 0 <= k <= 25 and rec_raw == orig_raw[k:], f"{k} commands missed at the start"
+    orig = orig[k:]
+    jitter = (rec_t - rec_t[0]) - (orig - orig[0])
+    # the replayer keeps the recorded timing: typically well under a millisecond here; a
+    # loaded 2-core machine stalls a process now and then, hence the wider tail bounds
+    err = np.abs(jitter) * 1e-9
+    assert np.median(err) < 0.005, f"median timing error {np.median(err) * 1e3:.1f} ms"
+    assert np.percentile(err, 90) < 0.05, (
+        f"90 % timing error {np.percentile(err, 90) * 1e3:.1f} ms"
+    )
+    assert err.max() < 0.5, f"largest timing error {err.max() * 1e3:.0f} ms"
+    # the killed recorder: readable as is, up to its last chunk
+    with BagReader(killed) as r:
+        assert not r.complete
+        n_killed = r.topics["/ebooster/decel_cmd"].count
+        got = [raw for _, _, raw in r.raw_messages(["/ebooster/decel_cmd"])]
+    assert 50 < n_killed < len(orig_raw)
+    j = orig_raw.index(got[0])
+    assert got == orig_raw[j : j + len(got)]  # a run of what was sent, nothing garbled
+    recover(killed)
+    with AnyReader([killed]) as ar:
+        assert (
+            sum(c.msgcount for c in ar.connections if c.topic == "/ebooster/decel_cmd") == n_killed
+        )

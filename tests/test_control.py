@@ -1,0 +1,320 @@
+"""ebooster_control: every loop by hand (dt = 1, integer gains), the cascade's semantics, the
+inverse model against eq. (12) by hand, and the key closed-loop figures of
+benchmarks/bench_control.py held with margins (on the plant's true pressure and speed)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+
+import pytest
+
+from conftest import ROOT
+from ebooster_common import paramspec
+from ebooster_control.cascade import (
+    DRIVE_FAULT,
+    MODE_ABS,
+    MODE_FAULT,
+    MODE_IDLE,
+    ControllerInput,
+    PressureController,
+)
+from ebooster_control.inverse_model import (
+    MODE_ACTIVE,
+    SOURCE_ACC,
+    SOURCE_EMERGENCY,
+    SOURCE_EXTERNAL,
+    BrakeRequestManager,
+    G,
+    pressure_for_deceleration,
+)
+from ebooster_control.pid import IncrementalPid, PiController, profile_step
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import bench_control as bench  # noqa: E402
+
+
+# --- PI --------------------------------------------------------------------------------------
+def test_pi_back_calculation_by_hand() -> None:
+    # kp 2, ki 1, clamp at 3, tracking time 2 s, dt 1, e = 1 each step:
+    # n=1: u = 2 + 0 = 2 (free); I = 0 + 1*(1 + 0/2) = 1
+    # n=2: u = 2 + 1 = 3 (at the clamp); I = 1 + 1 = 2
+    # n=3: u = 2 + 2 = 4 -> 3; I = 2 + (1 + (3 - 4)/2) = 2.5
+    # n=4: u = 4.5 -> 3;         I = 2.5 + (1 + (3 - 4.5)/2) = 2.75
+    pi = PiController(kp=2.0, ki=1.0, lo=-3.0, hi=3.0, tracking_time=2.0)
+    outs, ints = [], []
+    for _ in range(4):
+        outs.append(pi.step(1.0, 1.0))
+        ints.append(pi.integral)
+    assert outs == [2.0, 3.0, 3.0, 3.0]
+    assert ints == [1.0, 2.0, 2.5, 2.75]
+    assert pi.saturated
+    # Back-calculation converges to I* with ki e + (hi - kp e - I*)/Tt = 0 -> I* = 3: bounded.
+    for _ in range(200):
+        pi.step(1.0, 1.0)
+    assert pi.integral == pytest.approx(3.0, abs=1e-9)
+
+
+def test_pi_feedforward_and_gain_scale_and_limits() -> None:
+    pi = PiController(kp=2.0, ki=1.0, lo=-10.0, hi=10.0, tracking_time=1.0)
+    assert pi.step(1.0, 1.0, gain_scale=3.0, ff=1.0) == 1.0 + 6.0  # ff + scale kp e + I(0)
+    assert pi.integral == 3.0  # scale ki e
+    assert pi.step(1.0, -100.0) == -10.0  # clamped low
+    assert pi.step(0.0, 5.0) == -10.0  # dt == 0: last output
+    with pytest.raises(ValueError, match="dt must be >= 0"):
+        pi.step(-0.1, 0.0)
+    for bad in (math.nan, math.inf):
+        with pytest.raises(ValueError, match="non-finite"):
+            pi.step(1.0, bad)
+        with pytest.raises(ValueError, match="non-finite"):
+            pi.step(1.0, 0.0, ff=bad)
+
+
+# --- incremental PID (eq. 1) -------------------------------------------------------------------
+def test_incremental_pid_with_derivative_by_hand() -> None:
+    # kp 1, Ti 2, Td 1, dt 1: du = (e - e1) + e/2 + (e - 2 e1 + e2)
+    pid = IncrementalPid(kp=1.0, ti=2.0, td=1.0, lo=-100.0, hi=100.0)
+    assert pid.step(1.0, 2.0) == 2.0 + 1.0 + 2.0  # 5
+    assert pid.step(1.0, 2.0) == 5.0 + 0.0 + 1.0 + (2.0 - 4.0 + 0.0)  # 4
+    assert pid.step(1.0, 0.0) == 4.0 - 2.0 + 0.0 + (0.0 - 4.0 + 2.0)  # 0
+    assert pid.step(0.0, 9.0) == 0.0
+    with pytest.raises(ValueError, match="dt"):
+        pid.step(-1.0, 0.0)
+    with pytest.raises(ValueError, match="non-finite"):
+        pid.step(1.0, math.nan)
+
+
+def test_incremental_pid_hold_and_clamp() -> None:
+    pid = IncrementalPid(kp=1.0, ti=1.0, td=0.0, lo=-2.0, hi=2.0)
+    assert pid.step(1.0, 1.0) == 2.0  # 1 + 1
+    assert pid.step(1.0, 1.0) == 2.0  # 2 + 1 clamped
+    assert pid.step(1.0, 5.0, hold=True) == 2.0  # frozen, but e is tracked
+    assert pid.e1 == 5.0
+    # Leaves the clamp at once when the error turns (no hidden integrator); the proportional
+    # increment is taken from the error seen during the hold (bumpless): 2 + (-1 - 5) - 1 -> -2.
+    assert pid.step(1.0, -1.0) == -2.0
+    assert pid.step(1.0, -1.0) == -2.0  # -2 + 0 - 1, clamped low
+    assert pid.step(1.0, 0.5) == -2.0 + 1.5 + 0.5
+
+
+def test_profile_step_by_hand() -> None:
+    # goal 10, v_max 2, a_max 1, dt 1: speed grows by 1 per step up to 2, then brakes to land.
+    y, v = 0.0, 0.0
+    path = []
+    for _ in range(8):
+        y, v = profile_step(y, v, 10.0, 2.0, 1.0, 1.0)
+        path.append((y, v))
+    assert path[0] == (1.0, 1.0)
+    assert path[1] == (3.0, 2.0)
+    assert max(v for _, v in path) == 2.0
+    assert all(b[1] - a[1] >= -1.0 - 1e-12 for a, b in zip(path, path[1:]))  # decel bounded
+    assert path[-1] == (10.0, 0.0)
+    assert all(y <= 10.0 for y, _ in path)  # never past the goal
+    assert profile_step(3.0, 1.0, 10.0, 2.0, 1.0, 0.0) == (3.0, 1.0)
+    with pytest.raises(ValueError, match="dt"):
+        profile_step(0.0, 0.0, 1.0, 1.0, 1.0, -1.0)
+
+
+# --- the cascade -----------------------------------------------------------------------------
+def _u(p_target: float = 50e5, **kw: float) -> ControllerInput:
+    base = dict(
+        target_pressure=p_target,
+        target_mode=1,
+        mc_pressure=0.0,
+        motor_angle=0.0,
+        motor_speed=0.0,
+        pedal_travel=0.0,
+        rod_travel=0.0,
+        abs_active=False,
+        drive_state=0,
+    )
+    base.update(kw)
+    return ControllerInput(**base)  # type: ignore[arg-type]
+
+
+def test_cascade_semantics(ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    c = PressureController(ctrl_params)
+    o1 = c.step(1e-3, _u())
+    assert c.step(0.0, _u(0.0)) is o1  # dt == 0 returns the last output
+    with pytest.raises(ValueError, match="dt"):
+        c.step(-1e-3, _u())
+    # The parts of I* add up (unsaturated) and stay within the current limit.
+    lim = ctrl_params.limits.current
+    for k in range(50):
+        o = c.step(1e-3, _u(motor_angle=k * 0.2, mc_pressure=k * 0.2e5))
+        parts = o.current_inertia + o.current_feedback + o.current_friction + o.current_load
+        assert o.current_ref == pytest.approx(parts, abs=1e-9)
+        assert abs(o.current_ref) <= lim
+    bad = c.step(1e-3, _u(mc_pressure=math.nan))
+    assert bad.mode == MODE_FAULT and "mc_pressure" in bad.fault and bad.current_ref == 0.0
+    drv = c.step(1e-3, _u(drive_state=DRIVE_FAULT))
+    assert drv.mode == MODE_FAULT and "HCU backup" in drv.fault and drv.current_ref == 0.0
+    rest = PressureController(ctrl_params).step(1e-3, _u(0.0, target_mode=0))
+    assert rest.mode == MODE_IDLE
+    assert rest.current_ref == -ctrl_params.limits.rest_current
+
+
+def test_cascade_saturates_with_anti_windup(ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    # A stalled rod (angle stays 0): I* sits at the limit, the speed PI integrator does not run
+    # away, and I* reverses within a few samples once the rod is seen past its reference.
+    c = PressureController(ctrl_params)
+    for _ in range(500):
+        o = c.step(1e-3, _u(150e5))
+    lim = ctrl_params.limits.current
+    assert o.saturated and o.current_ref == pytest.approx(lim)
+    assert abs(c.speed_pi.integral) < 2 * lim
+    assert abs(c.pid.output) <= ctrl_params.gains.pressure_trim + 1e-12
+    y_past = o.position_ref + 0.002
+    o = c.step(1e-3, _u(150e5, motor_angle=y_past * c.n))
+    assert not o.saturated and o.current_ref < 0.8 * lim  # off the clamp in one sample
+    for _ in range(4):
+        o = c.step(1e-3, _u(150e5, motor_angle=y_past * c.n))
+    assert o.current_ref < 0.1 * lim
+
+
+def test_cascade_abs_holds_travel(ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    c = PressureController(ctrl_params)
+    y = 0.012
+    ang = y * c.n
+    for _ in range(20):
+        c.step(1e-3, _u(60e5, motor_angle=ang, mc_pressure=50e5))
+    o = c.step(1e-3, _u(100e5, motor_angle=ang, mc_pressure=50e5, abs_active=True))
+    assert o.mode == MODE_ABS
+    assert o.position_ref <= y + 1e-12  # does not push against the HCU
+
+
+def test_baseline_is_a_configuration(ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    base = bench.baseline(ctrl_params)
+    assert not any(paramspec.to_flat(base.features).values())
+    c = PressureController(base)
+    o = c.step(1e-3, _u(50e5, motor_angle=1.0))
+    assert o.position_ff == 0.0 and o.current_friction == 0.0 and o.current_load == 0.0
+    assert o.current_inertia == 0.0
+
+
+# --- the inverse model -----------------------------------------------------------------------
+def test_eq12_by_hand_with_grade_and_adhesion(inv_params) -> None:  # type: ignore[no-untyped-def]
+    v = inv_params.vehicle
+    d, speed, grade = 2.0, 10.0, 0.04
+    p, achieved, limited = pressure_for_deceleration(v, d, speed, grade)
+    f_roll = v.rolling_resistance * v.mass * G * math.cos(grade)
+    f_aero = 0.5 * v.air_density * v.drag_area * speed**2
+    f_grade = v.mass * G * math.sin(grade)
+    f_b = v.mass * v.rotating_mass_factor * d - f_roll - f_aero - f_grade
+    kb = 2 * (v.front_brake_factor + v.rear_brake_factor)
+    assert p == pytest.approx(v.pushout_pressure + f_b * v.wheel_radius / kb, rel=1e-12)
+    assert achieved == pytest.approx(d, rel=1e-12) and not limited
+    # The rear axle limit by hand: F_b = mu m g cos l_f / (L phi_r + mu h).
+    mu = 0.3
+    vl = replace(v, road_mu=mu)
+    phi_f = v.front_brake_factor / (v.front_brake_factor + v.rear_brake_factor)
+    lf, L, h = v.cg_to_front, v.wheelbase, v.cg_height
+    f_front = mu * v.mass * G * (L - lf) / (L * phi_f - mu * h)
+    f_rear = mu * v.mass * G * lf / (L * (1 - phi_f) + mu * h)
+    f_max = min(f_front, f_rear)
+    p2, a2, lim2 = pressure_for_deceleration(vl, 8.0, 0.0, 0.0)
+    assert lim2
+    assert p2 == pytest.approx(v.pushout_pressure + f_max * v.wheel_radius / kb, rel=1e-12)
+    assert a2 == pytest.approx(f_max / (v.mass * v.rotating_mass_factor), rel=1e-12)
+    # Nothing to brake: the resistances alone give more than asked -> zero pressure.
+    assert pressure_for_deceleration(v, 0.05, 30.0, 0.0)[0] == 0.0
+
+
+def test_arbitration_tie_timeout_and_priority(inv_params) -> None:  # type: ignore[no-untyped-def]
+    a = inv_params.arbitration
+    m = BrakeRequestManager(inv_params)
+    m.set_vehicle(20.0, 0.0)
+    m.submit(0.0, None, 3.0, SOURCE_EXTERNAL, "external", None)
+    m.submit(0.0, None, 3.0, SOURCE_EMERGENCY, "aeb", None)
+    m.submit(0.0, None, 3.0, SOURCE_ACC, "acc", None)
+    assert m.step(0.0, 0.01).source == SOURCE_EMERGENCY  # tie: the higher priority
+    m.submit(0.01, None, 4.0, SOURCE_EXTERNAL, "external", None)
+    assert m.step(0.01, 0.01).source == SOURCE_EXTERNAL  # the strongest request wins
+    # Only ACC keeps sending: each other source expires after its own timeout.
+    t = 0.02
+    seen = []
+    while t < max(a.timeout_external, a.timeout_emergency) + 0.1:
+        m.submit(t, None, 1.0, SOURCE_ACC, "acc", None)
+        out = m.step(t, 0.01)
+        seen.append((t, out.source))
+        t += 0.01
+    assert out.source == SOURCE_ACC and out.mode == MODE_ACTIVE
+    # The external request (4.0, sent at 0.01 s) wins until 0.01 + timeout_external.
+    ext = [tt for tt, src in seen if src == SOURCE_EXTERNAL]
+    assert max(ext) == pytest.approx(0.01 + a.timeout_external, abs=0.011)
+    assert "jerk limit" in m.submit(t, None, 1.0, SOURCE_ACC, "acc", -1.0)
+    assert "unknown source" in m.submit(t, None, 1.0, 7, "acc", None)
+
+
+def test_decel_feedback_corrects_and_is_bounded(inv_params) -> None:  # type: ignore[no-untyped-def]
+    fb = inv_params.feedback
+    m = BrakeRequestManager(inv_params)
+    t = 0.0
+    # The car brakes 30 % weaker than the model: the correction grows, bounded by c_max.
+    for _ in range(1000):
+        m.submit(t, None, 2.0, SOURCE_ACC, "acc", None)
+        out = m.step(t, 0.01)
+        m.set_vehicle(20.0, 0.0, -0.7 * (m.decel + m.correction), 0.01)
+        t += 0.01
+    # 30 % weaker: d = 0.7 (2 + c) = 2 -> c = 0.857 m/s^2 (below c_max).
+    assert out.correction == pytest.approx(2.0 / 0.7 - 2.0, rel=0.02)
+    assert out.correction <= fb.max_correction
+    p_nominal = pressure_for_deceleration(inv_params.vehicle, 2.0, 20.0, 0.0)[0]
+    assert out.pressure > p_nominal
+    # A car that brakes as modelled leaves no correction; a request below min_deceleration
+    # does not integrate.
+    m2 = BrakeRequestManager(inv_params)
+    for k in range(300):
+        m2.submit(k * 0.01, None, 2.0, SOURCE_ACC, "acc", None)
+        m2.step(k * 0.01, 0.01)
+        m2.set_vehicle(20.0, 0.0, -m2._d_model, 0.01)
+    # What is left is the one-sample measurement delay over the jerk-limited ramp:
+    # 10 m/s^3 x 0.01 s x 0.2 s x k_I (4/s) = 0.08 m/s^2, against ~0.9 m/s^2 for the weak car.
+    assert abs(m2.correction) < 0.1
+    m3 = BrakeRequestManager(inv_params)
+    for k in range(300):
+        m3.submit(k * 0.01, None, 0.5 * fb.min_deceleration, SOURCE_ACC, "acc", None)
+        m3.step(k * 0.01, 0.01)
+        m3.set_vehicle(20.0, 0.0, 0.0, 0.01)
+    assert m3.correction == 0.0
+    # Non-finite vehicle data is ignored, not absorbed.
+    m3.set_vehicle(math.nan, math.nan, math.nan, 0.01)
+    assert m3.speed == 20.0 and math.isfinite(m3._d_meas)
+
+
+# --- closed loop: the benchmark's key figures ----------------------------------------------
+@pytest.fixture(scope="module")
+def params():  # type: ignore[no-untyped-def]
+    return bench.load_params()
+
+
+def test_step_0_80_rise_and_overshoot(params) -> None:  # type: ignore[no-untyped-def]
+    pp, cp = params
+    st = bench.STEPS[2]
+    f = bench.step_figures(
+        bench.pressure_loop(pp, cp, st.profile(), st.duration, bench.PRESSURE_TEST_PERIOD), st
+    )
+    lim = bench.physical_rise_limit(pp, 80e5)
+    assert f["rise"] <= 1.25 * (lim if lim is not None else 0.06)
+    assert f["overshoot"] <= 1.0
+    assert f["steady"] <= 0.2
+
+
+def test_sine_1hz(params) -> None:  # type: ignore[no-untyped-def]
+    pp, cp = params
+    sn = bench.SINES[0]
+    f = bench.sine_figures(
+        bench.pressure_loop(pp, cp, sn.profile(), sn.duration, bench.PRESSURE_TEST_PERIOD), sn
+    )
+    assert f["rms"] <= 0.5
+    assert abs(f["lag"]) <= 10.0
+    assert f["gain"] == pytest.approx(1.0, abs=0.05)
+
+
+def test_fig10_trapezoid_plateau_and_speed(params) -> None:  # type: ignore[no-untyped-def]
+    pp, cp = params
+    sc = bench.fig10_scenario("trapezoid")
+    f = bench.fig10_figures(bench.fig10_run(sc, pp, cp), sc)
+    assert f["plateau_rms"] <= 0.1
+    assert f["speed_err"] <= 0.3

@@ -1,0 +1,103 @@
+"""The lockstep graph (issue #8): two runs give the same bag, and a graph run agrees with the
+offline runner (the same cores in one process, no DDS).
+
+Both runs use the real node processes (scripts/start_graph.sh --lockstep) on a short open-loop
+braking scenario: command_player -> inverse_model -> pressure_controller -> plant, recorded.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.highlevel import AnyReader
+
+from conftest import CONFIG, run_graph
+from ebooster_common import scenario as scenario_mod
+from ebooster_tools import offline
+
+#: Protocol and wall-clock traffic: not part of the run's result.
+NOT_COMPARED = {"/diagnostics", "/lockstep/ack", "/rosout"}
+
+SCENARIO: dict[str, Any] = {
+    "name": "lockstep_brake",
+    "description": "open-loop 3 m/s^2 brake pulse from 15 m/s (test of the lockstep graph)",
+    "duration": 3.0,
+    "road": {"mu": 1.0, "grade": 0.0},
+    "ego": {"speed": 15.0},
+    "acc": {"enabled": False, "set_speed": 0.0, "time_gap": 1.8},
+    "commands": [[0.0, 0.0], [0.3, 0.0], [0.8, 3.0], [2.2, 3.0], [2.6, 0.0], [3.0, 0.0]],
+}
+
+
+def _messages(bag: Path) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = {}
+    with AnyReader([bag]) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic not in NOT_COMPARED:
+                out.setdefault(conn.topic, []).append(bytes(raw))
+    return out
+
+
+def _truth(bag: Path) -> dict[str, np.ndarray]:
+    t, v, p = [], [], []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/plant/truth"]
+        for conn, _, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            t.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+            v.append(m.vehicle_speed)
+            p.append(m.wheel_pressure[0])
+    t0 = t[0] - 1e-3  # the first sample is one tick after the start
+    return {"t": np.array(t) - t0, "speed": np.array(v), "p": np.array(p)}
+
+
+@pytest.fixture(scope="module")
+def lockstep_bags(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
+    tmp = tmp_path_factory.mktemp("lockstep")
+    sc_file = tmp / "lockstep_brake.yaml"
+    sc_file.write_text(yaml.safe_dump(SCENARIO))
+    bags = []
+    for run in ("a", "b"):
+        bag = tmp / f"bag_{run}"
+        run_graph(str(sc_file), bag, tmp / f"run_{run}", 240.0, "--lockstep")
+        bags.append(bag)
+    return bags[0], bags[1], sc_file
+
+
+@pytest.mark.graph
+def test_two_lockstep_runs_give_identical_bags(lockstep_bags: tuple[Path, Path, Path]) -> None:
+    a, b = _messages(lockstep_bags[0]), _messages(lockstep_bags[1])
+    assert set(a) == set(b)
+    for topic in ("/ebooster/state", "/ebooster/motor_cmd", "/plant/truth", "/clock"):
+        assert len(a[topic]) >= 2999, f"{topic}: {len(a[topic])} messages for 3 s at 1 kHz"
+    assert len(a["/ebooster/pressure_target"]) >= 300
+    assert len(a["/ebooster/decel_cmd"]) >= 140
+    for topic in sorted(a):
+        assert len(a[topic]) == len(b[topic]), topic
+        diff = next((i for i, (x, y) in enumerate(zip(a[topic], b[topic])) if x != y), None)
+        assert diff is None, f"{topic}: runs differ from message {diff} on"
+
+
+@pytest.mark.graph
+def test_lockstep_graph_agrees_with_offline_run(lockstep_bags: tuple[Path, Path, Path]) -> None:
+    """Offline and graph wire the same cores; the graph adds transport delay (an input is used
+    from the tick after its stamp: ~10 ms more from command to target than offline).
+    Tolerances: wheel pressure within 1.5 bar RMS (peak ~25 bar), speed within 0.1 m/s at
+    every sample and within 0.03 m/s at the end (measured: 0.06 and 0.01 m/s)."""
+    g = _truth(lockstep_bags[0])
+    sc = scenario_mod.load(lockstep_bags[2])
+    tr = offline.run(sc, CONFIG)
+    t_off = np.array(tr.t)
+    p_off = np.interp(g["t"], t_off, np.array(tr.p_wheel))
+    v_off = np.interp(g["t"], t_off, np.array(tr.speed))
+    assert g["p"].max() > 15e5, "the brake pulse must build pressure in the graph"
+    rms = math.sqrt(float(np.mean((g["p"] - p_off) ** 2)))
+    assert rms < 1.5e5, f"pressure RMS difference {rms / 1e5:.2f} bar"
+    assert float(np.max(np.abs(g["speed"] - v_off))) < 0.1
+    assert abs(g["speed"][-1] - v_off[-1]) < 0.03
+    assert g["speed"][-1] < 15.0 - 1.5  # ~1.4 s at ~3 m/s^2 took more than 1.5 m/s off

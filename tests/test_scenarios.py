@@ -1,0 +1,508 @@
+"""The ACC planner, the emergency brake, the scenario format, the metrics and the scenario library.
+
+Tiers: planner / emergency / tracker units against a point-mass ego (no plant); metrics on
+synthetic arrays with hand-computed figures; every scenario of config/scenarios through the
+ROS-free closed loop (offline.run: plant + controller + inverse model + ACC + AEB), failing when
+one of the scenario's own limits is broken; one scenario on the real node graph.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acc_planner.emergency import BRAKING, IDLE, EmergencyBrake, EmergencyParams
+from acc_planner.emergency import HOLD as AEB_HOLD
+from acc_planner.planner import (
+    CRUISE,
+    FOLLOW,
+    HOLD,
+    RESUME,
+    STOPPING,
+    AccParams,
+    AccPlanner,
+    Ego,
+    Radar,
+    envelope,
+)
+from conftest import CONFIG, ROOT, make_scenario
+from ebooster_common import paramspec, scenario
+from ebooster_common.paramspec import ConfigError
+from ebooster_tools import acc_metrics, offline
+
+DT = 0.02  # the planner's 50 Hz
+
+
+@pytest.fixture(scope="module")
+def acc_params() -> AccParams:
+    return paramspec.load(AccParams, CONFIG / "acc_planner.yaml", "acc_planner")
+
+
+@pytest.fixture(scope="module")
+def aeb_params() -> EmergencyParams:
+    return paramspec.load(EmergencyParams, CONFIG / "emergency_brake.yaml", "emergency_brake")
+
+
+class PointMass:
+    """Ego and lead as point masses; the ego follows the planner's command after a 0.2 s lag.
+    Radar at 20 Hz without noise (the planner's logic, not the sensor model, is under test)."""
+
+    def __init__(self, planner: AccPlanner, v: float, gap: float, v_lead: float) -> None:
+        self.pl, self.v, self.gap, self.v_lead = planner, v, gap, v_lead
+        self.a = 0.0
+        self.t = 0.0
+        self.a_lead = 0.0
+        self.track = 1
+        self.visible = True
+        self.log: list[tuple[float, float, float, float, object]] = []
+
+    def run(self, seconds: float) -> None:
+        for _ in range(round(seconds / DT)):
+            k = round(self.t / DT)
+            if k % 2 == 0:  # ~20 Hz radar (every 40 ms)
+                self.pl.observe(
+                    self.t,
+                    Radar(self.visible, self.track, self.gap, self.v_lead - self.v)
+                    if self.visible
+                    else Radar(False, 0, 0.0, 0.0),
+                )
+            out = self.pl.step(self.t, DT, Ego(self.v, self.a, 0.0))
+            a_cmd = out.accel_command if out.state != HOLD else -out.deceleration
+            self.a += DT / 0.2 * (a_cmd - self.a)
+            v_new = max(self.v + self.a * DT, 0.0)
+            vl_new = max(self.v_lead + self.a_lead * DT, 0.0)
+            self.gap += 0.5 * DT * ((self.v_lead + vl_new) - (self.v + v_new))
+            self.v, self.v_lead = v_new, vl_new
+            self.t += DT
+            self.log.append((self.t, self.v, self.gap, out.accel_command, out))
+
+
+# --- planner units -------------------------------------------------------------------------
+
+
+def test_envelope_is_iso_linear_between_5_and_20_mps() -> None:
+    assert envelope(0.0, 5.0, 3.5) == pytest.approx(5.0)
+    assert envelope(5.0, 5.0, 3.5) == pytest.approx(5.0)
+    assert envelope(12.5, 5.0, 3.5) == pytest.approx(4.25)
+    assert envelope(20.0, 5.0, 3.5) == pytest.approx(3.5)
+    assert envelope(40.0, 5.0, 2.5) == pytest.approx(2.5)
+
+
+def test_gap_options_and_settings_are_validated(acc_params: AccParams) -> None:
+    assert min(acc_params.time_gap_options) >= 0.8
+    assert any(1.5 <= t <= 2.2 for t in acc_params.time_gap_options)
+    with pytest.raises(ConfigError, match="ISO 15622"):
+        paramspec.replace_flat(acc_params, {"time_gap_options": (0.7, 1.8), "time_gap": 1.8})
+    with pytest.raises(ConfigError, match="ISO 15622"):
+        paramspec.replace_flat(acc_params, {"time_gap_options": (1.0, 1.2), "time_gap": 1.0})
+    with pytest.raises(ConfigError, match="not one of"):
+        paramspec.replace_flat(acc_params, {"time_gap": 1.5})
+    with pytest.raises(ConfigError, match="set_speed"):
+        paramspec.replace_flat(acc_params, {"set_speed": 45.0})  # > 150 km/h
+    fast = paramspec.replace_flat(acc_params, {"set_speed": 41.67, "time_gap": 1.0})
+    assert fast.set_speed == pytest.approx(41.67)
+    with pytest.raises(ConfigError, match="standstill_distance"):
+        paramspec.replace_flat(acc_params, {"standstill_distance": 1.0})  # ISO 22179: 2-5 m
+
+
+def test_command_stays_in_the_envelope_and_asks_for_takeover(acc_params: AccParams) -> None:
+    """A lead braking at 8 m/s^2 from 30 m/s: ACC brakes no harder than D(v), changes its
+    command no faster than J(v), and raises the takeover request."""
+    pm = PointMass(AccPlanner(acc_params), 30.0, 3.5 + 1.8 * 30.0, 30.0)
+    pm.run(1.0)
+    pm.a_lead = -8.0
+    pm.run(4.0)
+    prev = None
+    for _, v, _, a_cmd, _ in pm.log:
+        assert -a_cmd <= envelope(v, 5.0, 3.5) + 1e-9
+        if prev is not None:
+            assert abs(a_cmd - prev[0]) <= envelope(prev[1], 5.0, 2.5) * DT + 1e-9
+        prev = (a_cmd, v)
+    assert any(o.takeover_request for *_, o in pm.log)  # type: ignore[attr-defined]
+    assert min(a for *_, a, _ in pm.log) < -3.0  # it did brake at the limit
+
+
+def test_no_takeover_when_acc_can_manage(acc_params: AccParams) -> None:
+    pm = PointMass(AccPlanner(acc_params), 25.0, 3.5 + 1.8 * 25.0, 25.0)
+    pm.run(1.0)
+    pm.a_lead = -2.0
+    pm.run(12.0)
+    assert not any(o.takeover_request for *_, o in pm.log)  # type: ignore[attr-defined]
+    assert min(g for _, _, g, _, _ in pm.log) > 3.0
+
+
+def test_stop_behind_a_stopped_lead_holds_and_resumes(acc_params: AccParams) -> None:
+    """The stop-point law ends at d_0 in finite time (no creeping), HOLD keeps the brake, a lost
+    target keeps it held, and the lead driving off resumes."""
+    pl = AccPlanner(acc_params)
+    pm = PointMass(pl, 3.0, 20.0, 0.0)
+    pm.run(15.0)
+    assert pl.state == HOLD
+    assert pm.v == 0.0
+    assert pm.gap == pytest.approx(acc_params.standstill_distance, abs=0.5)
+    t_stop = next(t for t, v, *_ in pm.log if v == 0.0)
+    assert t_stop < 12.0
+    out = pm.log[-1][-1]
+    assert out.deceleration == pytest.approx(acc_params.hold_deceleration)  # type: ignore[attr-defined]
+    assert out.drive_torque == 0.0  # type: ignore[attr-defined]
+    pm.visible = False  # the radar loses the target while holding: stay held
+    pm.run(3.0)
+    assert pl.state == HOLD and pm.v == 0.0
+    pm.visible = True
+    pm.a_lead = 1.5  # the lead drives off
+    pm.run(4.0)
+    states = [o.state for *_, o in pm.log[-200:]]  # type: ignore[attr-defined]
+    assert RESUME in states
+    t_go = pm.t - 4.0
+    moved = next(t for t, v, *_ in pm.log if t > t_go and v > 0.1)
+    assert moved - t_go < 2.5
+    assert pm.v > 1.0
+
+
+def test_stopping_state_entered_behind_a_stopped_car(acc_params: AccParams) -> None:
+    pl = AccPlanner(acc_params)
+    pm = PointMass(pl, 15.0, 80.0, 0.0)
+    pm.run(1.0)
+    assert pl.state == STOPPING
+    pm.run(20.0)
+    assert pl.state == HOLD
+    assert pm.gap == pytest.approx(acc_params.standstill_distance, abs=0.5)
+
+
+def test_cut_in_is_taken_at_once_a_ghost_is_not(acc_params: AccParams) -> None:
+    pl = AccPlanner(acc_params)
+    for k in range(10):
+        pl.observe(k * 0.05, Radar(True, 1, 60.0, 0.0))
+    assert pl.tracker.target(0.45).track_id == 1  # type: ignore[union-attr]
+    pl.observe(0.5, Radar(True, 2, 25.0, -2.0))  # cut-in 35 m closer: at once
+    tgt = pl.tracker.target(0.5)
+    assert tgt is not None and tgt.track_id == 2 and tgt.range == pytest.approx(25.0)
+    out = pl.step(0.5, DT, Ego(25.0, 0.0, 0.0))
+    assert out.state == FOLLOW and out.accel_request < 0.0
+    # A new track farther away needs confirm_samples consecutive samples.
+    pl.observe(0.55, Radar(True, 3, 70.0, 0.0))
+    assert pl.tracker.target(0.55).track_id == 2  # type: ignore[union-attr]
+    for k in range(acc_params.tracker.confirm_samples - 1):
+        pl.observe(0.6 + 0.05 * k, Radar(True, 3, 70.0, 0.0))
+    assert pl.tracker.target(0.7).track_id == 3  # type: ignore[union-attr]
+
+
+def test_dropouts_coast_and_a_lost_target_returns_to_cruise(acc_params: AccParams) -> None:
+    pl = AccPlanner(acc_params)
+    pl.observe(0.0, Radar(True, 1, 40.0, -1.0))
+    pl.observe(0.05, Radar(True, 1, 39.95, -1.0))
+    for k in range(4):  # 0.2 s of dropouts, non-finite and out-of-range returns
+        pl.observe(0.1 + 0.05 * k, Radar(False, 1, 0.0, 0.0))
+    pl.observe(0.3, Radar(True, 1, math.nan, 0.0))
+    pl.observe(0.3, Radar(True, 1, 500.0, 0.0))
+    tgt = pl.tracker.target(0.3)
+    assert tgt is not None and tgt.range == pytest.approx(39.7, abs=0.1)  # predicted
+    assert pl.tracker.rejected == 6
+    out = pl.step(0.3, DT, Ego(20.0, 0.0, 0.0))
+    assert out.target_valid
+    out = pl.step(0.05 + acc_params.tracker.coast_time + 0.01, DT, Ego(20.0, 0.0, 0.0))
+    assert not out.target_valid and out.state == CRUISE
+
+
+def test_lead_faster_than_set_speed_is_cruise(acc_params: AccParams) -> None:
+    pl = AccPlanner(paramspec.replace_flat(acc_params, {"set_speed": 20.0}))
+    for k in range(5):
+        pl.observe(k * 0.05, Radar(True, 1, 60.0, 8.0))
+    out = pl.step(0.25, DT, Ego(20.0, 0.0, 0.0))
+    assert out.state == CRUISE
+    assert out.accel_command == pytest.approx(0.0, abs=0.1)
+
+
+def test_step_dt_semantics(acc_params: AccParams) -> None:
+    pl = AccPlanner(acc_params)
+    first = pl.step(0.0, DT, Ego(10.0, 0.0, 0.0))
+    assert pl.step(0.0, 0.0, Ego(30.0, 0.0, 0.0)) is first
+    with pytest.raises(ValueError, match="dt"):
+        pl.step(0.0, -0.01, Ego(10.0, 0.0, 0.0))
+    out = pl.step(0.02, DT, Ego(math.nan, math.nan, 0.0))  # bad input: no crash, no NaN out
+    assert math.isfinite(out.deceleration) and math.isfinite(out.drive_torque)
+
+
+# --- emergency brake units -----------------------------------------------------------------
+
+
+def _aeb_feed(aeb: EmergencyBrake, t: float, rng: float, rate: float) -> None:
+    aeb.observe(t, True, 7, rng, rate)
+
+
+def test_emergency_brakes_when_acc_cannot_and_not_before(aeb_params: EmergencyParams) -> None:
+    aeb = EmergencyBrake(aeb_params)
+    # Closing at 2 m/s from 10 m (TTC 5 s): nothing.
+    for k in range(3):
+        _aeb_feed(aeb, k * 0.05, 10.0 - 0.1 * k, -2.0)
+    assert aeb.step(0.1, 0.02, 20.0).stage == IDLE
+    # A stopped car 30 m ahead at 20 m/s: TTC 1.5 s, a_need ~7 m/s^2 > trigger: brake.
+    aeb2 = EmergencyBrake(aeb_params)
+    for k in range(3):
+        _aeb_feed(aeb2, k * 0.05, 31.0 - k, -20.0)
+    out = aeb2.step(0.1, 0.02, 20.0)
+    assert out.stage == BRAKING and out.publish
+    assert out.deceleration > 5.0 and out.warning
+    assert out.deceleration <= aeb_params.full_decel
+    # Standstill: held for standstill_hold_time, then released with a zero request.
+    out = aeb2.step(0.2, 0.02, 0.0)
+    assert out.stage == AEB_HOLD and out.deceleration > 5.0
+    out = aeb2.step(0.2 + aeb_params.standstill_hold_time + 0.1, 0.02, 0.0)
+    assert out.publish and out.deceleration == 0.0
+    out = aeb2.step(0.2 + aeb_params.standstill_hold_time + 0.5, 0.02, 0.0)
+    assert not out.publish
+
+
+def test_emergency_full_braking_below_ttc_full(aeb_params: EmergencyParams) -> None:
+    aeb = EmergencyBrake(aeb_params)
+    for k in range(3):
+        _aeb_feed(aeb, k * 0.05, 4.0, -5.0)  # TTC 0.8 s
+    out = aeb.step(0.1, 0.02, 10.0)
+    assert out.stage == BRAKING and out.deceleration == pytest.approx(aeb_params.full_decel)
+
+
+def test_emergency_params_are_checked(aeb_params: EmergencyParams) -> None:
+    with pytest.raises(ConfigError, match="ttc_full"):
+        paramspec.replace_flat(aeb_params, {"ttc_full": 2.0, "ttc_brake": 1.0})
+    with pytest.raises(ConfigError, match="partial_decel"):
+        paramspec.replace_flat(aeb_params, {"partial_decel": 9.5, "full_decel": 8.0})
+
+
+# --- scenario format -----------------------------------------------------------------------
+
+
+def test_scenario_format_errors_are_clear() -> None:
+    with pytest.raises(scenario.ScenarioError, match="unknown key"):
+        make_scenario(lead={"gap": 3})
+    with pytest.raises(scenario.ScenarioError, match="limits.max_gapp"):
+        make_scenario(limits={"max_gapp": 1.0})
+    with pytest.raises(scenario.ScenarioError, match="finite number"):
+        make_scenario(limits={"min_gap": "big"})
+    with pytest.raises(scenario.ScenarioError, match="shape"):
+        make_scenario(commands={"shape": "square"})
+    with pytest.raises(scenario.ScenarioError, match="amplitude"):
+        make_scenario(
+            commands={
+                "shape": "sine",
+                "t_start": 0,
+                "t_end": 4,
+                "mean": 1,
+                "amplitude": 2,
+                "period": 4,
+                "step": 0.05,
+            }
+        )
+    with pytest.raises(scenario.ScenarioError, match="unique"):
+        make_scenario(vehicles=[{"id": 1, "gap": 5, "speed": [[0, 1]]}] * 2)
+    with pytest.raises(scenario.ScenarioError, match="speeds must be"):
+        make_scenario(vehicles=[{"gap": 5, "speed": [[0, -1]]}])
+    with pytest.raises(scenario.ScenarioError, match="decelerations"):
+        make_scenario(commands=[[0, 1], [1, 20]])
+
+
+def test_generated_command_shapes() -> None:
+    sine = make_scenario(
+        commands={
+            "shape": "sine",
+            "t_start": 1.0,
+            "t_end": 5.0,
+            "mean": 1.5,
+            "amplitude": 1.5,
+            "period": 4.0,
+            "step": 0.05,
+        }
+    ).commands
+    assert sine[0] == (0.0, 0.0) and sine[-1] == (5.0, 0.0)
+    mid = min(sine, key=lambda p: abs(p[0] - 3.0))
+    assert mid[1] == pytest.approx(3.0, abs=1e-6)  # the peak, half a period in
+    trap = make_scenario(
+        commands={
+            "shape": "trapezoid",
+            "t_start": 1.0,
+            "level": 3.0,
+            "ramp_up": 1.0,
+            "hold": 4.0,
+            "ramp_down": 1.0,
+        }
+    ).commands
+    assert trap == ((0.0, 0.0), (1.0, 0.0), (2.0, 3.0), (6.0, 3.0), (7.0, 0.0))
+
+
+# --- metrics on synthetic arrays -----------------------------------------------------------
+
+
+def test_metrics_hand_computed() -> None:
+    """Ego at 10 m/s brakes at 2 m/s^2 (jerk 4 m/s^3) to a stop behind a stopped lead, waits,
+    the lead drives off at t = 12 s and the ego follows 1.5 s later."""
+    t = np.arange(0.0, 20.0, 0.001)
+    a = np.where(t < 1.0, 0.0, np.where(t < 1.5, -4.0 * (t - 1.0), -2.0))
+    v = np.maximum(10.0 + np.cumsum(a) * 0.001, 0.0)
+    a = np.where(v > 0.0, a, 0.0)
+    go = t >= 13.5
+    v = np.where(go, np.minimum((t - 13.5) * 1.0, 5.0), v)
+    a = np.where(go & (v < 5.0), 1.0, a)
+    x = np.cumsum(v) * 0.001
+    lead_v = np.where(t >= 12.0, np.minimum(t - 12.0, 5.0), 0.0)
+    lead_x = 45.0 + np.cumsum(lead_v) * 0.001
+    gap = lead_x - x
+    f = acc_metrics.figures(t, v, gap=gap, lead_speed=lead_v, accel=a, position=x)
+    assert f["collision"] is False
+    assert f["decel"] == pytest.approx(2.0, abs=0.01)
+    assert f["decel_2s"] == pytest.approx(2.0, abs=0.05)
+    assert f["jerk"] == pytest.approx(2.0, abs=0.05)  # 1 s average of a 0.5 s ramp at 4 m/s^3
+    # D(v) = 5 - 0.1 (v - 5): the 2 s average reaches 2.0 at v ~ 7 (D = 4.8), starts at D(10)
+    ratio = f["envelope_decel_ratio"]
+    assert isinstance(ratio, float) and 2.0 / 4.8 - 0.02 < ratio < 2.0 / 4.5
+    stop_x = 10.0 * 1.0 + (10.0 * 0.5 - 4.0 * 0.5**3 / 6.0) + (9.5**2) / 4.0
+    sg = f["standstill_gap"]
+    assert isinstance(sg, tuple) and sg[0] == pytest.approx(45.0 - stop_x, abs=0.05)
+    # Both cross 0.1 m/s: the lead at 12.1 s, the ego at 13.6 s.
+    assert f["resume_time"] == pytest.approx(1.5, abs=0.02)
+    # The standstill (< 0.05 m/s) includes the last and first ~1 mm of rolling.
+    assert f["hold_drift"] == pytest.approx(0.0, abs=0.003)
+    assert f["gap"] == pytest.approx(45.0 - stop_x, abs=0.05)
+    verdicts = acc_metrics.check(f, {"min_gap": 2.0, "max_resume_time": 1.0, "max_ttc": 1.0})
+    assert [v.ok for v in verdicts] == [True, True, False, False]
+
+
+def test_metrics_collision_and_missing_figures() -> None:
+    t = np.linspace(0.0, 5.0, 501)
+    v = np.full_like(t, 10.0)
+    gap = 20.0 - 10.0 * t  # hits at t = 2 s
+    f = acc_metrics.figures(t, v, gap=gap, lead_speed=np.zeros_like(t))
+    assert f["collision"] is True
+    assert f["ttc"] == pytest.approx(0.0, abs=0.02)
+    verdicts = acc_metrics.check(f, {"max_resume_time": 2.0})
+    assert not verdicts[0].ok  # no_collision
+    assert not verdicts[1].ok and verdicts[1].value is None  # not measured fails
+    with pytest.raises(ValueError, match="samples"):
+        acc_metrics.figures(t, v[:-1])
+    g = acc_metrics.gap_from_truth(np.array([5.0, -1.0, -0.5]))
+    assert g[1] == math.inf and g[2] == -0.5
+
+
+# --- the scenario library through the ROS-free closed loop ---------------------------------
+
+SCENARIOS = scenario.names(CONFIG)
+
+
+def test_library_has_the_issue_scenarios() -> None:
+    need = {
+        "lead_brake_100kph",
+        "stop_and_go",
+        "cut_in",
+        "lead_accelerates_away",
+        "approach_slow_lead",
+        "low_mu",
+        "downhill_stop_hold",
+        "fig10_sine",
+        "fig10_trapezoid",
+    }
+    assert need <= set(SCENARIOS)
+    for name in SCENARIOS:
+        sc = scenario.load(scenario.find(name, CONFIG))
+        assert sc.limits, f"{name} states no pass/fail limits"
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_scenario_meets_its_limits(name: str) -> None:
+    sc = scenario.load(scenario.find(name, CONFIG))
+    tr = offline.run(sc, CONFIG)
+    figs = offline.figures(sc, tr, CONFIG)
+    verdicts = acc_metrics.check(figs, sc.limits, bool(sc.vehicles))
+    broken = [f"{v.key}: {v.value} vs {v.sense} {v.bound}" for v in verdicts if not v.ok]
+    assert not broken, f"{name}: " + "; ".join(broken)
+    assert all(math.isfinite(x) for x in tr.speed)
+
+
+def test_cut_out_collides_without_the_emergency_brake() -> None:
+    """The same stopped car with ACC alone: its 3.5 m/s^2 cannot stop the car (the emergency
+    source is what saves the scenario, not slack in it)."""
+    sc = scenario.load(scenario.find("cut_out_stopped_car", CONFIG))
+    data = {
+        "duration": 7.0,
+        "road": {"mu": sc.road_mu, "grade": sc.road_grade},
+        "ego": {"speed": sc.ego_speed},
+        "vehicles": [
+            {
+                "id": v.id,
+                "gap": v.gap,
+                "speed": [list(p) for p in v.speed],
+                "in_lane": list(v.in_lane),
+            }
+            for v in sc.vehicles
+        ],
+        "acc": {"enabled": True, "set_speed": sc.set_speed, "time_gap": sc.time_gap},
+    }
+    tr = offline.run(scenario.parse(data, "no_aeb"), CONFIG)
+    figs = offline.figures(scenario.parse(data, "no_aeb"), tr, CONFIG)
+    assert figs["collision"] is True
+    assert (figs["takeover_time"] or 0.0) > 0.5
+
+
+# --- the node graph: one scenario on the real processes ------------------------------------
+
+
+@pytest.mark.graph
+def test_graph_emergency_scenario(tmp_path: Path) -> None:
+    """cut_out_stopped_car on the real processes (acc_planner + emergency_brake + the rest):
+    the ACC asks for a takeover, the emergency source brakes, the car stops short of the car."""
+    from rosbags.highlevel import AnyReader
+
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(random.randint(120, 140))
+    env["EBOOSTER_RUN_DIR"] = str(tmp_path / "run")
+    bag = tmp_path / "bag"
+    subprocess.run(
+        [str(ROOT / "scripts/start_graph.sh"), "cut_out_stopped_car", str(bag)],
+        check=True,
+        env=env,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+    )
+    try:
+        pid = int((tmp_path / "run" / "plant.pid").read_text())
+        deadline = time.monotonic() + 150.0
+        while time.monotonic() < deadline:
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.5)
+        else:
+            pytest.fail("the plant did not finish the 12 s scenario within 150 s")
+    finally:
+        subprocess.run(
+            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
+        )
+    t_tr, v_tr, gap_tr = [], [], []
+    sources: set[int] = set()
+    takeover = False
+    topics = ("/plant/truth", "/ebooster/decel_cmd", "/acc/status")
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic in topics]
+        for conn, ts, raw in reader.messages(connections=conns):
+            if conn.topic == "/plant/truth":
+                m = reader.deserialize(raw, conn.msgtype)
+                t_tr.append(ts * 1e-9)
+                v_tr.append(m.vehicle_speed)
+                gap_tr.append(m.gap)
+            elif conn.topic == "/ebooster/decel_cmd":
+                m = reader.deserialize(raw, conn.msgtype)
+                if m.deceleration > 0.0:
+                    sources.add(m.source)
+            elif conn.topic == "/acc/status":
+                takeover |= bool(reader.deserialize(raw, conn.msgtype).takeover_request)
+    gap = acc_metrics.gap_from_truth(np.asarray(gap_tr))
+    figs = acc_metrics.figures(np.asarray(t_tr), np.asarray(v_tr), gap=gap)
+    assert figs["collision"] is False
+    assert takeover
+    assert 2 in sources  # SOURCE_EMERGENCY braked
+    assert v_tr[-1] < 0.1
