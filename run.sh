@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # The main job: set up (when needed), run the graph on a scenario in real time, record the run
 # to bags/<scenario>-<time>/, and write the analysis (metrics + plots) to reports/<same name>/.
-#   ./run.sh [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
+#   ./run.sh [--lockstep] [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
+#   --lockstep: deterministic run, as fast as the machine allows (README, "Lockstep runs")
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 cd "$ROOT"
+mode=(); pace="in real time"
+if [[ "${1:-}" == "--lockstep" ]]; then mode=(--lockstep); pace="in lockstep"; shift; fi
 scenario="${1:-full_speed_acc}"
 [[ -f "config/scenarios/$scenario.yaml" || -f "$scenario" ]] \
   || { echo "no scenario '$scenario'; have: $(ls config/scenarios | sed 's/.yaml//' | xargs)"; exit 2; }
@@ -17,8 +20,8 @@ export EBOOSTER_RUN_DIR="$ROOT/.run/$name"
 trap './scripts/stop_graph.sh >/dev/null' EXIT INT TERM
 duration=$(python -c "import yaml,sys; print(yaml.safe_load(open(sys.argv[1]))['duration'])" \
   "$( [[ -f "$scenario" ]] && echo "$scenario" || echo "config/scenarios/$scenario.yaml")")
-echo "[run] scenario $scenario, ${duration} s of sim time in real time; bag $bag"
-./scripts/start_graph.sh "$scenario" "$bag"
+echo "[run] scenario $scenario, ${duration} s of sim time $pace; bag $bag"
+./scripts/start_graph.sh "$scenario" "$bag" "${mode[@]}"
 plant_pid="$(cat "$EBOOSTER_RUN_DIR/plant.pid")"
 while kill -0 "$plant_pid" 2>/dev/null; do sleep 1; done
 ./scripts/stop_graph.sh > /dev/null

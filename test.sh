@@ -8,9 +8,9 @@ cd "$ROOT"
 # shellcheck disable=SC1091
 source scripts/env.sh
 echo "[test] ruff check"
-ruff check src tests scripts
+ruff check src tests scripts benchmarks
 echo "[test] ruff format --check"
-ruff format --check src tests scripts
+ruff format --check src tests scripts benchmarks
 echo "[test] mypy (ROS-free cores)"
 mypy
 echo "[test] pytest"

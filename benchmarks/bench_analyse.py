@@ -13,9 +13,10 @@ decel commands at 50 Hz, diagnostics at 1 Hz, zstd chunks) of ``--short`` second
 
 Part 2: a 1-hour bag of the same kind is analysed end to end (``python -m
 ebooster_tools.analyse``: metrics + figures + report) in a child process; wall time and the
-child's peak RSS are reported (goal: < 60 s, < 1 GB).
+child's CPU time and peak RSS are reported (goal: < 60 s, < 1 GB).
 
-    python benchmarks/bench_analyse.py [--short 120] [--long 3600] [--keep DIR] [--skip-long]
+    python benchmarks/bench_analyse.py [--short 120] [--long 3600] [--keep DIR]
+                                       [--skip-long] [--skip-short]
 
 Timings taken while other jobs run are marked "under load" by the caller; rerun on a quiet
 machine for the README figures.
@@ -76,11 +77,34 @@ def bench_load(bag: Path) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
+def part1(short: Path, seconds: float) -> None:
+    size = sum(p.stat().st_size for p in short.glob("*.mcap")) / 1e6
+    t_rb, c_rb, n_rb = bench_rosbags(short)
+    t_bulk, c_bulk, n_bulk = bench_bulk(short)
+    t_load, c_load = bench_load(short)
+    print(
+        f"\nPart 1: {seconds:.0f} s synthetic bag, {size:.0f} MB zstd, "
+        f"{n_rb} messages of the analysed topics"
+    )
+    print(
+        f"| {'reader':28s} | {'wall [s]':>8s} | {'cpu [s]':>8s} | {'msgs/s (cpu)':>12s} "
+        f"| {'x rosbags (cpu)':>15s} |"
+    )
+    print(f"|{'-' * 30}|{'-' * 10}|{'-' * 10}|{'-' * 14}|{'-' * 17}|")
+    for name, t, c, n in (
+        ("rosbags deserialize", t_rb, c_rb, n_rb),
+        ("bulk decode (BagReader)", t_bulk, c_bulk, n_bulk),
+        ("analyse load (bulk+metrics)", t_load, c_load, n_rb),
+    ):
+        print(f"| {name:28s} | {t:8.2f} | {c:8.2f} | {n / c:12.0f} | {c_rb / c:15.1f} |")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--short", type=float, default=120.0, help="[s] of the side-by-side bag")
     ap.add_argument("--long", type=float, default=3600.0, help="[s] of the long bag")
     ap.add_argument("--skip-long", action="store_true")
+    ap.add_argument("--skip-short", action="store_true")
     ap.add_argument("--keep", type=Path, help="keep the bags in this directory")
     ns = ap.parse_args(argv)
     work = ns.keep or Path(tempfile.mkdtemp(prefix="bench_analyse_"))
@@ -91,25 +115,8 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             write_synthetic_bag(short, ns.short)
             print(f"wrote {short} ({ns.short:.0f} s) in {time.perf_counter() - t0:.1f} s")
-        size = sum(p.stat().st_size for p in short.glob("*.mcap")) / 1e6
-        t_rb, c_rb, n_rb = bench_rosbags(short)
-        t_bulk, c_bulk, n_bulk = bench_bulk(short)
-        t_load, c_load = bench_load(short)
-        print(
-            f"\nPart 1: {ns.short:.0f} s synthetic bag, {size:.0f} MB zstd, "
-            f"{n_rb} messages of the analysed topics"
-        )
-        print(
-            f"| {'reader':28s} | {'wall [s]':>8s} | {'cpu [s]':>8s} | {'msgs/s (cpu)':>12s} "
-            f"| {'x rosbags (cpu)':>15s} |"
-        )
-        print(f"|{'-' * 30}|{'-' * 10}|{'-' * 10}|{'-' * 14}|{'-' * 17}|")
-        for name, t, c, n in (
-            ("rosbags deserialize", t_rb, c_rb, n_rb),
-            ("bulk decode (BagReader)", t_bulk, c_bulk, n_bulk),
-            ("analyse load (bulk+metrics)", t_load, c_load, n_rb),
-        ):
-            print(f"| {name:28s} | {t:8.2f} | {c:8.2f} | {n / c:12.0f} | {c_rb / c:15.1f} |")
+        if not ns.skip_short:
+            part1(short, ns.short)
         if ns.skip_long:
             return 0
         long = work / "long"
@@ -121,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
             n_long, dur = r.message_count, r.duration
         size = sum(p.stat().st_size for p in long.glob("*.mcap")) / 1e6
         t0 = time.perf_counter()
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        before = ru0.ru_maxrss
         subprocess.run(
             [
                 sys.executable,
@@ -137,14 +145,17 @@ def main(argv: list[str] | None = None) -> int:
             env=dict(os.environ),
         )
         wall = time.perf_counter() - t0
-        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+        rss = ru.ru_maxrss
+        cpu = ru.ru_utime + ru.ru_stime - ru0.ru_utime - ru0.ru_stime
         print(f"\nPart 2: {dur:.0f} s bag at 1 kHz, {n_long} messages, {size:.0f} MB zstd")
-        print(f"| {'analyse (metrics+figures)':28s} | {'wall [s]':>9s} | {'peak RSS [MB]':>13s} |")
-        print(f"|{'-' * 30}|{'-' * 11}|{'-' * 15}|")
+        name = "python -m ebooster_tools.analyse"
         print(
-            f"| {'python -m ebooster_tools.analyse':28s} | {wall:9.1f} | "
-            f"{max(rss, before) / 1024:13.0f} |"
+            f"| {'analyse (metrics+figures)':32s} | {'wall [s]':>8s} | {'cpu [s]':>8s} | "
+            f"{'peak RSS [MB]':>13s} |"
         )
+        print(f"|{'-' * 34}|{'-' * 10}|{'-' * 10}|{'-' * 15}|")
+        print(f"| {name:32s} | {wall:8.1f} | {cpu:8.1f} | {max(rss, before) / 1024:13.0f} |")
         met = wall < 60 and max(rss, before) / 1024 < 1024
         print(f"goal: < 60 s and < 1024 MB: {'met' if met else 'NOT met'}")
     finally:

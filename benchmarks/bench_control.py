@@ -34,6 +34,7 @@ import numpy as np
 from ebooster_common import paramspec
 from ebooster_common import scenario as scenario_mod
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
+from ebooster_control.inverse_model import G, InverseModelParams
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant
 from ebooster_tools import offline
@@ -58,13 +59,24 @@ FEATURES = (
 # --- parameter sets ------------------------------------------------------------------------
 def load_params(config: Path = CONFIG) -> tuple[PlantParams, ControllerParams]:
     pp = paramspec.load(PlantParams, config / "plant.yaml", "plant")
-    cp = paramspec.load(ControllerParams, config / "pressure_controller.yaml", "pressure_controller")
+    cp = paramspec.load(
+        ControllerParams, config / "pressure_controller.yaml", "pressure_controller"
+    )
     return pp, cp
 
 
+#: The baseline's own pressure-PID gains: with this controller's (kp 1.0, Ti 15 ms) the plain
+#: cascade overshoots a 0 -> 80 bar step by ~39 bar (no scheduling: the gain that suits the
+#: soft low-pressure end is far too high at 80 bar); these were its best of the values tried.
+BASELINE_GAINS = {"gains.pressure_kp": 0.6, "gains.pressure_ti": 0.03}
+
+
 def baseline(cp: ControllerParams) -> ControllerParams:
-    """The plain cascaded PI: the same controller with every technique switched off."""
-    return paramspec.replace_flat(cp, {f"features.{k}": False for k in FEATURES})
+    """The plain cascaded PI: the same controller with every technique switched off (and its
+    own pressure-PID gains, ``BASELINE_GAINS``)."""
+    return paramspec.replace_flat(
+        cp, {**{f"features.{k}": False for k in FEATURES}, **BASELINE_GAINS}
+    )
 
 
 @dataclass(frozen=True)
@@ -252,8 +264,9 @@ SINES = (SineTest("sine 10-50 bar 1 Hz", 1.0), SineTest("sine 10-50 bar 2 Hz", 2
 
 
 def step_figures(run: PressureRun, test: StepTest) -> dict[str, float]:
-    """10-90 % rise [s], overshoot past the target [bar], 1-bar settling time [s] (after the
-    step), steady error = mean |error| over the last 0.2 s [bar]."""
+    """10-90 % rise [s], the times from the step to 10 % and 90 % [s] (dead time and time to
+    target), overshoot past the target [bar], 1-bar settling time [s] (after the step), steady
+    error = mean |error| over the last 0.2 s [bar]."""
     t, p = run.t, run.wheel
     after = t >= test.step_time
     ta, pa = t[after] - test.step_time, p[after]
@@ -268,7 +281,16 @@ def step_figures(run: PressureRun, test: StepTest) -> dict[str, float]:
     settle = float(ta[np.nonzero(outside)[0][-1]]) if np.any(outside) else 0.0
     last = ta >= ta[-1] - 0.2
     steady = float(np.mean(np.abs(pa[last] - test.p_end))) / BAR
-    return {"rise": rise, "overshoot": overshoot, "settle": settle, "steady": steady}
+    t10 = float(ta[i10]) if i10 >= 0 else math.inf
+    t90 = float(ta[i90]) if i90 >= 0 else math.inf
+    return {
+        "rise": rise,
+        "t10": t10,
+        "t90": t90,
+        "overshoot": overshoot,
+        "settle": settle,
+        "steady": steady,
+    }
 
 
 def sine_figures(run: PressureRun, test: SineTest) -> dict[str, float]:
@@ -338,11 +360,23 @@ def fig10_run(
     tr = offline.run(sc, config, plant_params=pp, ctrl_params=cp)
     t = np.asarray(tr.t)
     # The speed the command asks for: the initial speed minus the integral of the commanded
-    # deceleration (the profile itself, sampled finely; the 50 Hz command samples are a hold).
+    # deceleration, but never less than the car's own coast-down (rolling resistance and drag
+    # of the NOMINAL vehicle, config/inverse_model.yaml): a brake cannot push, and with no drive
+    # torque in these open-loop tests a command below the coast-down is not reachable.
     prof = scenario_mod_profile(sc)
+    ip = paramspec.load(InverseModelParams, config / "inverse_model.yaml", "inverse_model")
+    veh = ip.vehicle
     d = np.array([max(0.0, prof(x)) for x in t])
-    dt = np.diff(t, prepend=0.0)
-    v_ref = np.maximum(sc.ego_speed - np.cumsum(d * dt), 0.0)
+    v_ref = np.empty_like(t)
+    v = sc.ego_speed
+    t_prev = 0.0
+    for k, (tk, dk) in enumerate(zip(t, d)):
+        coast = (
+            veh.rolling_resistance * veh.mass * G + 0.5 * veh.air_density * veh.drag_area * v * v
+        ) / (veh.mass * veh.rotating_mass_factor)
+        v = max(v - max(dk, coast if v > 0.0 else 0.0) * (tk - t_prev), 0.0)
+        t_prev = tk
+        v_ref[k] = v
     return Fig10Run(
         t,
         np.asarray(tr.speed),
@@ -397,13 +431,21 @@ def fig10_figures(run: Fig10Run, sc: scenario_mod.Scenario) -> dict[str, float]:
 
 
 # --- the physical limit --------------------------------------------------------------------
-def physical_rise_limit(pp: PlantParams, p_target: float) -> float | None:
-    """The plant's physical 10-90 % rise limit [s], if ``ebooster_plant.limits`` exists."""
+def physical_limit(pp: PlantParams, p_target: float) -> tuple[float, float] | None:
+    """The plant's physical (10-90 % rise, time to target) [s] of a step from 0, if
+    ``ebooster_plant.limits`` exists."""
     try:
-        from ebooster_plant.limits import pressure_step_limit  # type: ignore[import-not-found]
+        from ebooster_plant.limits import pressure_step_limit
     except ImportError:
         return None
-    return float(pressure_step_limit(pp, p_target, p_start=0.0).t_10_90)
+    lim = pressure_step_limit(pp, p_target, p_start=0.0)
+    return float(lim.t_10_90), float(lim.t_to_target)
+
+
+def physical_rise_limit(pp: PlantParams, p_target: float) -> float | None:
+    """The plant's physical 10-90 % rise limit [s] of a step from 0 (None: not available)."""
+    lim = physical_limit(pp, p_target)
+    return None if lim is None else lim[0]
 
 
 # --- the whole benchmark -------------------------------------------------------------------
@@ -448,7 +490,10 @@ def run_all(corners: Sequence[Spread], log: Callable[[str], None] = print) -> Re
             if s.pad_mu != corners[0].pad_mu or s.mass != corners[0].mass:
                 continue  # pad mu and mass do not act on the booster at rest
             r = pressure_loop(ps, cp, st.profile(), st.duration, PRESSURE_TEST_PERIOD)
-            w = worst(w, step_figures(r, st))
+            f = step_figures(r, st)
+            if st.p_start == 0.0 and (lim_s := physical_rise_limit(ps, st.p_end)) is not None:
+                f["rise_ratio"] = f["rise"] / lim_s  # against the spread plant's own limit
+            w = worst(w, f)
         res.put(st.name, "spread", w or {})
         log(f"  {st.name}: {res.figures[st.name]}")
     for sn in SINES:
@@ -476,9 +521,12 @@ def run_all(corners: Sequence[Spread], log: Callable[[str], None] = print) -> Re
             w = worst(w, fig10_figures(fig10_run(sc, ps, cp), sc))
         res.put(name, "spread", w or {})
         log(f"  {name}: {res.figures[name]}")
-    lim = physical_rise_limit(pp, 80 * BAR)
-    if lim is not None:
-        res.figures["step 0->80 bar"]["limit"] = {"rise": lim}
+    for st in STEPS:
+        if st.p_start == 0.0 and (both := physical_limit(pp, st.p_end)) is not None:
+            lim = both[0]
+            res.figures[st.name]["limit"] = {"rise": lim, "t_to_target": both[1]}
+            for who in ("this", "baseline"):
+                res.figures[st.name][who]["rise_ratio"] = res.figures[st.name][who]["rise"] / lim
     return res
 
 
@@ -491,23 +539,34 @@ def _fmt(v: float | None, unit: str) -> str:
     return f"{v:.3g} {unit}".strip()
 
 
-def table_rows(res: Results) -> list[tuple[str, str, str, float | None, float | None, float | None,
-                                           str, bool | None]]:
-    """(figure, paper, goal, this, baseline, spread worst, unit, goal met)."""
+Row = tuple[str, str, str, float | None, float | None, float | None, str, bool | None, bool | None]
+
+
+def table_rows(
+    res: Results,
+) -> list[Row]:
+    """(figure, paper, goal, this, baseline, spread worst, unit, goal met, spread within 2x)."""
     F = res.figures
-    rows: list[tuple[str, str, str, float | None, float | None, float | None, str,
-                     bool | None]] = []
+    rows: list[Row] = []
 
     def g(test: str, who: str, key: str) -> float | None:
         return F.get(test, {}).get(who, {}).get(key)
 
-    def add(test: str, key: str, label: str, paper: str, goal: str, unit: str,
-            ok: Callable[[float, float | None], bool] | None = None) -> None:
+    def add(
+        test: str,
+        key: str,
+        label: str,
+        paper: str,
+        goal: str,
+        unit: str,
+        ok: Callable[[float, float | None], bool] | None = None,
+    ) -> None:
         this, base, spr = g(test, "this", key), g(test, "baseline", key), g(test, "spread", key)
-        met = None
+        met = spread_ok = None
         if ok is not None and this is not None:
             met = ok(this, spr)
-        rows.append((f"{test}: {label}", paper, goal, this, base, spr, unit, met))
+            spread_ok = within2(this, spr, key == "lag")
+        rows.append((f"{test}: {label}", paper, goal, this, base, spr, unit, met, spread_ok))
 
     def within2(nom: float, spr: float | None, absval: bool = False) -> bool:
         if spr is None:
@@ -517,38 +576,92 @@ def table_rows(res: Results) -> list[tuple[str, str, str, float | None, float | 
     lim = g("step 0->80 bar", "limit", "rise")
     for st in STEPS:
         if st.name == "step 0->80 bar":
+
             def rise_ok(v: float, s: float | None) -> bool:
-                return lim is not None and v <= 1.25 * lim and within2(v, s)
+                return lim is not None and v <= 1.25 * lim
 
             goal = "<= 1.25 x limit" + (f" = {1.25 * lim:.3g} s" if lim else " (limit n/a)")
             add(st.name, "rise", "10-90 % rise", "-", goal, "s", rise_ok)
-            add(st.name, "overshoot", "overshoot", "-", "<= 1 bar", "bar",
-                lambda v, s: v <= 1.0 and within2(v, s))
+            add(
+                st.name,
+                "rise_ratio",
+                "rise / the plant's physical limit",
+                "-",
+                "<= 1.25",
+                "",
+                lambda v, s: v <= 1.25,
+            )
+            add(
+                st.name,
+                "overshoot",
+                "overshoot",
+                "-",
+                "<= 1 bar",
+                "bar",
+                lambda v, s: v <= 1.0,
+            )
         else:
             add(st.name, "rise", "10-90 % rise", "-", "-", "s")
+            if st.p_start == 0.0:
+                add(st.name, "rise_ratio", "rise / the plant's physical limit", "-", "-", "")
             add(st.name, "overshoot", "overshoot", "-", "-", "bar")
+        add(st.name, "t10", "step to 10 % (dead time)", "-", "-", "s")
+        tt = g(st.name, "limit", "t_to_target")
+        info = f"(plant's limit to target: {tt:.3g} s)" if tt is not None else "-"
+        add(st.name, "t90", "step to 90 %", "-", info, "s")
         add(st.name, "settle", "settling (+-1 bar)", "-", "-", "s")
         add(st.name, "steady", "steady error", "-", "-", "bar")
     for sn in SINES:
         goal_rms = "<= 0.5 bar" if sn.freq == 1.0 else "-"
         goal_lag = "<= 10 deg" if sn.freq == 1.0 else "-"
         if sn.freq == 1.0:
-            add(sn.name, "rms", "RMS error", "-", goal_rms, "bar",
-                lambda v, s: v <= 0.5 and within2(v, s))
-            add(sn.name, "lag", "phase lag", "-", goal_lag, "deg",
-                lambda v, s: abs(v) <= 10.0 and within2(v, s, True))
+            add(
+                sn.name,
+                "rms",
+                "RMS error",
+                "-",
+                goal_rms,
+                "bar",
+                lambda v, s: v <= 0.5,
+            )
+            add(
+                sn.name,
+                "lag",
+                "phase lag",
+                "-",
+                goal_lag,
+                "deg",
+                lambda v, s: abs(v) <= 10.0,
+            )
         else:
             add(sn.name, "rms", "RMS error", "-", goal_rms, "bar")
             add(sn.name, "lag", "phase lag", "-", goal_lag, "deg")
         add(sn.name, "gain", "amplitude ratio", "-", "-", "")
+        slow = sn.name + " (100 Hz target)"
+        add(slow, "rms", "RMS error", "-", "-", "bar")
+        add(slow, "lag", "phase lag", "-", "-", "deg")
     for kind in ("sine", "trapezoid"):
         name = f"Fig. 10 {kind}"
-        add(name, "speed_err", "speed following error (max)", "within 1.5 m/s", "<= 0.3 m/s",
-            "m/s", lambda v, s: v <= 0.3 and within2(v, s))
+        add(
+            name,
+            "speed_err",
+            "speed following error (max)",
+            "within 1.5 m/s",
+            "<= 0.3 m/s",
+            "m/s",
+            lambda v, s: v <= 0.3,
+        )
         add(name, "p_rms", "pressure error RMS while braking", "-", "-", "bar")
         if kind == "trapezoid":
-            add(name, "plateau_rms", "plateau pressure error RMS", "within 0.5 bar",
-                "<= 0.1 bar", "bar", lambda v, s: v <= 0.1 and within2(v, s))
+            add(
+                name,
+                "plateau_rms",
+                "plateau pressure error RMS",
+                "within 0.5 bar",
+                "<= 0.1 bar",
+                "bar",
+                lambda v, s: v <= 0.1,
+            )
             add(name, "plateau_max", "plateau pressure error max", "within 0.5 bar", "-", "bar")
     return rows
 
@@ -558,18 +671,25 @@ def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
         "# Pressure controller benchmark (offline, true pressure and speed)",
         "",
         f"Made by `{command}`. Controller core + plant core in one process with the graph's "
-        "timing (100 Hz target hold, one 1 ms sample of transport delay); figures on the "
-        "plant's true FL wheel pressure and true vehicle speed. *Baseline*: the same controller "
+        "timing (one 1 ms sample of transport delay); the pressure tests feed the target at "
+        "the controller's 1 kHz (rows marked *100 Hz target*: the graph's 100 Hz stream, held), "
+        "the Fig. 10 tests send the scenario's commands at 50 Hz through the inverse model "
+        "(100 Hz). Figures on the plant's true FL wheel pressure and true vehicle speed. "
+        "*Baseline*: the same controller "
         "with every `features` flag off (plain cascaded PI, no feed-forward, compensation or "
-        "scheduling). *Spread worst*: this controller, not retuned, on the worst of "
+        "scheduling) and its own pressure-PID gains (kp 0.6, Ti 30 ms; with this controller's "
+        "it overshoots 0->80 bar by ~39 bar). *Spread worst*: this controller, not retuned, "
+        "on the worst of "
         f"{len(corners)} spread plants ({', '.join(s.label for s in corners)}); the pressure "
         "tests use only the corners that act on the booster (stiffness, friction).",
         "",
-        "| figure | paper | goal | this controller | baseline | spread worst | goal met |",
-        "|---|---|---|---|---|---|---|",
+        "| figure | paper | goal | this controller | baseline | spread worst | goal met | "
+        "spread <= 2 x nominal |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for fig, paper, goal, this, base, spr, unit, met in table_rows(res):
+    for fig, paper, goal, this, base, spr, unit, met, sp_ok in table_rows(res):
         mark = "-" if met is None else ("yes" if met else "**no**")
+        mark += " | " + ("-" if sp_ok is None else ("yes" if sp_ok else "**no**"))
         lines.append(
             f"| {fig} | {paper} | {goal} | {_fmt(this, unit)} | {_fmt(base, unit)} | "
             f"{_fmt(spr, unit)} | {mark} |"
@@ -579,8 +699,10 @@ def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
         "Definitions: rise = 10-90 % of the step; overshoot past the target; settling = last "
         "time outside +-1 bar after the step; steady error = mean |error| over the last 0.2 s; "
         "sine RMS and phase over 3 cycles after 1 skipped cycle, phase and amplitude from a "
-        "least-squares fit of the fundamental; speed following error = max |v - v_ref| with "
-        "v_ref the initial speed minus the integral of the commanded deceleration; plateau "
+        "least-squares fit of the fundamental; speed following error = max |v - v_ref| until "
+        "0.5 s after the last command, v_ref the initial speed minus the integral of the "
+        "commanded deceleration or of the nominal coast-down (rolling resistance + drag, "
+        "config/inverse_model.yaml) where that is larger (no drive torque here); plateau "
         "error = RMS of true wheel pressure minus the published target over the trapezoid's "
         "plateau after 0.5 s of transient. Spread goal: the spread worst within 2 x the "
         "nominal figure.",
@@ -600,15 +722,19 @@ def plots(res: Results, out_dir: Path) -> list[Path]:
 
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for group, tests, fname in (("steps", STEPS, "control_steps.png"),
-                                ("sines", SINES, "control_sines.png")):
+    groups: tuple[tuple[str, Sequence[StepTest | SineTest], str], ...] = (
+        ("steps", STEPS, "control_steps.png"),
+        ("sines", SINES, "control_sines.png"),
+    )
+    for group, tests, fname in groups:
         fig, axes = plt.subplots(len(tests), 1, figsize=(8, 2.4 * len(tests)), squeeze=False)
         for ax, test in zip(axes[:, 0], tests):
             runs = res.runs[test.name]
             ax.plot(runs["this"].t, runs["this"].target / BAR, "k--", lw=1, label="target")
             ax.plot(runs["this"].t, runs["this"].wheel / BAR, "C0", lw=1.2, label="this")
-            ax.plot(runs["baseline"].t, runs["baseline"].wheel / BAR, "C3", lw=0.9,
-                    label="baseline")
+            ax.plot(
+                runs["baseline"].t, runs["baseline"].wheel / BAR, "C3", lw=0.9, label="baseline"
+            )
             ax.set_ylabel("pressure [bar]")
             ax.set_title(test.name, fontsize=9)
             ax.grid(alpha=0.3)

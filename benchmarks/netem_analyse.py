@@ -5,7 +5,7 @@
 Steady braking window: from 1.5 s after the first non-zero pressure target to the last one
 (minus 0.5 s). Reported: the pressure target as the plant received it vs the front-left
 wheel pressure (mean and largest |error|, the error's standard deviation), the peak-to-peak
-pressure in the last 3 s of the window (a sustained oscillation shows here), the share of
+error in the last 3 s of the window (a sustained oscillation shows here), the share of
 booster samples with the drive's watchdog tripped and with the HCU backup braking, and the
 motor command's age when the plant logged it (state stamp -> log time, the loop's round trip).
 """
@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         while k + 1 < len(target) and target[k + 1][0] <= t:
             k += 1
         errs.append(p - target[k][1])
-    last = [p for t, p in wheel if t1 - 3.0 <= t <= t1]
+    last = errs[-min(len(errs), 3000) :]  # the last 3 s of 1 kHz samples
     win = [s for s in state if t0 <= s[0] <= t1]
     wd = sum(1 for s in win if s[1] != 0) / max(len(win), 1)
     bk = sum(1 for s in win if s[2]) / max(len(win), 1)
@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         f" bar, max |e| {max(abs(e) for e in errs) / bar:.2f} bar, std "
         f"{statistics.pstdev(errs) / bar:.2f} bar (target {target[-1][1] / bar:.1f} bar at end)"
     )
-    print(f"  peak-to-peak over the last 3 s: {(max(last) - min(last)) / bar:.2f} bar")
+    print(f"  error peak-to-peak over the last 3 s: {(max(last) - min(last)) / bar:.2f} bar")
     print(f"  drive watchdog tripped in {wd:.1%} of the samples, HCU backup in {bk:.1%}")
     if age:
         print(

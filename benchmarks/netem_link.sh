@@ -76,7 +76,6 @@ else
   ip netns exec "$NSB" ip link set "${tag}tb" up
   echo "[netem] link: user-space TUN (loss ${LOSS} %, delay ${DELAY_MS} ms each way)"
 fi
-ip netns exec "$NSA" ping -c 3 -i 0.2 -q "$IPB" | tail -2 || true
 
 cat > "$OUT/netem_brake.yaml" <<'EOF'
 name: netem_brake

@@ -27,6 +27,8 @@ acc_planner:
     approach_speed: 3.0         # [m/s] roll up to the stop point at most this fast
     gap_accel_max: 0.6          # [m/s^2] close a large gap at most ~0.8 m/s faster than the lead
     gap_decel_max: 1.0          # [m/s^2] drop back from a cut-in at ~1.3 m/s (a_safe keeps d_0)
+    approach_factor: 1.2        # [-] far approach: brake 1.2 x the kinematic need, not at the limit
+    safe_decel_min: 1.0         # [m/s^2] the kinematic backstop a_safe binds above this need
     hold_deceleration: 2.0      # [m/s^2] the inverse model holds >= its hold_pressure too
     standstill_speed: 0.1       # [m/s]
     resume_gap: 0.5             # [m]

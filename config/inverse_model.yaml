@@ -6,11 +6,12 @@ inverse_model:
     default_grade: 0.0          # [rad] until /vehicle/state arrives
     use_measured_grade: true
     feedback:                   # deceleration feedback on top of eq. (12), see inverse_model.py
-      integral_gain: 4.0        # [1/s] a 40 % mass error is corrected within ~0.5 s
+      integral_gain: 8.0        # [1/s] ~8 rad/s loop (brake lag ~0.1 s: ~45 deg margin)
       max_correction: 3.0       # [m/s^2]
       min_deceleration: 0.3     # [m/s^2] below: rolling resistance and drag dominate
       measurement_time_constant: 0.05  # [s] accelerometer low-pass
-      reference_lag: 0.12       # [s] pressure build-up + tyre lag of the nominal brake
+      reference_lag: 0.03       # [s] residual lag of the nominal brake (tuned offline)
+      slip_freeze: 0.08         # [-] tyres peak near 0.1-0.15 slip; ABS acts from ~0.1
     vehicle:
       mass: 1720.0              # [kg]
       rotating_mass_factor: 1.03  # [-]

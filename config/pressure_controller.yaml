@@ -29,8 +29,8 @@ pressure_controller:
                     3.0e+06, 4.0e+06, 5.0e+06, 6.0e+06, 8.0e+06, 1.0e+07, 1.3e+07, 1.6e+07,
                     2.0e+07]
     gains:
-      pressure_kp: 0.6           # [-] travel = kp * compliance * pressure error (+ I, D)
-      pressure_ti: 0.03          # [s]
+      pressure_kp: 1.0           # [-] travel = kp * compliance * pressure error (+ I, D)
+      pressure_ti: 0.015         # [s]
       pressure_td: 0.0           # [s]
       pressure_trim: 0.003       # [m]
       pressure_deadband: 3000.0  # [Pa] ~ sensor noise (0.03 bar 1 sigma), half a 12-bit step
@@ -67,10 +67,11 @@ pressure_controller:
       enabled: true
       angle_travel_mismatch: 5.0e-05  # [m] 0.05 mm: 10 sigma of the travel sensor
       angle_debounce: 0.002           # [s]
-      current_ratio: 0.7              # [-] a lost phase leaves about half the current
+      current_ratio: 0.8              # [-] a lost phase leaves about half the current
       current_min: 10.0               # [A]
       current_filter: 0.003           # [s]
-      current_debounce: 0.008         # [s]
+      current_debounce: 0.005         # [s]
+      current_window: 0.013           # [s] watchdog 10 ms + 1 sample sensor delay + 2 ms
       static_speed: 60.0              # [rad/s] ~0.35 of the no-load speed: no voltage limit
       dropout_pressure: 1.0e+05       # [Pa] 1 bar
       dropout_travel_pressure: 1.0e+06  # [Pa] 10 bar

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Start the whole graph on a scenario, recorded to a bag:
-#   scripts/start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep]
+#   scripts/start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep] [-- PLANT_ROS_ARGS...]
 # Starts recorder, pressure_controller, inverse_model, acc_planner (when the scenario enables
 # ACC, with the scenario's set speed and time gap), emergency_brake (when it enables emergency),
 # command_player (when the scenario has commands) and the plant last (it owns the clock).
@@ -8,17 +8,19 @@
 # (deterministic, as fast as the machine allows; sim time starts at 2026-01-01T00:00:00Z).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage="usage: start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep]"
+usage="usage: start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep] [-- PLANT_ROS_ARGS]"
 scenario="${1:?$usage}"
 bag="${2:?$usage}"
 shift 2
-record=1; lockstep=0
-for opt in "$@"; do
-  case "$opt" in
+record=1; lockstep=0; plant_extra=()
+while [[ $# -gt 0 ]]; do
+  case "$1" in
     --no-record) record=0 ;;
     --lockstep) lockstep=1 ;;
-    *) echo "[start_graph] unknown option $opt; $usage" >&2; exit 2 ;;
+    --) shift; plant_extra=("$@"); break ;;  # e.g. -p plant:stats_file:=timing.json
+    *) echo "[start_graph] unknown option $1; $usage" >&2; exit 2 ;;
   esac
+  shift
 done
 S="$ROOT/scripts"
 file="$scenario"; [[ -f "$file" ]] || file="$ROOT/config/scenarios/$scenario.yaml"
@@ -47,7 +49,7 @@ if (( acc )); then
 fi
 if (( emergency )); then start emergency_brake; fi
 if (( cmds )); then start command_player --scenario "$scenario"; fi
-plant_args=(-p "plant:scenario:=$scenario")
+plant_args=(-p "plant:scenario:=$scenario" "${plant_extra[@]}")
 if (( lockstep )); then
   # The plant's hand-shake waits for every peer, so no discovery sleep is needed.
   list="$(IFS=,; echo "${peers[*]}")"

@@ -64,7 +64,6 @@ def run_loop(
     period = plant_params.sim.state_period
     out = plant.tick()
     pending: tuple[float, int] | None = None
-    last_ref = 0.0
     tr = FaultTrace()
     r: MonitorResult | None = None
     for _ in range(round(duration / period)):
@@ -79,7 +78,6 @@ def run_loop(
             # The controller comes back: a restarted process starts from a fresh state.
             ctrl = PressureController(ctrl_params)
             mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
-            last_ref = 0.0
         if alive:
             u = ControllerInput(
                 p_t,
@@ -92,8 +90,7 @@ def run_loop(
                 b.abs_active,
                 b.drive_state,
             )
-            o, r = supervised_step(ctrl, mon, period, u, b.current_q, last_ref)
-            last_ref = o.current_ref
+            o, r = supervised_step(ctrl, mon, period, u, b.current_q, t)
             pending = (o.current_ref, o.mode)
             if r.detected_now and tr.detected_at is None:
                 tr.detected_at = t

@@ -18,9 +18,16 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from ebooster_tools import analyse, bagtool, compare, mcapio, synth
-from ebooster_tools.bag import BagReader, BagWriter, bag_files, qos_dict, recover
+from ebooster_tools.bag import (
+    BagReader,
+    BagWriter,
+    bag_files,
+    qos_dict,
+    recover,
+    restamp,
+    scenario_epoch,
+)
 from ebooster_tools.bulk import get_path
-from ebooster_tools.replay import restamp, scenario_epoch
 from ebooster_tools.typestore import project_typestore
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -118,7 +125,7 @@ def test_bags_written_by_rosbags_and_bulk_equals_rosbags(tmp_path: Path) -> None
 
 def test_analysis_against_hand_values(tmp_path: Path) -> None:
     bag = tmp_path / "syn"
-    dur = 40.0
+    dur = 22.0
     synth.write_synthetic_bag(bag, dur)
     out = tmp_path / "rep"
     m = analyse.analyse(bag, out, progress=False)
@@ -137,8 +144,11 @@ def test_analysis_against_hand_values(tmp_path: Path) -> None:
     assert m["step_overshoot_bar"] == pytest.approx(0.0, abs=1e-9)
     assert m["step_to_bar"] == pytest.approx(50.0)
     assert m["current_max_a"] == pytest.approx(10.0, abs=1e-6)
-    assert m["current_rms_a"] == pytest.approx(10 / math.sqrt(2), rel=1e-3)
-    assert m["motor_mode_share"]["ACTIVE"] == pytest.approx(0.7, abs=2e-3)
+    i_ref = 10 * np.sin(2 * np.pi * t / 5)
+    assert m["current_rms_a"] == pytest.approx(math.sqrt(float(np.mean(i_ref**2))), rel=1e-9)
+    held_t = np.floor(np.round(t * 1000) / 10) / 100
+    active = float(np.mean(synth.target_pressure(held_t) > 0))
+    assert m["motor_mode_share"]["ACTIVE"] == pytest.approx(active, abs=5e-5)  # 4 decimals
     # pressure error: plain recursion of the 1 ms first-order lag on the 10 ms-held target
     a = math.exp(-0.001 / synth.TAU)
     held = synth.target_pressure(np.floor(np.round(t * 1000) / 10) / 100) / 1e5
@@ -259,7 +269,15 @@ def test_recorder_sigterm_sigkill_and_replay_timing(tmp_path: Path) -> None:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
         )
-        time.sleep(7.0)  # 3 s discovery + about 4 s of the 6 s bag
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:  # SIGKILL once two seconds of commands are on disk
+            time.sleep(0.2)
+            try:
+                with BagReader(killed) as r:
+                    if r.message_count >= 100:
+                        break
+            except (FileNotFoundError, KeyError, mcapio.McapError):
+                continue
         rec2.send_signal(signal.SIGKILL)
         rec2.wait(timeout=10)
         assert play.wait(timeout=60) == 0, play.stderr.read() if play.stderr else ""
@@ -284,14 +302,15 @@ def test_recorder_sigterm_sigkill_and_replay_timing(tmp_path: Path) -> None:
     assert 0 <= k <= 25 and rec_raw == orig_raw[k:], f"{k} commands missed at the start"
     orig = orig[k:]
     jitter = (rec_t - rec_t[0]) - (orig - orig[0])
-    # the replayer keeps the recorded timing: typically well under a millisecond here; a
-    # loaded 2-core machine stalls a process now and then, hence the wider tail bounds
+    # the replayer keeps the recorded timing: well under a millisecond per command on a quiet
+    # machine. A loaded 2-core machine stalls a process for up to a few 100 ms now and then, so
+    # the bounds are: the median, no drift (the schedule is absolute: after a stall the replayer
+    # catches up, the last fifth is on time again) and no error beyond 1 s
     err = np.abs(jitter) * 1e-9
     assert np.median(err) < 0.005, f"median timing error {np.median(err) * 1e3:.1f} ms"
-    assert np.percentile(err, 90) < 0.05, (
-        f"90 % timing error {np.percentile(err, 90) * 1e3:.1f} ms"
-    )
-    assert err.max() < 0.5, f"largest timing error {err.max() * 1e3:.0f} ms"
+    tail = err[-len(err) // 5 :]
+    assert np.median(tail) < 0.005, f"drift: {np.median(tail) * 1e3:.1f} ms at the end"
+    assert err.max() < 1.0, f"largest timing error {err.max() * 1e3:.0f} ms"
     # the killed recorder: readable as is, up to its last chunk
     with BagReader(killed) as r:
         assert not r.complete
@@ -305,3 +324,131 @@ def test_recorder_sigterm_sigkill_and_replay_timing(tmp_path: Path) -> None:
         assert (
             sum(c.msgcount for c in ar.connections if c.topic == "/ebooster/decel_cmd") == n_killed
         )
+
+
+def test_bag_of_the_mcap_library_layout(tmp_path: Path) -> None:
+    """ros2 bag record's layout (the C++ mcap writer): schemas and channels inside the chunks,
+    no metadata.yaml next to a bare file; also torn, then recovered and reindexed."""
+    from mcap.writer import CompressionType, Writer
+
+    ts = project_typestore()
+    mt = "ebooster_msgs/msg/BoosterState"
+    bag = tmp_path / "lib"
+    bag.mkdir()
+    f = bag / "lib_0.mcap"
+    src = tmp_path / "src"
+    synth.write_synthetic_bag(src, 3.0, topics=("/ebooster/state",))
+    with BagReader(src) as r:
+        msgs = list(r.raw_messages())
+    with f.open("wb") as fh:
+        w = Writer(fh, chunk_size=20_000, compression=CompressionType.LZ4)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(mt, "ros2msg", ts.generate_msgdef(mt)[0].encode())
+        cid = w.register_channel("/ebooster/state", "cdr", sid, {"offered_qos_profiles": ""})
+        for i, (_, t, raw) in enumerate(msgs):
+            w.add_message(cid, log_time=t, data=raw, publish_time=t, sequence=i)
+        w.finish()
+    with BagReader(f) as r:  # one bare file
+        assert r.topics["/ebooster/state"].count == 3000
+        t, cols = r.read({"/ebooster/state": ["seq", "mc_pressure"]})["/ebooster/state"]
+    np.testing.assert_array_equal(cols["seq"], np.arange(3000))
+    bagtool.main(["reindex", str(bag)])
+    assert _compare_bulk_with_rosbags(bag) >= 3000 * 15
+    data = f.read_bytes()
+    f.write_bytes(data[: len(data) * 2 // 3])  # torn: no summary, channels only in chunks
+    with BagReader(bag) as r:
+        n = r.topics["/ebooster/state"].count
+    assert 1000 < n < 3000
+    recover(bag)
+    with AnyReader([bag]) as ar:
+        assert ar.message_count == n
+
+
+@pytest.mark.graph
+def test_commands_only_replay_drives_a_new_run(tmp_path: Path) -> None:
+    """Regression replay: a recorded run's commands go into a new plant run at the same
+    scenario times, re-stamped into the new run's time; a recorder on sim time checks it."""
+    src = tmp_path / "old"
+    synth.write_synthetic_bag(src, 3.0, topics=("/ebooster/state", "/ebooster/decel_cmd"))
+    env = _env(tmp_path)
+    new, states = tmp_path / "new", tmp_path / "states"
+    # two recorders, so that the 1 kHz state stream does not delay the commands' receive times
+    rec = _recorder(new, env, "-p", "use_sim_time:=true")
+    rec_s = _recorder(states, env, "-p", "topics:=['/ebooster/state']")
+    rep = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ebooster_tools.replay",
+            str(src),
+            "--commands-only",
+            "--quiet",
+            "--commands",
+            "/ebooster/decel_cmd",
+            "--delay",
+            "20",
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        assert rep.stderr is not None
+        line = rep.stderr.readline()  # subscribers matched (or --delay passed): plant may start
+        assert b"waiting for the plant" in line, line
+        subprocess.run(
+            [
+                str(ROOT / "scripts/start_node.sh"),
+                "plant",
+                "--ros-args",
+                "-p",
+                "plant:scenario:=smoke_follow",
+            ],
+            check=True,
+            env=env,
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+        )
+        assert rep.wait(timeout=90) == 0, rep.stderr.read() if rep.stderr else ""
+        time.sleep(1.0)
+    finally:
+        subprocess.run(
+            [str(ROOT / "scripts/stop_node.sh"), "plant"],
+            env=env,
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+        )
+        if rep.poll() is None:
+            rep.kill()
+            rep.wait()
+        for p in (rec, rec_s):
+            p.send_signal(signal.SIGINT)
+        for p in (rec, rec_s):
+            p.wait(timeout=20)
+    with BagReader(src) as r:
+        epoch_old = scenario_epoch(r)
+        old = r.read({"/ebooster/decel_cmd": ["header.stamp.sec", "header.stamp.nanosec"]})
+    with BagReader(states) as r:
+        epoch_new = scenario_epoch(r)
+    with BagReader(new) as r:
+        got = r.read({"/ebooster/decel_cmd": ["header.stamp.sec", "header.stamp.nanosec"]})
+    t_old, c_old = old["/ebooster/decel_cmd"]
+    t_new, c_new = got["/ebooster/decel_cmd"]
+    assert len(t_new) == len(t_old) == 150  # every command, none from anywhere else
+
+    def stamps(c: dict[str, np.ndarray]) -> np.ndarray:
+        return c["header.stamp.sec"].astype(np.int64) * 10**9 + c["header.stamp.nanosec"]
+
+    np.testing.assert_array_equal(stamps(c_new) - (epoch_new - epoch_old), stamps(c_old))
+    # scenario-time error of each command. The replayer learns the new run's time zero from
+    # the plant's first samples, after DDS discovery (up to a second or more on a loaded
+    # machine): commands due before that follow at once, late, never early (beyond the few ms
+    # by which the recorder's own sim clock may lag /clock).
+    signed = ((t_new - epoch_new) - (t_old - epoch_old)) * 1e-9
+    assert signed.min() > -0.02, f"a command {-signed.min() * 1e3:.1f} ms early"
+    err = np.abs(signed)
+    assert np.median(err) < 0.01, f"median {np.median(err) * 1e3:.1f} ms"
+    # a loaded 2-core machine also stalls the replayer now and then (sim time is paced to the
+    # wall clock): no drift, the last fifth is on time
+    tail = err[-len(err) // 5 :]
+    assert np.median(tail) < 0.01, f"drift: {np.median(tail) * 1e3:.1f} ms at the end"

@@ -270,14 +270,24 @@ def test_decel_feedback_corrects_and_is_bounded(inv_params) -> None:  # type: ig
         m2.step(k * 0.01, 0.01)
         m2.set_vehicle(20.0, 0.0, -m2._d_model, 0.01)
     # What is left is the one-sample measurement delay over the jerk-limited ramp:
-    # 10 m/s^3 x 0.01 s x 0.2 s x k_I (4/s) = 0.08 m/s^2, against ~0.9 m/s^2 for the weak car.
-    assert abs(m2.correction) < 0.1
+    # jerk x 0.01 s x (2 / jerk) s x k_I = 0.02 k_I (0.16 m/s^2 at 8/s), against 0.86 m/s^2
+    # for the weak car.
+    assert abs(m2.correction) < 1.2 * 0.02 * fb.integral_gain
     m3 = BrakeRequestManager(inv_params)
     for k in range(300):
         m3.submit(k * 0.01, None, 0.5 * fb.min_deceleration, SOURCE_ACC, "acc", None)
         m3.step(k * 0.01, 0.01)
         m3.set_vehicle(20.0, 0.0, 0.0, 0.01)
     assert m3.correction == 0.0
+    # A slipping wheel (ABS on low mu) freezes the learning: the road, not the model, is short.
+    m4 = BrakeRequestManager(inv_params)
+    r = inv_params.vehicle.wheel_radius
+    locked = (20.0 / r * (1 - 2 * fb.slip_freeze), 20.0 / r, 20.0 / r, 20.0 / r)
+    for k in range(300):
+        m4.submit(k * 0.01, None, 4.0, SOURCE_ACC, "acc", None)
+        m4.step(k * 0.01, 0.01)
+        m4.set_vehicle(20.0, 0.0, -1.0, 0.01, locked)
+    assert m4.correction == 0.0
     # Non-finite vehicle data is ignored, not absorbed.
     m3.set_vehicle(math.nan, math.nan, math.nan, 0.01)
     assert m3.speed == 20.0 and math.isfinite(m3._d_meas)
@@ -310,6 +320,15 @@ def test_sine_1hz(params) -> None:  # type: ignore[no-untyped-def]
     assert f["rms"] <= 0.5
     assert abs(f["lag"]) <= 10.0
     assert f["gain"] == pytest.approx(1.0, abs=0.05)
+    # The plain cascade (features off) on the same plant is far behind (benchmark: 4.2 bar,
+    # 17 deg): the feed-forward, compensation and scheduling earn their keep.
+    base = bench.sine_figures(
+        bench.pressure_loop(
+            pp, bench.baseline(cp), sn.profile(), sn.duration, bench.PRESSURE_TEST_PERIOD
+        ),
+        sn,
+    )
+    assert base["rms"] > 5 * f["rms"] and base["lag"] > abs(f["lag"]) + 5.0
 
 
 def test_fig10_trapezoid_plateau_and_speed(params) -> None:  # type: ignore[no-untyped-def]

@@ -8,8 +8,7 @@ from pathlib import Path
 import pytest
 
 from conftest import CONFIG, make_scenario
-from ebooster_common import paramspec, scenario
-from ebooster_control.cascade import ControllerInput, PressureController
+from ebooster_common import scenario
 from ebooster_plant.hydraulics import SUCTION_CAVITATION, Hydraulics
 from ebooster_plant.plant import Plant
 from ebooster_tools.offline import run
@@ -82,62 +81,8 @@ def test_booster_fault_hcu_backup_builds_pressure(plant_params) -> None:  # type
     assert abs(e.residual) < 0.01 * e.pump_work
 
 
-def _step_response(plant_params, ctrl_params, p_target: float, seconds: float):  # type: ignore[no-untyped-def]
-    plant = Plant(plant_params, make_scenario())
-    ctrl = PressureController(ctrl_params)
-    out = plant.tick()
-    ts, ps = [], []
-    for _ in range(int(seconds * 1000)):
-        b = out.booster
-        o = ctrl.step(
-            1e-3,
-            ControllerInput(
-                p_target,
-                1,
-                b.mc_pressure,
-                b.motor_angle,
-                b.motor_speed,
-                b.pedal_travel,
-                b.rod_travel,
-                b.abs_active,
-                b.drive_state,
-            ),
-        )
-        plant.command_current(o.current_ref)
-        out = plant.tick()
-        ts.append(out.t)
-        ps.append(out.truth.wheel_pressure[0])
-    return ts, ps
-
-
-def test_closed_loop_step_80_bar(plant_params, ctrl_params) -> None:  # type: ignore[no-untyped-def]
-    ts, ps = _step_response(plant_params, ctrl_params, 80e5, 0.8)
-    t10 = next(t for t, p in zip(ts, ps) if p >= 8e5)
-    t90 = next(t for t, p in zip(ts, ps) if p >= 72e5)
-    assert t90 - t10 < 0.20  # 10-90 % rise [s]
-    assert max(ps) < 80e5 + 3e5  # overshoot below 3 bar
-    assert ps[-1] == pytest.approx(80e5, abs=0.3e5)  # settled within 0.3 bar
-
-
-def test_baseline_is_slower_than_full_controller(plant_params, ctrl_params) -> None:  # type: ignore[no-untyped-def]
-    base = paramspec.replace_flat(
-        ctrl_params,
-        {
-            f"features.{k}": False
-            for k in (
-                "feedforward",
-                "friction_compensation",
-                "load_compensation",
-                "inertia_compensation",
-                "gain_scheduling",
-            )
-        },
-    )
-    _, p_full = _step_response(plant_params, ctrl_params, 50e5, 0.5)
-    _, p_base = _step_response(plant_params, base, 50e5, 0.5)
-    err_full = sum(abs(p - 50e5) for p in p_full)
-    err_base = sum(abs(p - 50e5) for p in p_base)
-    assert err_full < err_base
+# The closed-loop pressure tests (0 -> 80 bar step, baseline comparison) moved to
+# tests/test_control.py, which holds the benchmark's figures (benchmarks/bench_control.py).
 
 
 def test_offline_acc_follows_lead_without_collision() -> None:

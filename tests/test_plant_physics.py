@@ -294,7 +294,8 @@ def test_step_limit_grows_with_the_step_and_bounds_the_controller(
     # short of the limit once the motor runs.
     assert l80.voltage_limited
     umax = plant_params.motor.modulation_limit * plant_params.motor.bus_voltage / math.sqrt(3)
-    assert l80.peak_speed < 1.1 * umax / (plant_params.motor.pole_pairs * 0.0055)
+    m = plant_params.motor
+    assert l80.peak_speed < 1.1 * umax / (m.pole_pairs * m.flux_linkage)  # no-load speed
     # A step from a held pressure is shorter than from rest (no clearance to take up).
     l_20_80 = pressure_step_limit(plant_params, 80e5, 20e5)
     assert l_20_80.p_settled == pytest.approx(20e5, abs=0.5e5)

@@ -457,7 +457,8 @@ def test_graph_emergency_scenario(tmp_path: Path) -> None:
     from rosbags.highlevel import AnyReader
 
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(random.randint(120, 140))
+    # A domain of its own (EBOOSTER_GRAPH_DOMAIN picks one), so parallel runs do not cross.
+    env["ROS_DOMAIN_ID"] = os.environ.get("EBOOSTER_GRAPH_DOMAIN", str(random.randint(120, 140)))
     env["EBOOSTER_RUN_DIR"] = str(tmp_path / "run")
     bag = tmp_path / "bag"
     subprocess.run(
@@ -506,3 +507,88 @@ def test_graph_emergency_scenario(tmp_path: Path) -> None:
     assert takeover
     assert 2 in sources  # SOURCE_EMERGENCY braked
     assert v_tr[-1] < 0.1
+
+
+# --- the two nodes in-process ----------------------------------------------------------------
+
+
+def _node_in_context(ctx: object, factory: object, params_file: Path, name: str) -> object:
+    """Build a node through its normal constructor, on a private context with its params."""
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    flat = paramspec.read_params_file(params_file, name)
+    overrides = [
+        Parameter(k, value=list(v) if isinstance(v, list) else v) for k, v in flat.items()
+    ]
+    orig = Node.__init__
+
+    def patched(self, node_name, **kw):  # type: ignore[no-untyped-def]
+        kw.setdefault("context", ctx)
+        kw.setdefault("parameter_overrides", overrides)
+        orig(self, node_name, **kw)
+
+    Node.__init__ = patched  # type: ignore[method-assign]
+    try:
+        return factory()  # type: ignore[operator]
+    finally:
+        Node.__init__ = orig  # type: ignore[method-assign]
+
+
+def test_acc_and_emergency_nodes_publish_and_validate_parameters() -> None:
+    import rclpy
+    from ebooster_msgs.msg import AccStatus, DecelerationCommand, RadarTarget, VehicleState
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from acc_planner.acc_planner_node import AccPlannerNode
+    from acc_planner.emergency_brake_node import EmergencyBrakeNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=random.randint(141, 160))
+    try:
+        acc = _node_in_context(ctx, AccPlannerNode, CONFIG / "acc_planner.yaml", "acc_planner")
+        aeb = _node_in_context(
+            ctx, EmergencyBrakeNode, CONFIG / "emergency_brake.yaml", "emergency_brake"
+        )
+        helper = Node("helper", context=ctx)
+        cmds: list[DecelerationCommand] = []
+        status: list[AccStatus] = []
+        helper.create_subscription(DecelerationCommand, "/ebooster/decel_cmd", cmds.append, 50)
+        helper.create_subscription(AccStatus, "/acc/status", status.append, 50)
+        pub_v = helper.create_publisher(VehicleState, "/vehicle/state", 10)
+        pub_r = helper.create_publisher(RadarTarget, "/vehicle/radar", 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        for n in (acc, aeb, helper):
+            ex.add_node(n)  # type: ignore[arg-type]
+        deadline = time.monotonic() + 10.0
+        rng = 26.0
+        while time.monotonic() < deadline:
+            pub_v.publish(VehicleState(speed=20.0))
+            pub_r.publish(RadarTarget(valid=True, track_id=4, range=rng, range_rate=-20.0))
+            rng = max(rng - 0.5, 5.0)  # a stopped car, closing at 20 m/s
+            for _ in range(3):
+                ex.spin_once(timeout_sec=0.01)
+            srcs = {c.source for c in cmds}
+            if {DecelerationCommand.SOURCE_EMERGENCY, DecelerationCommand.SOURCE_ACC} <= srcs:
+                if any(s.takeover_request for s in status):
+                    break
+        emergency = [c for c in cmds if c.source == DecelerationCommand.SOURCE_EMERGENCY]
+        assert emergency, "the emergency brake did not brake for a stopped car at TTC < 1.3 s"
+        assert emergency[-1].deceleration > 5.0 and emergency[-1].is_defined_jerk_limit
+        assert emergency[-1].source_id == "aeb"
+        assert any(c.source == DecelerationCommand.SOURCE_ACC for c in cmds)
+        assert any(s.takeover_request for s in status)
+        # Run-time settings: checked as a whole set, refused with the reason.
+        bad = acc.set_parameters([Parameter("time_gap", value=1.5)])[0]  # type: ignore[attr-defined]
+        assert not bad.successful and "not one of" in bad.reason
+        ok = acc.set_parameters([Parameter("time_gap", value=1.4)])[0]  # type: ignore[attr-defined]
+        assert ok.successful and acc.core.p.time_gap == 1.4  # type: ignore[attr-defined]
+        too_fast = acc.set_parameters([Parameter("set_speed", value=50.0)])[0]  # type: ignore[attr-defined]
+        assert not too_fast.successful
+        for n in (acc, aeb, helper):
+            n.destroy_node()  # type: ignore[attr-defined]
+    finally:
+        rclpy.shutdown(context=ctx)

@@ -15,6 +15,6 @@ limits:
   min_time_gap: 1.5             # [s] no undershoot of the 1.8 s gap below 1.5 s
   max_envelope_decel_ratio: 1.0
   max_envelope_jerk_ratio: 1.0
-  max_gap_error: 2.0            # [m] steady following
+  max_gap_error: 1.5            # [m] steady following (last 5 s)
   max_speed_error: 0.5          # [m/s] steady following
   max_takeover_time: 0.0        # [s]

@@ -11,5 +11,12 @@ vehicles:
     speed: [[0, 27.78], [12, 27.78], [21.26, 0.0], [29.26, 0.0], [36.2, 13.89], [60, 13.89]]
 acc: {enabled: true, set_speed: 27.78, time_gap: 1.8}
 limits:
-  min_gap: 2.0
-  max_decel: 5.0
+  min_gap: 2.0                  # [m]
+  max_decel: 5.0                # [m/s^2]
+  max_envelope_decel_ratio: 1.0 # [-] ISO 15622 D(v), 2 s average
+  max_envelope_jerk_ratio: 1.0  # [-] ISO 15622 J(v), 1 s average
+  min_standstill_gap: 2.0       # [m] ISO 22179 2-5 m
+  max_standstill_gap: 5.0       # [m]
+  max_hold_drift: 0.05          # [m]
+  max_resume_time: 2.5          # [s]
+  max_takeover_time: 0.0        # [s]

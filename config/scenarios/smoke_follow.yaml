@@ -11,4 +11,7 @@ vehicles:
     speed: [[0, 15.0], [5, 15.0], [8.33, 5.0], [20, 5.0]]
 acc: {enabled: true, set_speed: 20.0, time_gap: 1.8}
 limits:
-  min_gap: 2.0
+  min_gap: 2.0                  # [m]
+  max_envelope_decel_ratio: 1.0 # [-]
+  max_envelope_jerk_ratio: 1.0  # [-]
+  max_takeover_time: 0.0        # [s]

@@ -17,6 +17,7 @@ from ebooster_common.node_tools import (
     QOS_SENSOR,
     Diagnostics,
     declare_params,
+    guard_subscriptions,
     lean_publisher,
     lean_subscription,
     spin_node,
@@ -35,9 +36,10 @@ class EmergencyBrakeNode(Node):
         lean_subscription(self, RadarTarget, "/vehicle/radar", self._on_radar, QOS_SENSOR)
         self.speed: float | None = None
         self.period = 1.0 / self.params.rate
-        self.create_timer(self.period, self._tick)
         # Lockstep graph: inputs are used from the tick after their stamp (deterministic runs).
         self.lockstep = LockstepPeer(self, every_tick=False)
+        self.lockstep.create_timer(self.period, self._tick)
+        self.type_guard = guard_subscriptions(self, self.diag)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

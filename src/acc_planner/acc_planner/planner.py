@@ -3,7 +3,8 @@
 Control law: constant time gap (CTG) with a lead-acceleration feed-forward,
     d_des    = d_0 + tau v
     a_follow = clip(k_d (d - d_des), -b_gap, a_gap) + k_v (v_lead - v) + k_a a_lead
-    a_safe   = -a_need(v, d, v_lead - v, a_lead, margin = d_0)
+    a_follow = max(a_follow, -c_app (v - v_lead)^2 / (2 (d - d_des)))   (gap too large, closing)
+    a_safe   = -a_need(v, d, v_lead - v, a_lead, margin = d_0)          (when a_need > a_min)
     a_cruise = k_s (v_set - v)
     a_req    = min(a_cruise, a_follow, a_safe)          (a_follow, a_safe only with a target)
 with d the filtered radar range, v_lead - v its range rate and a_lead the lead's acceleration
@@ -12,9 +13,14 @@ The gap term is capped at ``a_gap`` when the gap is too large (a lead that drove
 closed up on at most a_gap / k_v faster than the lead, not by overspeeding it by metres per
 second) and at -``b_gap`` when it is too small (a car cutting in at a short gap is dropped back
 from gently, at about b_gap / k_v, instead of braking at the envelope for a gap error that is
-no danger). Safety does not rest on the capped term: a_safe is the kinematic deceleration
-(``required_deceleration``) that keeps d_0 to the lead, closing at constant speed or braking
-to a stop, and a_req never brakes less than that.
+no danger). Approaching a slower lead from far, the range-rate term alone would brake at the
+envelope 150 m away; the approach bound lets it brake only ``approach_factor`` times the
+constant deceleration that reaches d_des at the lead's speed (re-evaluated each cycle, this
+converges onto d_des with c_app < 2). Safety does not rest on these shaped terms: a_safe is the
+kinematic deceleration (``required_deceleration``) that keeps d_0 to the lead, closing at
+constant speed or braking to a stop, and once it exceeds ``safe_decel_min`` a_req never brakes
+less than that.
+
 Why CTG: it needs only range and range rate, it is what production ACCs are built on, and a
 time-gap policy (tau > 0) can be made string stable without talking to the lead, which a
 constant-spacing policy cannot (Rajamani, Vehicle Dynamics and Control, 2nd ed., ch. 5). With a
@@ -91,6 +97,8 @@ class AccParams:
     approach_speed: float = param("m/s", "stop-point law: roll up at most this fast", 0.5, 5.0)
     gap_accel_max: float = param("m/s^2", "cap a_gap of the gap term (gap too large)", 0.1, 3)
     gap_decel_max: float = param("m/s^2", "cap b_gap of the gap term (gap too small)", 0.1, 5)
+    approach_factor: float = param("-", "c_app: braking vs kinematic need, far approach", 1, 2)
+    safe_decel_min: float = param("m/s^2", "a_safe binds above this kinematic need", 0.0, 5.0)
     hold_deceleration: float = param("m/s^2", "request while holding at standstill", 0.5, 5)
     standstill_speed: float = param("m/s", "speed counted as standstill", 0.01, 0.5)
     resume_gap: float = param("m", "lead must move this far beyond d_0 to resume", 0.1, 10)
@@ -228,6 +236,10 @@ class AccPlanner:
                 + p.k_speed * tgt.range_rate
                 + p.k_lead_accel * a_lead
             )
+            room = rng - d_des
+            if room > 0.0 and tgt.range_rate < 0.0:
+                a_app = tgt.range_rate * tgt.range_rate / (2.0 * room)
+                a_follow = max(a_follow, -p.approach_factor * a_app)
             s = rng - d0
             v_ref = math.sqrt(2.0 * p.stop_decel * max(s, 0.0))
             if v < p.approach_speed:
@@ -260,7 +272,7 @@ class AccPlanner:
             a_req = min(a_cruise, a_stop)
         elif tgt is not None:
             need_d0 = required_deceleration(v, rng, tgt.range_rate, a_lead, d0)
-            a_safe = -need_d0 if need_d0 > 0.0 else math.inf
+            a_safe = -need_d0 if need_d0 > p.safe_decel_min else math.inf
             a_req = min(a_cruise, a_follow, a_safe)
         else:
             a_req = a_cruise

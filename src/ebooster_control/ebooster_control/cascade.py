@@ -299,8 +299,9 @@ class PressureController:
             mode = MODE_ACTIVE
         else:
             mode = MODE_IDLE
-        # Smooth the request (it arrives in 100 Hz steps) before rate limiting, so the speed
-        # feed-forward and the inertia compensation see a continuous reference.
+        # Optional smoothing of the request before rate limiting (``reference_time_constant``;
+        # the feed-forward trajectory below already bounds speed and acceleration, so the
+        # shipped configuration uses one sample: every millisecond of lag costs tracking).
         self._p_filt += min(1.0, dt / lim.reference_time_constant) * (p_target - self._p_filt)
         self.p_ref = rate_limit(
             self.p_ref, self._p_filt, lim.pressure_rate_up, lim.pressure_rate_down, dt

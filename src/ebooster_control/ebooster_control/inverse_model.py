@@ -22,11 +22,14 @@ spread is normal): the target pressure is computed for d_ref + c, with the corre
     dc/dt = k_I (d_ref - d_meas),   |c| <= c_max,
 d_ref the jerk-limited request passed through a first-order reference model of the brake's
 own build-up lag (``reference_lag``, so the nominal lag is not "corrected") and the same
-low-pass as the measurement (like is compared with like), d_meas the measured kinematic deceleration (the
-accelerometer minus g sin(grade), low-passed with ``measurement_time_constant``). It
+low-pass as the measurement (like is compared with like), d_meas the measured kinematic
+deceleration (the accelerometer minus g sin(grade), low-passed with
+``measurement_time_constant``). It
 integrates only while braking actively above ``min_deceleration`` and above standstill; it is
 frozen when the pressure sits at zero and the error asks for less, or the adhesion limit is
-reached and it asks for more (conditional integration, no wind-up); it is kept between brake
+reached and it asks for more (conditional integration, no wind-up), and while a wheel slips
+more than ``slip_freeze`` (ABS on low mu: the missing deceleration is the road's, not the
+model's; learning it would over-brake once the grip returns); it is kept between brake
 applications (the vehicle's mass does not change between two stops) and cleared by
 ``reset_feedback``. ``integral_gain`` = 0 switches it off (pure eq. 12 feed-forward).
 """
@@ -91,6 +94,9 @@ class DecelFeedback:
     measurement_time_constant: float = param("s", "low-pass of the measured deceleration", 1e-3, 1)
     reference_lag: float = param(
         "s", "lag of the reference model d_ref is compared through (brake build-up)", 0, 1
+    )
+    slip_freeze: float = param(
+        "-", "freeze the correction while a wheel slips more than this (ABS, low mu)", 0.01, 1
     )
 
 
@@ -162,6 +168,7 @@ class BrakeRequestManager:
         self._d_model = 0.0  # d_ref through the brake's nominal lag [m/s^2]
         self._d_model_f = 0.0  # ... and through the measurement's low-pass [m/s^2]
         self._d_meas = math.nan
+        self._slip = 0.0  # largest wheel slip seen in the vehicle state [-]
         self._t_meas = -math.inf
 
     def allowed(self, source_id: str) -> bool:
@@ -207,12 +214,22 @@ class BrakeRequestManager:
         return ""
 
     def set_vehicle(
-        self, speed: float, grade: float, acceleration: float = math.nan, dt: float = 0.01
+        self,
+        speed: float,
+        grade: float,
+        acceleration: float = math.nan,
+        dt: float = 0.01,
+        wheel_speeds: tuple[float, ...] = (),
     ) -> None:
         """Vehicle state: speed [m/s], grade [rad], accelerometer [m/s^2, + forward, includes
-        g sin(grade)] sampled every ``dt`` [s]; a non-finite value is ignored (kept old)."""
+        g sin(grade)] sampled every ``dt`` [s], wheel speeds [rad/s]; a non-finite value is
+        ignored (the old one kept)."""
         if math.isfinite(speed):
             self.speed = max(speed, 0.0)
+        r = self.p.vehicle.wheel_radius
+        ws = [w * r for w in wheel_speeds if math.isfinite(w)]
+        v_ref = max(ws + [self.speed])
+        self._slip = max((v_ref - w) / v_ref for w in ws) if ws and v_ref > 1.0 else 0.0
         if self.p.use_measured_grade and math.isfinite(grade):
             self.grade = grade
         if math.isfinite(acceleration) and dt > 0.0:
@@ -267,7 +284,7 @@ class BrakeRequestManager:
         fb = self.p.feedback
         c = self.correction if self.decel > 0.0 else 0.0
         p, achieved, limited = pressure_for_deceleration(
-            self.p.vehicle, self.decel + c, self.speed, self.grade
+            self.p.vehicle, max(self.decel + c, 0.0), self.speed, self.grade
         )
         k = min(1.0, dt / fb.reference_lag) if fb.reference_lag > 0.0 else 1.0
         self._d_model += k * (self.decel - self._d_model)
@@ -280,6 +297,7 @@ class BrakeRequestManager:
             and not stopped
             and self.decel >= fb.min_deceleration
             and math.isfinite(self._d_meas)
+            and self._slip < fb.slip_freeze
         )
         if integrate:
             err = self._d_model_f - self._d_meas

@@ -94,7 +94,9 @@ class InverseModelNode(Node):
         self.lockstep.gate(stamp_to_ns(msg.header.stamp), "vehicle", lambda: self._vehicle(msg))
 
     def _vehicle(self, msg: VehicleState) -> None:
-        self.core.set_vehicle(msg.speed, msg.grade, msg.acceleration, VEHICLE_PERIOD)
+        self.core.set_vehicle(
+            msg.speed, msg.grade, msg.acceleration, VEHICLE_PERIOD, tuple(msg.wheel_speed)
+        )
 
     def _tick(self) -> None:
         offered = self._offered.take()

@@ -6,8 +6,9 @@ the current it delivers (i_q) for the one it was asked for (I*); the checks comp
 
     angle      |theta / N - y| > angle_travel_mismatch            for angle_debounce
                -> rotor angle sensor (the drive cannot commutate without it)      BOOSTER_OFF
-    current    i_q,f < current_ratio * I*_f, |I*_f| > current_min,
-               |w| < static_speed (no back-EMF limit)              for current_debounce
+    current    i_q,f < current_ratio * min |I*| over the answers to the samples of the last
+               current_window (all of one sign, > current_min), |w| < static_speed (no
+               back-EMF limit), drive OK                          for current_debounce
                -> torque deficit (phase loss, drive stage)                         BOOSTER_OFF
     dropout    p < dropout_pressure while PV_learned(y) > dropout_travel_pressure
                                                                   for dropout_debounce
@@ -42,6 +43,7 @@ current monitoring in the ESC has to detect a pump failure.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -58,6 +60,7 @@ from ebooster_control.cascade import (
 )
 
 OK, PRESSURE_OFF, BOOSTER_OFF = 0, 1, 2
+NOMINAL_PERIOD = 1e-3  # [s] /ebooster/state period
 ABS_SETTLE = 0.2  # [s] after ABS or backup the pressure checks wait this long (valves, LPA)
 LEVEL_NAMES = ("ok", "pressure sensor not trusted", "booster not trusted")
 
@@ -73,6 +76,9 @@ class MonitorParams:
     current_min: float = param("A", "commanded current above which it is checked", 1.0, 100.0)
     current_filter: float = param("s", "low-pass of both currents", 1e-4, 0.1)
     current_debounce: float = param("s", "torque deficit persists this long", 0.0, 0.2)
+    current_window: float = param(
+        "s", "commands the drive may be running: answers to the samples of this window", 0.002, 0.1
+    )
     static_speed: float = param("rad/s", "motor speed below which it counts as static", 1, 500)
     dropout_pressure: float = param("Pa", "reading below this is a dropout...", 0.0, 1e6)
     dropout_travel_pressure: float = param(
@@ -135,7 +141,7 @@ class PlausibilityMonitor:
         self.offset = 0.0
         self._learned_t = 0.0
         self._db = {k: _Debounce() for k in ("angle", "current", "dropout", "pv")}
-        self._i_ref_f = 0.0
+        self._cmds: collections.deque[tuple[float, float]] = collections.deque()
         self._i_q_f = 0.0
         self._p_last = math.nan
         self._frozen = 0
@@ -169,10 +175,14 @@ class PlausibilityMonitor:
         self.reason = why
         return True
 
-    def step(
-        self, dt: float, u: ControllerInput, current_q: float, current_ref: float
-    ) -> MonitorResult:
-        """Check one sample. ``current_ref`` is the I* sent with the previous sample [A]."""
+    def record_command(self, t: float, current_ref: float) -> None:
+        """The I* [A] sent in answer to the sample stamped ``t`` [s]."""
+        self._cmds.append((t, current_ref))
+        while self._cmds[0][0] < t - self.p.current_window:
+            self._cmds.popleft()
+
+    def step(self, dt: float, u: ControllerInput, current_q: float, t: float) -> MonitorResult:
+        """Check one sample stamped ``t`` [s] (the plant's time) with its measured i_q [A]."""
         p = self.p
         if dt < 0.0:
             raise ValueError(f"dt must be >= 0, got {dt}")
@@ -188,7 +198,9 @@ class PlausibilityMonitor:
         if u.drive_state == DRIVE_FAULT:
             new |= self._trip(BOOSTER_OFF, "motor drive reports a fault (DRIVE_FAULT)")
         if finite and drive_on:
-            new |= self._check_drive(dt, u, current_q, current_ref, static)
+            new |= self._check_drive(dt, u, current_q, t, static)
+        else:
+            self._db["current"].update(False, dt, 0.0)
         residual = 0.0
         # The PV relation holds only while the booster alone drives the MC: not in HCU backup,
         # not while ABS closes inlet valves (the circuit is stiffer then), nor just after.
@@ -205,7 +217,7 @@ class PlausibilityMonitor:
         return self._result(new, p_est, residual)
 
     def _check_drive(
-        self, dt: float, u: ControllerInput, i_q: float, i_ref: float, static: bool
+        self, dt: float, u: ControllerInput, i_q: float, t: float, static: bool
     ) -> bool:
         p = self.p
         new = False
@@ -217,20 +229,30 @@ class PlausibilityMonitor:
                 f"travel sensor {u.rod_travel * 1e3:.2f} mm",
             )
         a = min(1.0, dt / p.current_filter) if dt > 0.0 else 0.0
-        if math.isfinite(i_ref):
-            self._i_ref_f += a * (i_ref - self._i_ref_f)
         self._i_q_f += a * (i_q - self._i_q_f)
-        ref = self._i_ref_f
+        # Which command the drive runs depends on the transport, but the drive applies only
+        # commands that answer a sample at most watchdog_time old (its rx-lag check) and is in
+        # DRIVE_OK only if it got one: so it runs one of the answers to the samples of the
+        # last ``current_window``. A deficit against the smallest of them is a real one.
+        cmds = self._cmds
+        while cmds and cmds[0][0] < t - p.current_window:
+            cmds.popleft()
+        window = [i for s, i in cmds if s < t]
+        full = bool(cmds) and cmds[0][0] <= t - p.current_window + 2.0 * NOMINAL_PERIOD
+        same_sign = bool(window) and (min(window) > 0.0 or max(window) < 0.0)
+        ref = min(window, key=abs) if same_sign else 0.0
         deficit = (
             static
+            and full
+            and same_sign
             and abs(ref) > p.current_min
             and self._i_q_f * math.copysign(1.0, ref) < p.current_ratio * abs(ref)
         )
         if self._db["current"].update(deficit, dt, p.current_debounce):
             new |= self._trip(
                 BOOSTER_OFF,
-                f"torque deficit: the drive delivers {self._i_q_f:.1f} A of {ref:.1f} A "
-                "commanded (phase loss or drive stage fault)",
+                f"torque deficit: the drive delivers {self._i_q_f:.1f} A, at least "
+                f"{ref:.1f} A commanded (phase loss or drive stage fault)",
             )
         return new
 
@@ -316,7 +338,7 @@ def supervised_step(
     dt: float,
     u: ControllerInput,
     current_q: float,
-    last_current_ref: float,
+    t: float,
 ) -> tuple[ControllerOutput, MonitorResult]:
     """The pressure controller's step with the monitor in front (what the node runs).
 
@@ -324,5 +346,7 @@ def supervised_step(
     the plant does not count a MODE_FAULT command as a watchdog refresh, so the drive's
     watchdog trips and the HCU backup brakes.
     """
-    r = mon.step(dt, u, current_q, last_current_ref)
-    return ctrl.step(dt, mon.degrade(u, r)), r
+    r = mon.step(dt, u, current_q, t)
+    out = ctrl.step(dt, mon.degrade(u, r))
+    mon.record_command(t, out.current_ref)
+    return out, r

@@ -48,7 +48,6 @@ class PressureControllerNode(Node):
         mon = declare_params(self, MonitorConfig).monitor
         self.core = PressureController(self.params)
         self.monitor = PlausibilityMonitor(mon, self.params.nominal)
-        self._last_ref = 0.0
         runtime_updates(self, ControllerParams, lambda: self.params, self._apply)
         self.diag = Diagnostics(self, "ebooster_control")
         self.pub = lean_publisher(
@@ -128,8 +127,7 @@ class PressureControllerNode(Node):
             abs_active=msg.abs_active,
             drive_state=msg.drive_state,
         )
-        out, mon = supervised_step(self.core, self.monitor, dt, u, msg.current_q, self._last_ref)
-        self._last_ref = out.current_ref
+        out, mon = supervised_step(self.core, self.monitor, dt, u, msg.current_q, t_ns * 1e-9)
         if mon.detected_now:
             self.diag.count("monitor_detections", mon.reason)
             self.diag.set_fault(f"{LEVEL_NAMES[mon.level]}: {mon.reason}")

@@ -17,31 +17,51 @@ the friction force is whatever holds it, up to the break-away level. End stops a
 
 from __future__ import annotations
 
-import math
+import numpy as np
 
+from ebooster_plant import kernels as kn
 from ebooster_plant.params import MotorParams, PedalParams, TransmissionParams
 
 
 class Booster:
+    """The rod and everything rigidly geared to it. State in the float64 array ``s`` (layout
+    ``kernels.B_*``), parameters in ``bp``; the step is ``kernels.booster_step``."""
+
+    y = kn.FloatSlot("s", kn.B_Y, "output-rod travel [m]")
+    v = kn.FloatSlot("s", kn.B_V, "rod speed at the end of the last step [m/s]")
+    travel_speed = kn.FloatSlot(
+        "s", kn.B_TRAVEL_SPEED, "mean speed over the last step, (y' - y)/dt [m/s]"
+    )
+    torque = kn.FloatSlot("s", kn.B_TORQUE, "T_m of the last step [N m]")
+    friction = kn.FloatSlot(
+        "s", kn.B_FRICTION, "friction force of the last step (incl. viscous) [N]"
+    )
+    # Energy accumulators [J], each force times the new rod speed (the speed the implicit
+    # step uses), so that they close the discrete energy balance (Plant.energy_account).
+    stop_loss = kn.FloatSlot("s", kn.B_STOP_LOSS, "absorbed by the end stops [J]")
+    friction_loss = kn.FloatSlot(
+        "s", kn.B_FRICTION_LOSS, "gear, screw, seal and rod viscous friction [J]"
+    )
+    bearing_loss = kn.FloatSlot("s", kn.B_BEARING_LOSS, "motor-bearing viscous friction [J]")
+    motor_work = kn.FloatSlot("s", kn.B_MOTOR_WORK, "done by the motor torque on the rod [J]")
+    input_work = kn.FloatSlot("s", kn.B_INPUT_WORK, "done by the driver's input rod [J]")
+    piston_work = kn.FloatSlot(
+        "s", kn.B_PISTON_WORK, "done by the rod on the fluid, p_mc A y' dt [J]"
+    )
+
     def __init__(self, t: TransmissionParams, m: MotorParams, ped: PedalParams) -> None:
         self.t = t
         self.ped = ped
         self.n = t.ratio
         self.m_eq = t.moving_mass + m.rotor_inertia * self.n * self.n
         self.b_motor = m.viscous_friction * self.n * self.n  # motor bearings at the rod [N s/m]
-        self.y = 0.0
-        self.v = 0.0
-        self.travel_speed = 0.0
-        self.torque = 0.0
-        self.friction = 0.0
-        # Energy accumulators [J], each force times the new rod speed (the speed the implicit
-        # step uses), so that they close the discrete energy balance (Plant.energy_account).
-        self.stop_loss = 0.0  # absorbed by the end stops
-        self.friction_loss = 0.0  # gear, screw and seal friction incl. rod viscous friction
-        self.bearing_loss = 0.0  # motor-bearing viscous friction
-        self.motor_work = 0.0  # done by the motor torque on the rod
-        self.input_work = 0.0  # done by the driver's input rod
-        self.piston_work = 0.0  # done by the rod on the fluid, p_mc A y' dt
+        self.s = np.zeros(kn.B_N)
+        bp = self.bp = np.zeros(kn.BP_N)
+        bp[kn.BP_N_RATIO], bp[kn.BP_M_EQ], bp[kn.BP_B_MOTOR] = self.n, self.m_eq, self.b_motor
+        bp[kn.BP_PRELOAD], bp[kn.BP_RATE] = t.return_spring_preload, t.return_spring_rate
+        bp[kn.BP_COULOMB], bp[kn.BP_STATIC] = t.coulomb_friction, t.static_friction
+        bp[kn.BP_LOAD_FRICTION], bp[kn.BP_VISCOUS] = t.load_friction, t.viscous_friction
+        bp[kn.BP_STRIBECK_V], bp[kn.BP_MAX_TRAVEL] = t.stribeck_velocity, t.max_travel
 
     def spring_force(self, y: float) -> float:
         t = self.t
@@ -60,56 +80,22 @@ class Booster:
         The motor torque is T_0 - S omega_m' (``motor_torque`` = T_0, ``torque_slope`` = S
         [N m s/rad], from MotorDrive.prepare): the back-EMF's damping at the new speed, solved
         together with the rod so the drive and the rod exchange exactly the same power.
+
+        Friction is set-valued: the friction that would stop the rod within this step; if the
+        break-away level can supply it, the rod sticks, else it slides against the kinetic
+        level. Inelastic end stop: the rod stops at it; every force works over the travel the
+        rod really made, and the stop absorbs the rest of the energy balance of the step (the
+        kinetic energy it had plus the net work over that travel).
         """
-        t = self.t
-        drive = self.n * motor_torque + input_force - hyd_force - self.spring_force(self.y)
-        load = abs(hyd_force)
-        f_c = t.coulomb_friction + t.load_friction * load
-        f_s = t.static_friction + t.load_friction * load
-        b = t.viscous_friction + self.b_motor
-        m = self.m_eq
-        v = self.v
-        # Friction that would stop the rod within this step; if the break-away level can
-        # supply it, the rod sticks, else it slides against the kinetic level.
-        f_stop = drive + m * v / dt
-        if abs(f_stop) <= f_s:
-            v_new = 0.0
-            self.friction = f_stop
-        else:
-            stribeck = (f_s - f_c) * math.exp(-((v / t.stribeck_velocity) ** 2))
-            f = math.copysign(f_c + stribeck, f_stop)
-            b_emf = torque_slope * self.n * self.n
-            v_new = (v + dt / m * (drive - f)) / (1.0 + dt * (b + b_emf) / m)
-            self.friction = f + b * v_new
-        y_new = self.y + dt * v_new
-        v_end = v_new
-        if y_new < 0.0 or y_new > t.max_travel:
-            # Inelastic end stop: the rod stops at it. Every force works over the travel the
-            # rod really made, and the stop absorbs the rest of the energy balance of the step
-            # (the kinetic energy it had plus the net work over that travel).
-            y_new = 0.0 if y_new < 0.0 else t.max_travel
-            v_end = 0.0
-            v_work = (y_new - self.y) / dt
-        else:
-            v_work = v_new
-        bearing = self.b_motor * v_new
-        w_fric = (self.friction - bearing) * v_work * dt
-        w_bear = bearing * v_work * dt
-        self.torque = motor_torque - torque_slope * self.n * v_work  # T_m of the step [N m]
-        w_motor = self.n * self.torque * v_work * dt
-        w_in = input_force * v_work * dt
-        w_hyd = hyd_force * v_work * dt
-        self.friction_loss += w_fric
-        self.bearing_loss += w_bear
-        self.motor_work += w_motor
-        self.input_work += w_in
-        self.piston_work += w_hyd
-        if v_end != v_new:
-            w_spring = self.spring_force(self.y) * v_work * dt
-            net = w_motor + w_in - w_hyd - w_spring - w_fric - w_bear
-            self.stop_loss += 0.5 * m * v * v + net
-        self.y, self.v = y_new, v_end
-        self.travel_speed = v_work  # mean speed over the step, (y' - y) / dt [m/s]
+        kn.booster_step(
+            self.s,
+            self.bp,
+            float(dt),
+            float(motor_torque),
+            float(input_force),
+            float(hyd_force),
+            float(torque_slope),
+        )
 
     def spring_energy(self) -> float:
         """Work stored in the return springs since rest, F_0 y + k y^2 / 2 [J]."""

@@ -25,95 +25,62 @@ circuit, so backup builds pressure several times slower than the booster.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
+import numpy as np
+
+from ebooster_plant import kernels as kn
 from ebooster_plant.hydraulics import Hydraulics
 from ebooster_plant.params import AbsParams
 
-NORMAL, HOLD, DUMP, REAPPLY = 0, 1, 2, 3
+NORMAL, HOLD, DUMP, REAPPLY = kn.NORMAL, kn.HOLD, kn.DUMP, kn.REAPPLY
 
 
 class Hcu:
+    """The ESC logic. State in ``s`` (float64, layout ``kernels.C_*``) and ``si`` (int64,
+    ``kernels.CI_*``); ``state`` (the ABS state per wheel) is a writable numpy view of ``si``.
+    The logic is ``kernels.hcu_update`` (Plant runs it inside ``kernels.plant_run``)."""
+
+    v_ref = kn.FloatSlot("s", kn.C_VREF, "ABS reference speed [m/s]")
+    _pump_timer = kn.FloatSlot("s", kn.C_PUMP_TIMER, "pump run-on left [s]")
+    backup = kn.FlagSlot("s", kn.C_BACKUP, "backup pressure build active")
+    backup_request = kn.FloatSlot("s", kn.C_BACKUP_REQ, "brake request for the backup [Pa]")
+    state = kn.view("_state", "ABS state per wheel (NORMAL, HOLD, DUMP, REAPPLY)")
+
     def __init__(self, p: AbsParams, hyd: Hydraulics, wheel_radius: float) -> None:
         self.p = p
         self.hyd = hyd
         self.r = wheel_radius
-        self.state = [NORMAL] * 4
-        self._pulse_t = [0.0] * 4
-        self._pulses = [0] * 4
-        self._w_prev = [0.0] * 4
-        self.v_ref = 0.0
-        self._pump_timer = 0.0
-        self.backup = False
-        self.backup_request = 0.0
+        cp = self.cp = np.zeros(kn.CP_N)
+        cp[kn.CP_MIN_SPEED], cp[kn.CP_SLIP_HOLD] = p.min_speed, p.slip_hold
+        cp[kn.CP_SLIP_DUMP], cp[kn.CP_SLIP_REAPPLY] = p.slip_dump, p.slip_reapply
+        cp[kn.CP_DECEL_HOLD] = p.wheel_decel_hold
+        cp[kn.CP_OPEN_TIME], cp[kn.CP_CLOSED_TIME] = p.reapply_open_time, p.reapply_closed_time
+        cp[kn.CP_PULSES], cp[kn.CP_RUN_ON] = p.reapply_pulses, p.pump_run_on
+        cp[kn.CP_RADIUS] = wheel_radius
+        self.s = np.zeros(kn.C_N)
+        self.si = np.zeros(kn.CI_N, dtype=np.int64)
+        self._state = self.si[kn.CI_STATE : kn.CI_STATE + 4]
 
     @property
     def abs_active(self) -> bool:
-        return any(s != NORMAL for s in self.state)
+        return bool(self._state.any())  # NORMAL == 0
 
     def update(
-        self, dt: float, wheel_speeds: list[float], booster_ok: bool, accel: float = 0.0
+        self, dt: float, wheel_speeds: Sequence[float], booster_ok: bool, accel: float = 0.0
     ) -> None:
         """Run the ESC logic once; ``dt`` is the logic period [s], ``wheel_speeds`` [rad/s],
-        ``accel`` the body's longitudinal acceleration [m/s^2] (the ESC's inertial sensor)."""
-        p, hyd, r = self.p, self.hyd, self.r
-        vmax = max(wheel_speeds) * r
-        self.v_ref = max(vmax, self.v_ref + min(0.0, max(accel, -1.2 * 9.81)) * dt)
-        v_ref = self.v_ref
-        for i, w in enumerate(wheel_speeds):
-            rim_acc = (w - self._w_prev[i]) * r / dt
-            self._w_prev[i] = w
-            if v_ref < p.min_speed:
-                self.state[i] = NORMAL
-            else:
-                slip = (v_ref - w * r) / v_ref
-                self._abs_step(i, slip, rim_acc, dt)
-            s = self.state[i]
-            if s == NORMAL:
-                hyd.inlet_closed[i], hyd.outlet_open[i] = False, False
-            elif s == HOLD:
-                hyd.inlet_closed[i], hyd.outlet_open[i] = True, False
-            elif s == DUMP:
-                hyd.inlet_closed[i], hyd.outlet_open[i] = True, True
-            else:
-                cycle = p.reapply_open_time + p.reapply_closed_time
-                hyd.inlet_closed[i] = self._pulse_t[i] % cycle >= p.reapply_open_time
-                hyd.outlet_open[i] = False
-        # Backup pressure build when the booster cannot.
-        self.backup = (not booster_ok) and self.backup_request > 0.0
-        for k in (0, 1):
-            hyd.usv_closed[k] = self.backup
-            hyd.hsv_open[k] = self.backup and hyd.p_c[k] < self.backup_request
-            hyd.usv_limit[k] = self.backup_request if self.backup else 0.0
-        if self.abs_active or any(v > 0.0 for v in hyd.v_lpa):
-            self._pump_timer = p.pump_run_on
-        else:
-            self._pump_timer = max(0.0, self._pump_timer - dt)
-        hyd.pump_on = self._pump_timer > 0.0 or any(hyd.hsv_open)
+        ``accel`` the body's longitudinal acceleration [m/s^2] (the ESC's inertial sensor).
 
-    def _abs_step(self, i: int, slip: float, rim_acc: float, dt: float) -> None:
-        p = self.p
-        s = self.state[i]
-        if s == NORMAL:
-            if slip > p.slip_hold or (rim_acc < -p.wheel_decel_hold and slip > p.slip_reapply):
-                s = HOLD
-        elif s == HOLD:
-            if slip > p.slip_dump:
-                s = DUMP
-            elif slip < p.slip_reapply:
-                s = REAPPLY
-                self._pulse_t[i] = 0.0
-                self._pulses[i] = 0
-        elif s == DUMP:
-            if slip < p.slip_hold and rim_acc > 0.0:
-                s = HOLD
-        else:
-            cycle = p.reapply_open_time + p.reapply_closed_time
-            before = int(self._pulse_t[i] // cycle)
-            self._pulse_t[i] += dt
-            self._pulses[i] += int(self._pulse_t[i] // cycle) - before
-            if slip > p.slip_dump:
-                s = DUMP
-            elif slip > p.slip_hold:
-                s = HOLD
-            elif self._pulses[i] >= p.reapply_pulses:
-                s = NORMAL
-        self.state[i] = s
+        The reference speed is the fastest wheel, or the last reference carried on with the
+        body deceleration (at most 1.2 g) while that is higher; the state machine per wheel is
+        the module docstring's; in REAPPLY the inlet is open for ``reapply_open_time`` of each
+        pulse cycle.
+        """
+        w = np.asarray(wheel_speeds, dtype=np.float64)
+        if w.shape != (4,):
+            raise ValueError(f"wheel_speeds: expected 4 values, got shape {w.shape}")
+        hyd = self.hyd
+        kn.hcu_update(
+            self.s, self.si, self.cp, hyd.s, hyd.f, float(dt), w, bool(booster_ok), float(accel)
+        )

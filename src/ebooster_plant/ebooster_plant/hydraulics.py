@@ -26,18 +26,26 @@ Network (gauge pressures, reservoir = 0 Pa), per circuit k (0: FL+RR, 1: FR+RL, 
 Integration: each step solves the network with linearised backward Euler (orifice conductances
 frozen at the previous pressures, pump flows explicit). The network is a tree, so the solve is a
 closed-form elimination (wheels -> circuits -> MC), without a matrix.
+
+State: the network's state lives in float64/bool numpy arrays (layouts ``kernels.H_*`` and
+``kernels.F_*``), the step is ``kernels.hyd_step``. The per-wheel and per-circuit attributes
+(``p_w``, ``v_w``, ``p_c``, ``v_lpa``, ``inlet_closed``, ...) are writable numpy VIEWS of them,
+so the HCU's item assignments act on the compiled step's state; copy them (``tuple``, ``list``)
+to keep a value.
 """
 
 from __future__ import annotations
 
 import math
 
-from ebooster_plant.params import CIRCUIT_OF_WHEEL, HydraulicParams
+import numpy as np
 
-_CIRCUIT_WHEELS = ((0, 3), (1, 2))
+from ebooster_plant import kernels as kn
+from ebooster_plant.params import HydraulicParams
+
 #: Gauge pressure at which brake fluid outgasses and cavitates in a pump's suction (about
 #: 0.2 bar absolute; its vapour pressure is far lower, dissolved air comes out first) [Pa].
-SUCTION_CAVITATION = -0.8e5
+SUCTION_CAVITATION = kn.SUCTION_CAVITATION
 
 
 class PvCurve:
@@ -47,32 +55,19 @@ class PvCurve:
         self.v_soft, self.p_soft, self.k = v_soft, p_soft, k_stiff
 
     def volume(self, p: float) -> float:
-        if p <= 0.0:
-            return p * self.compliance(0.0)
-        return self.v_soft * (1.0 - math.exp(-p / self.p_soft)) + p / self.k
+        return float(kn.pv_volume(self.v_soft, self.p_soft, self.k, float(p)))
 
     def compliance(self, p: float) -> float:
-        pe = p if p > 0.0 else 0.0
-        return self.v_soft / self.p_soft * math.exp(-pe / self.p_soft) + 1.0 / self.k
+        return float(kn.pv_compliance(self.v_soft, self.p_soft, self.k, float(p)))
 
     def pressure(self, v: float, guess: float) -> float:
         """Inverse of ``volume``: the pressure at which the caliper holds ``v`` [Pa].
 
         Newton from ``guess`` (the linearised step's pressure, already close); V(p) is
-        increasing and concave for p > 0, linear below, so a few iterations suffice.
+        increasing and concave for p > 0, linear below, so a few iterations suffice (a step
+        that would leave the positive branch is halved instead).
         """
-        c0 = self.compliance(0.0)
-        if v <= 0.0:
-            return v / c0
-        p = guess if guess > 0.0 else v / c0
-        for _ in range(8):
-            dp = (self.volume(p) - v) / self.compliance(p)
-            p -= dp
-            if p <= 0.0:
-                p = 0.5 * (p + dp)  # stay in the branch the volume belongs to
-            if abs(dp) < 1e-3:
-                break
-        return p
+        return float(kn.pv_pressure(self.v_soft, self.p_soft, self.k, float(v), float(guess)))
 
     def energy(self, p: float) -> float:
         """Work stored in the caliper, the integral of p dV from 0 to ``p`` [J].
@@ -86,180 +81,97 @@ class PvCurve:
 
 
 class Hydraulics:
+    """MC, lines, HCU valves and pumps, calipers; see the module docstring."""
+
+    p_mc = kn.FloatSlot("s", kn.H_PMC, "master-cylinder pressure [Pa]")
+    p_c = kn.view("_p_c", "circuit (HCU side of the USVs) pressures [Pa]")
+    p_w = kn.view("_p_w", "wheel-cylinder pressures [Pa]")
+    v_w = kn.view("_v_w", "caliper fluid volumes [m^3], the wheels' state")
+    v_lpa = kn.view("_v_lpa", "fluid in the low-pressure accumulators [m^3]")
+    usv_limit = kn.view("_usv_limit", "relief pressure of a closed USV above the MC [Pa]")
+    throttle_loss = kn.FloatSlot("s", kn.H_THROTTLE, "energy dissipated in orifices [J]")
+    pump_work = kn.FloatSlot(
+        "s", kn.H_PUMP_WORK, "work of the pumps, Q (p_out - p_suction) dt [J]"
+    )
+    reservoir_volume = kn.FloatSlot(
+        "s", kn.H_RESERVOIR, "net fluid returned to the reservoir [m^3]"
+    )
+    # Valve and pump commands (set by the HCU logic) and faults.
+    inlet_closed = kn.view("_inlet_closed", "inlet valves closed (HOLD, DUMP)")
+    outlet_open = kn.view("_outlet_open", "outlet valves open (DUMP)")
+    usv_closed = kn.view("_usv_closed", "USVs closed (backup)")
+    hsv_open = kn.view("_hsv_open", "HSVs open (pump suction from the MC)")
+    valve_stuck_closed = kn.view("_valve_stuck_closed", "inlet valve stuck closed (fault)")
+    pump_on = kn.FlagSlot("f", kn.F_PUMP_ON, "return pumps running")
+    pump_failed = kn.FlagSlot("f", kn.F_PUMP_FAILED, "return pumps dead (fault)")
+
     def __init__(self, p: HydraulicParams) -> None:
         self.p = p
         self.area = p.piston_area
         k = p.discharge_coefficient * math.sqrt(2.0 / p.fluid_density)
-        self._g_usv = k * p.usv_area
-        self._g_in = k * p.inlet_area
-        self._g_out = k * p.outlet_area
-        self._g_chk = k * p.check_area
-        self._g_port = k * p.port_area
         front = PvCurve(p.front_pv_soft_volume, p.front_pv_soft_pressure, p.front_pv_stiffness)
         rear = PvCurve(p.rear_pv_soft_volume, p.rear_pv_soft_pressure, p.rear_pv_stiffness)
         self.pv = (front, front, rear, rear)
-        self.p_mc = 0.0
-        self.p_c = [0.0, 0.0]
-        self.p_w = [0.0, 0.0, 0.0, 0.0]
-        self.v_w = [0.0, 0.0, 0.0, 0.0]  # caliper fluid volumes [m^3], the wheels' state
-        self.v_lpa = [0.0, 0.0]
-        # Valve and pump commands (set by the HCU logic).
-        self.inlet_closed = [False] * 4
-        self.outlet_open = [False] * 4
-        self.usv_closed = [False, False]
-        self.hsv_open = [False, False]
-        self.usv_limit = [0.0, 0.0]  # relief pressure of a closed USV above the MC [Pa]
-        self.pump_on = False
-        self.pump_failed = False
-        self.valve_stuck_closed = [False] * 4  # inlet valve stuck closed (fault)
-        self.throttle_loss = 0.0  # energy dissipated in orifices [J]
-        self.pump_work = 0.0  # work of the pumps, Q (p_out - p_suction) dt [J]
-        self.reservoir_volume = 0.0  # net fluid volume returned to the reservoir [m^3]
-
-    def _g(self, gmax: float, dp: float) -> float:
-        """Linearised orifice conductance Q/dp [m^3/(s Pa)] at pressure drop dp."""
-        return gmax / math.sqrt(abs(dp) + self.p.laminar_pressure)
+        hp = self.hp = np.zeros(kn.HP_N)
+        hp[kn.HP_AREA] = self.area
+        hp[kn.HP_G_USV], hp[kn.HP_G_IN] = k * p.usv_area, k * p.inlet_area
+        hp[kn.HP_G_OUT], hp[kn.HP_G_CHK] = k * p.outlet_area, k * p.check_area
+        hp[kn.HP_G_PORT], hp[kn.HP_LAMINAR] = k * p.port_area, p.laminar_pressure
+        hp[kn.HP_DEAD_TRAVEL], hp[kn.HP_PORT_CLOSE] = p.mc_dead_travel, p.port_close_travel
+        hp[kn.HP_MC_COMPLIANCE], hp[kn.HP_LINE_COMPLIANCE] = p.mc_compliance, p.line_compliance
+        hp[kn.HP_PUMP_FLOW], hp[kn.HP_PUMP_STALL] = p.pump_flow, p.pump_stall_pressure
+        hp[kn.HP_ACC_CAPACITY] = p.accumulator_capacity
+        hp[kn.HP_ACC_PRESSURE] = p.accumulator_pressure
+        for j, pv in enumerate(self.pv):
+            hp[kn.HP_PV + 3 * j : kn.HP_PV + 3 * j + 3] = (pv.v_soft, pv.p_soft, pv.k)
+        self.s = np.zeros(kn.H_N)
+        self.f = np.zeros(kn.F_N, dtype=np.bool_)
+        self.work = np.zeros(kn.HW_N)  # the step's scratch (kernels.hyd_step)
+        # the per-wheel / per-circuit attributes: views into s and f
+        self._p_c = self.s[kn.H_PC : kn.H_PC + 2]
+        self._p_w = self.s[kn.H_PW : kn.H_PW + 4]
+        self._v_w = self.s[kn.H_VW : kn.H_VW + 4]
+        self._v_lpa = self.s[kn.H_VLPA : kn.H_VLPA + 2]
+        self._usv_limit = self.s[kn.H_USV_LIMIT : kn.H_USV_LIMIT + 2]
+        self._inlet_closed = self.f[kn.F_INLET_CLOSED : kn.F_INLET_CLOSED + 4]
+        self._outlet_open = self.f[kn.F_OUTLET_OPEN : kn.F_OUTLET_OPEN + 4]
+        self._usv_closed = self.f[kn.F_USV_CLOSED : kn.F_USV_CLOSED + 2]
+        self._hsv_open = self.f[kn.F_HSV_OPEN : kn.F_HSV_OPEN + 2]
+        self._valve_stuck_closed = self.f[kn.F_STUCK_CLOSED : kn.F_STUCK_CLOSED + 4]
 
     def pump_flow(self, k: int) -> float:
-        if not self.pump_on or self.pump_failed:
-            return 0.0
-        p = self.p
-        q = p.pump_flow * max(0.0, 1.0 - self.p_c[k] / p.pump_stall_pressure)
-        if self.hsv_open[k]:
-            # Sucking through the MC from the reservoir: below atmospheric the pump's chambers
-            # fill less and less as the suction nears outgassing, and not at all beyond it
-            # (volumetric efficiency 1 - (p / p_cav)^2, an estimate).
-            if self.p_mc < 0.0:
-                x = self.p_mc / SUCTION_CAVITATION
-                q *= max(0.0, 1.0 - x * x)
-            return q
-        return q if self.v_lpa[k] > 0.0 else 0.0
+        """Delivery of pump ``k`` [m^3/s]: Q_0 (1 - p_c / p_stall), from the accumulator while
+        it holds fluid, or through the MC with the HSV open: below atmospheric the pump's
+        chambers fill less and less as the suction nears outgassing, and not at all beyond it
+        (volumetric efficiency 1 - (p / p_cav)^2, an estimate)."""
+        return float(kn.pump_flow(self.s, self.f, self.hp, int(k)))
 
     def step(self, dt: float, rod_travel: float, rod_speed: float) -> None:
-        p = self.p
-        pm0, pc0, pw0 = self.p_mc, self.p_c, self.p_w
-        g_lam = p.laminar_pressure
-        # Reservoir connection of the MC: open ports below the dead travel, seal refill below 0.
-        open_frac = (p.mc_dead_travel - rod_travel) / p.port_close_travel
-        open_frac = 0.0 if open_frac < 0.0 else (1.0 if open_frac > 1.0 else open_frac)
-        g_port = self._g_port * open_frac / math.sqrt(abs(pm0) + g_lam)
-        if pm0 < 0.0:
-            g_port += self._g_port / math.sqrt(abs(pm0) + g_lam)
-        q_piston = self.area * rod_speed
-        a_m = p.mc_compliance / dt
-        lhs_m = a_m + g_port
-        rhs_m = a_m * pm0 + q_piston
-        alpha = [0.0, 0.0]
-        beta = [0.0, 0.0]
-        g_usv = [0.0, 0.0]
-        wheel_coef: list[tuple[float, float, float, float]] = [(0.0, 0.0, 0.0, 0.0)] * 4
-        q_pump = [self.pump_flow(0), self.pump_flow(1)]
-        p_lpa = [self.lpa_pressure(0), self.lpa_pressure(1)]  # explicit within the step
-        for k in (0, 1):
-            if not self.hsv_open[k]:
-                # The pump cannot deliver more than its accumulator holds (volume balance).
-                q_pump[k] = min(q_pump[k], self.v_lpa[k] / dt)
-        for k in (0, 1):
-            a_c = p.line_compliance / dt
-            lhs_c = a_c
-            rhs_c = a_c * pc0[k] + q_pump[k]
-            if self.usv_closed[k]:
-                excess = pc0[k] - pm0 - self.usv_limit[k]
-                gu = self._g(self._g_usv, excess) if excess > 0.0 else 0.0
-                # Relief flow (c -> m) = gu (p_c - p_m - limit): linear in p_c and p_m; its
-                # constant part, -gu limit, leaves the circuit balance as +gu limit on the right.
-                g_usv[k] = gu
-                rhs_c += gu * self.usv_limit[k]
-            else:
-                gu = self._g(self._g_usv, pc0[k] - pm0)
-                g_usv[k] = gu
-            lhs_c += g_usv[k]
-            for j in _CIRCUIT_WHEELS[k]:
-                a_w = self.pv[j].compliance(pw0[j]) / dt
-                dp = pc0[k] - pw0[j]
-                g_in = 0.0
-                if not self.inlet_closed[j] and not self.valve_stuck_closed[j]:
-                    g_in = self._g(self._g_in, dp)
-                if dp < 0.0:
-                    g_in += self._g(self._g_chk, dp)  # check valve lets the wheel release
-                pl = p_lpa[k]
-                g_out = self._g(self._g_out, pw0[j] - pl) if self.outlet_open[j] else 0.0
-                d = a_w + g_in + g_out
-                e = (a_w * pw0[j] + g_out * pl) / d
-                f = g_in / d
-                wheel_coef[j] = (e, f, g_in, g_out)
-                lhs_c += g_in * (1.0 - f)
-                rhs_c += g_in * e
-            # p_c' = alpha + beta p_m'
-            alpha[k] = rhs_c / lhs_c
-            beta[k] = g_usv[k] / lhs_c
-            lhs_m += g_usv[k] * (1.0 - beta[k])
-            rhs_m += g_usv[k] * alpha[k]
-            if self.hsv_open[k]:
-                rhs_m -= q_pump[k]
-        if self.usv_closed[0] or self.usv_closed[1]:
-            # Relief valves: the MC receives gu (p_c - p_m - limit); p_c = alpha + beta p_m
-            # carries +gu limit / lhs_c in alpha, and the offset itself enters with -gu limit.
-            for k in (0, 1):
-                if self.usv_closed[k]:
-                    rhs_m -= g_usv[k] * self.usv_limit[k]
-        pm = rhs_m / lhs_m
-        pc = [alpha[0] + beta[0] * pm, alpha[1] + beta[1] * pm]
-        pw = [0.0, 0.0, 0.0, 0.0]
-        q_in = [0.0, 0.0, 0.0, 0.0]  # inlet + check valve, circuit -> wheel [m^3/s]
-        q_out = [0.0, 0.0, 0.0, 0.0]  # outlet valve, wheel -> LPA [m^3/s]
-        for j in range(4):
-            e, f, g_in, g_out = wheel_coef[j]
-            k = CIRCUIT_OF_WHEEL[j]
-            pw[j] = e + f * pc[k]
-            q_in[j] = g_in * (pc[k] - pw[j])
-            q_out[j] = g_out * (pw[j] - p_lpa[k])
-            self.v_lpa[k] += q_out[j] * dt
-            # Volume is the caliper's state: it takes exactly the flow the linear solve let
-            # through (compliance at the old pressure), and the pressure is read back from the
-            # PV curve, so no fluid is made or lost however fast the pressure moves along it.
-            self.v_w[j] += (q_in[j] - q_out[j]) * dt
-            pw[j] = self.pv[j].pressure(self.v_w[j], pw[j])
-        q_usv = [0.0, 0.0]  # circuit -> MC through the USV (open, or relieving) [m^3/s]
-        for k in (0, 1):
-            limit = self.usv_limit[k] if self.usv_closed[k] else 0.0
-            q_usv[k] = g_usv[k] * (pc[k] - pm - limit)
-            if q_pump[k] > 0.0 and not self.hsv_open[k]:
-                self.v_lpa[k] = max(0.0, self.v_lpa[k] - q_pump[k] * dt)
-        q_port = g_port * pm  # MC -> reservoir [m^3/s]
-        self.reservoir_volume += q_port * dt
-        # Energy: a volume Q dt moved in a step between two nodes whose pressures went from p
-        # to p' dissipates Q dt (mean upstream - mean downstream pressure), the mean over the
-        # step of each node. That is what closes the nodes' energy (a node of compliance C
-        # takes (p + p')/2 C (p' - p) = C/2 (p'^2 - p^2)); the implicit end-of-step pressures
-        # alone would miss the loss of a valve that equalises two nodes within one step.
-        mm = 0.5 * (pm0 + pm)
-        mc = (0.5 * (pc0[0] + pc[0]), 0.5 * (pc0[1] + pc[1]))
-        ml = (0.5 * (p_lpa[0] + self.lpa_pressure(0)), 0.5 * (p_lpa[1] + self.lpa_pressure(1)))
-        loss = q_port * mm
-        for j in range(4):
-            k = CIRCUIT_OF_WHEEL[j]
-            mw = 0.5 * (pw0[j] + pw[j])
-            loss += q_in[j] * (mc[k] - mw) + q_out[j] * (mw - ml[k])
-        for k in (0, 1):
-            loss += q_usv[k] * (mc[k] - mm)  # a relieving USV drops the whole p_c - p_m
-            if q_pump[k] > 0.0:
-                suction = mm if self.hsv_open[k] else ml[k]
-                self.pump_work += q_pump[k] * (mc[k] - suction) * dt
-        self.throttle_loss += loss * dt
-        self.p_mc, self.p_c, self.p_w = pm, pc, pw
+        """Advance the network by ``dt`` (kernels.hyd_step).
+
+        Linearised backward Euler with orifice conductances at the previous pressures, pumps
+        explicit (limited to the accumulator's contents), the accumulator pressure frozen
+        within the step. Calipers integrate their VOLUME, the flow the linear solve let through
+        (compliance at the old pressure), and read the pressure back from the PV curve, so no
+        fluid is made or lost however fast the pressure moves along it. Energy: a volume Q dt
+        moved in a step between two nodes whose pressures went from p to p' dissipates Q dt
+        (mean upstream - mean downstream pressure), the mean over the step of each node; that
+        closes the nodes' energy (a node of compliance C takes (p + p')/2 C (p' - p)), where
+        the end-of-step pressures alone would miss the loss of a valve that equalises two
+        nodes within one step. A relieving USV drops the whole p_c - p_m; pump work is
+        Q (p_out - p_suction).
+        """
+        kn.hyd_step(
+            self.s, self.f, self.hp, self.work, float(dt), float(rod_travel), float(rod_speed)
+        )
 
     def lpa_pressure(self, k: int) -> float:
-        p = self.p
-        fill = self.v_lpa[k] / p.accumulator_capacity
-        if fill <= 1.0:
-            return p.accumulator_pressure * (1.0 + fill)
-        return p.accumulator_pressure * 2.0 + (fill - 1.0) * 1e8  # accumulator bottomed out
+        return float(kn.lpa_pressure(self.s, self.hp, int(k)))
 
     def lpa_energy(self, k: int) -> float:
         """Energy stored in accumulator ``k``, the integral of p_lpa dV [J]."""
         p = self.p
-        v, cap, p0 = self.v_lpa[k], p.accumulator_capacity, p.accumulator_pressure
+        v, cap, p0 = float(self.v_lpa[k]), p.accumulator_capacity, p.accumulator_pressure
         if v <= cap:
             return p0 * (v + 0.5 * v * v / cap)
         over = v - cap
@@ -269,12 +181,13 @@ class Hydraulics:
         """Pressure energy in MC, lines and calipers (their compliances and PV curves) [J]."""
         p = self.p
         e = 0.5 * p.mc_compliance * self.p_mc * self.p_mc
-        e += 0.5 * p.line_compliance * (self.p_c[0] ** 2 + self.p_c[1] ** 2)
-        return e + sum(self.pv[j].energy(self.p_w[j]) for j in range(4))
+        pc0, pc1 = float(self.p_c[0]), float(self.p_c[1])
+        e += 0.5 * p.line_compliance * (pc0**2 + pc1**2)
+        return e + sum(self.pv[j].energy(float(self.p_w[j])) for j in range(4))
 
     def wheel_volume(self) -> float:
         """Fluid in the four calipers [m^3]."""
-        return sum(self.v_w)
+        return float(sum(self.v_w.tolist()))
 
     def static_pressure_travel(self, pressure: float) -> float:
         """Rod travel at which the MC reaches ``pressure`` in equilibrium (valves at rest)."""

@@ -24,11 +24,33 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from ebooster_plant import kernels as kn
 from ebooster_plant.params import MotorParams
 
 
 class MotorDrive:
-    """One PMSM and its current controller; ``step`` advances both by ``dt``."""
+    """One PMSM and its current controller; ``step`` advances both by ``dt``.
+
+    The state lives in the float64 array ``s`` (layout ``kernels.M_*``), the parameters in
+    ``mp``; the step itself is ``kernels.motor_prepare`` / ``kernels.motor_finish``.
+    """
+
+    i_d = kn.FloatSlot("s", kn.M_ID, "d-axis current [A]")
+    i_q = kn.FloatSlot("s", kn.M_IQ, "q-axis current [A]")
+    u_d = kn.FloatSlot("s", kn.M_UD, "d-axis voltage of the last step [V]")
+    u_q = kn.FloatSlot("s", kn.M_UQ, "q-axis voltage of the last step [V]")
+    _int_d = kn.FloatSlot("s", kn.M_INT_D, "d-axis PI integrator [V]")
+    _int_q = kn.FloatSlot("s", kn.M_INT_Q, "q-axis PI integrator [V]")
+    i_q_ref = kn.FloatSlot("s", kn.M_IQ_REF, "q-axis reference after the current limit [A]")
+    # Energy accumulator [J], consistent with the discrete scheme (see ``finish``).
+    copper_energy = kn.FloatSlot(
+        "s", kn.M_COPPER, "3/2 R (i_d^2 + i_q^2) dt at the new currents [J]"
+    )
+    voltage_limited = kn.FlagSlot("s", kn.M_VLIM, "the last step's voltage vector was clipped")
+    enabled = kn.FlagSlot("s", kn.M_ENABLED, "the inverter is on (off: no current, booster fault)")
+    phase_loss = kn.FlagSlot("s", kn.M_PHASE_LOSS, "one motor phase open: about half the torque")
 
     def __init__(self, p: MotorParams) -> None:
         self.p = p
@@ -36,20 +58,15 @@ class MotorDrive:
         self.kp = p.inductance * wc  # [V/A], places the closed-loop pole at wc
         self.ki = p.resistance * wc  # [V/(A s)], cancels the electrical pole R/L
         self.kt = p.torque_constant
-        self.i_d = 0.0
-        self.i_q = 0.0
-        self.u_d = 0.0
-        self.u_q = 0.0
-        self._int_d = 0.0
-        self._int_q = 0.0
-        self.i_q_ref = 0.0
+        self.mp = np.zeros(kn.MP_N)
+        self.mp[kn.MP_L], self.mp[kn.MP_R] = p.inductance, p.resistance
+        self.mp[kn.MP_PP], self.mp[kn.MP_FLUX] = p.pole_pairs, p.flux_linkage
+        self.mp[kn.MP_KP], self.mp[kn.MP_KI], self.mp[kn.MP_KT] = self.kp, self.ki, self.kt
+        self.mp[kn.MP_ILIM] = p.current_limit
+        self.mp[kn.MP_MOD], self.mp[kn.MP_VBUS] = p.modulation_limit, p.bus_voltage
+        # State, all zero at rest; within a step i_q' = s[M_IQ0] - s[M_IQ_SLOPE] omega_m'.
+        self.s = np.zeros(kn.M_N)
         self.enabled = True
-        self.phase_loss = False
-        # Energy accumulators [J], consistent with the discrete scheme (see ``step``).
-        self.copper_energy = 0.0  # 3/2 R (i_d^2 + i_q^2) dt at the new currents
-        self.voltage_limited = False  # the last step's voltage vector was clipped to the circle
-        self._iq0 = 0.0  # i_q' = _iq0 - _iq_slope omega_m' within a step (prepare -> finish)
-        self._iq_slope = 0.0
 
     def reset_integrators(self) -> None:
         self._int_d = self._int_q = 0.0
@@ -63,58 +80,24 @@ class MotorDrive:
     def prepare(self, dt: float, i_q_ref: float, omega_m: float) -> tuple[float, float]:
         """Run the current controller (on the last speed ``omega_m`` [rad/s], as a drive that
         samples it) and the d-axis; return (T_0 [N m], S [N m s/rad]) with the step's torque
-        T_m = T_0 - S omega_m' in the rotor's new speed omega_m'."""
-        p = self.p
-        L, R = p.inductance, p.resistance
-        we = p.pole_pairs * omega_m
-        if not self.enabled:
-            # Inverter off: the bridge is open; with the windings short-circuited through the
-            # freewheeling diodes only above the bus voltage, model it as zero voltage demand
-            # and zero current (the drive's gate driver is disabled).
-            self.i_q_ref = 0.0
-            self.reset_integrators()
-            self.u_d = self.u_q = 0.0
-            self.i_d = self.i_q = 0.0
-            self.voltage_limited = False
-            self._iq0 = self._iq_slope = 0.0
-            return 0.0, 0.0
-        lim = p.current_limit
-        iq_ref = lim if i_q_ref > lim else (-lim if i_q_ref < -lim else i_q_ref)
-        self.i_q_ref = iq_ref
-        ed = -self.i_d
-        eq = iq_ref - self.i_q
-        vd = self.kp * ed + self._int_d - we * L * self.i_q
-        vq = self.kp * eq + self._int_q + we * (L * self.i_d + p.flux_linkage)
-        umax = p.modulation_limit * p.bus_voltage / math.sqrt(3.0)
-        vd_s = umax if vd > umax else (-umax if vd < -umax else vd)
-        vq_max = math.sqrt(max(umax * umax - vd_s * vd_s, 0.0))
-        vq_s = vq_max if vq > vq_max else (-vq_max if vq < -vq_max else vq)
-        self._int_d += self.ki * ed * dt + (vd_s - vd)
-        self._int_q += self.ki * eq * dt + (vq_s - vq)
-        self.u_d, self.u_q = vd_s, vq_s
-        self.voltage_limited = vd_s != vd or vq_s != vq
-        a = 1.0 + dt * R / L
-        i_d = (self.i_d + dt / L * (self.u_d + we * L * self.i_q)) / a
-        self.i_d = i_d
-        # i_q' = iq0 - slope omega_m'  (eq. 3, implicit in R and in the back-EMF)
-        k = 0.5 if self.phase_loss else 1.0
-        # One phase open: the drive can only produce a pulsating fraction of the torque; on
-        # average about half of the q-axis current survives.
-        self._iq0 = k * (self.i_q + dt / L * self.u_q) / a
-        self._iq_slope = k * dt / L * p.pole_pairs * (L * i_d + p.flux_linkage) / a
-        return self.kt * self._iq0, self.kt * self._iq_slope
+        T_m = T_0 - S omega_m' in the rotor's new speed omega_m'.
+
+        Inverter off (``enabled`` False): the bridge is open; with the windings short-circuited
+        through the freewheeling diodes only above the bus voltage, it is modelled as zero
+        voltage demand and zero current (the drive's gate driver is disabled). One phase open
+        (``phase_loss``): the drive can only produce a pulsating fraction of the torque; on
+        average about half of the q-axis current survives.
+        """
+        t0, slope = kn.motor_prepare(self.s, self.mp, float(dt), float(i_q_ref), float(omega_m))
+        return float(t0), float(slope)
 
     def finish(self, dt: float, omega_m: float) -> float:
-        """Complete the step at the rotor's new speed ``omega_m`` [rad/s]; returns T_m [N m]."""
-        if not self.enabled:
-            return 0.0
-        i_q = self._iq0 - self._iq_slope * omega_m
-        self.i_q = i_q
-        # The resistive term is implicit, so its loss is taken at the new currents: this is the
-        # split that closes the energy balance of the discrete windings (see Plant.energy_account).
-        R = self.p.resistance
-        self.copper_energy += 1.5 * R * (self.i_d * self.i_d + i_q * i_q) * dt
-        return self.kt * i_q
+        """Complete the step at the rotor's new speed ``omega_m`` [rad/s]; returns T_m [N m].
+
+        The resistive term is implicit, so its loss is taken at the new currents: this is the
+        split that closes the energy balance of the discrete windings (Plant.energy_account).
+        """
+        return float(kn.motor_finish(self.s, self.mp, float(dt), float(omega_m)))
 
     def electrical_power(self) -> float:
         """Power drawn from the inverter output, 3/2 (u_d i_d + u_q i_q) [W]."""

@@ -14,9 +14,13 @@ runs every ``abs.period``. It is one fixed-step scheme with an integer rate divi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any, TypeVar
+
+import numpy as np
 
 from ebooster_common.scenario import Scenario
+from ebooster_plant import kernels as kn
 from ebooster_plant.booster import Booster
 from ebooster_plant.hcu import Hcu
 from ebooster_plant.hydraulics import Hydraulics
@@ -27,6 +31,24 @@ from ebooster_plant.vehicle import Vehicle
 from ebooster_plant.world import OtherVehicle, Profile, RadarSample, World
 
 DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
+_R = TypeVar("_R")
+
+
+def _record(cls: type[_R], **values: Any) -> _R:
+    """``cls(**values)`` for the frozen per-tick records, without the frozen ``__init__``'s
+    per-field ``object.__setattr__`` (a third of a tick's Python time for ``Truth``). Every field
+    must be given, in field order (checked once per class)."""
+    if cls not in _CHECKED:
+        names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
+        if list(values) != names:
+            raise TypeError(f"{cls.__name__}: fields {names}, got {list(values)}")
+        _CHECKED.add(cls)
+    obj: _R = object.__new__(cls)  # type: ignore[call-overload]
+    obj.__dict__.update(values)
+    return obj
+
+
+_CHECKED: set[type] = set()
 
 #: Injectable faults (PlantTruth.fault codes).
 FAULTS = {
@@ -192,7 +214,8 @@ class Plant:
         self._steps = 0
         self.current_ref = 0.0
         self._last_cmd_t = -math.inf
-        self.energy_in = 0.0
+        self._acc = np.zeros(1)  # [electrical energy in, J] (kernels.plant_run)
+        self._no_pedal = np.zeros(0)
         self._noise = NoiseSource(params.sensors.seed)
         self._delay = Delay(params.sensors.delay_samples)
         self._angle_prev = 0.0
@@ -240,35 +263,76 @@ class Plant:
     def pedal_force(self, t: float) -> float:
         return max(0.0, self.pedal(t)) if self.pedal is not None else 0.0
 
+    @property
+    def energy_in(self) -> float:
+        """Electrical energy in at the inverter output since the start [J]."""
+        return float(self._acc[0])
+
     def step(self) -> None:
+        """Advance one plant step (``sim.step``), with the 1 kHz events if they are due."""
+        self._advance(1)
+
+    def _advance(self, n: int) -> None:
+        """Advance ``n`` plant steps. The inner steps between two events (vehicle, ESC logic)
+        run in one compiled call (kernels.plant_run: drive, rod, hydraulics, the watchdog),
+        followed by the events due after the last of them (vehicle, ESC logic; the other
+        cars here)."""
         dt = self.dt
-        drive, booster, hyd, veh = self.drive, self.booster, self.hyd, self.vehicle
-        ok = self.drive_state == DRIVE_OK
-        i_ref = self.current_ref if ok else 0.0
-        # Windings and rod in one implicit solve: torque T_0 - S omega' (see motor.py).
-        t0, slope = drive.prepare(dt, i_ref, booster.motor_speed)
-        f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
-        booster.step(dt, t0, f_in, hyd.p_mc * hyd.area, slope)
-        drive.finish(dt, booster.n * booster.travel_speed)
-        self.energy_in += drive.electrical_power() * dt
-        hyd.step(dt, booster.y, booster.travel_speed)
-        self._steps += 1
-        if self._steps % self._veh_every == 0:
-            # The car and tyres are slow against the drive and hydraulics: a whole multiple of
-            # the step (implicit wheels keep it stable), with the newest wheel pressures.
+        drive, booster, hyd, veh, hcu = self.drive, self.booster, self.hyd, self.vehicle, self.hcu
+        watchdog, abs_period = self.params.motor.watchdog_time, self.params.abs.period
+        while n > 0:
+            s0 = self._steps
+            m = min(
+                n, self._veh_every - s0 % self._veh_every, self._abs_every - s0 % self._abs_every
+            )
+            pedal = self._no_pedal
+            if self.pedal is not None:
+                ratio = self.params.pedal.pedal_ratio
+                pedal = np.array([self.pedal_force((s0 + k) * dt) * ratio for k in range(m)])
+            veh_due = (s0 + m) % self._veh_every == 0
+            abs_due = (s0 + m) % self._abs_every == 0
             vdt = dt * self._veh_every
-            veh.step(vdt, hyd.p_w)
-            self.world.step(vdt, self.t - vdt + dt)
-        if self._steps % self._abs_every == 0:
-            self.hcu.update(self.params.abs.period, veh.w, ok, veh.a)
-        self.t = self._steps * dt
+            kn.plant_run(
+                m,
+                s0,
+                dt,
+                float(self.current_ref),
+                float(self._last_cmd_t),
+                watchdog,
+                pedal,
+                self._acc,
+                drive.s,
+                drive.mp,
+                booster.s,
+                booster.bp,
+                hyd.s,
+                hyd.f,
+                hyd.hp,
+                hyd.work,
+                vdt if veh_due else 0.0,
+                veh.s,
+                veh.vp,
+                abs_period if abs_due else 0.0,
+                hcu.s,
+                hcu.si,
+                hcu.cp,
+            )
+            n -= m
+            self._steps = s0 + m
+            if veh_due:
+                # The car and tyres are slow against the drive and hydraulics: a whole multiple
+                # of the step (implicit wheels keep it stable), with the newest wheel pressures;
+                # plant_run stepped the car after the last step (then the ESC logic, if due,
+                # on the drive state of that step); here the other cars follow.
+                t_last = (self._steps - 1) * dt  # the time at the start of the last step
+                self.world.step(vdt, t_last - vdt + dt)
+            self.t = self._steps * dt
 
     def tick(self) -> TickOutput:
         """Advance one sensor period; return the sensor samples due and the truth."""
         while self._faults and self._faults[0][0] <= self.t:
             self.inject_fault(self._faults.pop(0)[1])
-        for _ in range(self.steps_per_tick):
-            self.step()
+        self._advance(self.steps_per_tick)
         self.ticks += 1
         booster = self._booster_sample()
         vehicle = self._vehicle_sample() if self.ticks % self._vehicle_every == 0 else None
@@ -302,15 +366,16 @@ class Plant:
         s = self.params.sensors
         n = self._noise.normal
         b, hyd, drv = self.booster, self.hyd, self.drive
+        y, p_mc = b.s.item(kn.B_Y), hyd.s.item(kn.H_PMC)
         step = 2.0 * math.pi / s.angle_counts_per_rev
-        angle = quantise(b.motor_angle, step)
+        angle = quantise(b.n * y, step)  # the motor angle
         if self.fault == FAULTS["angle_sensor"]:
             angle = self._angle_hold
         period = self.params.sim.state_period
         raw_speed = (angle - self._angle_prev) / period
         self._angle_prev = angle
         self._speed_filt += 0.5 * (raw_speed - self._speed_filt)
-        p = hyd.p_mc + s.pressure_noise * n()
+        p = p_mc + s.pressure_noise * n()
         if self.fault == FAULTS["pressure_sensor_stuck"]:
             p = self._p_sensor_hold
         elif self.fault == FAULTS["pressure_sensor_dropout"]:
@@ -320,16 +385,17 @@ class Plant:
             p += self._p_drift
         p = min(max(quantise(p, s.pressure_resolution), -1e5), 250e5)
         f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
-        pedal = b.input_rod_travel(f_in, hyd.p_mc * hyd.area)
+        pedal = b.input_rod_travel(f_in, p_mc * hyd.area)
         if pedal > 0.0:
             pedal += s.travel_noise * n()
-        sample = BoosterSample(
+        sample = _record(
+            BoosterSample,
             seq=self.ticks,
             motor_angle=angle,
             motor_speed=self._speed_filt,
-            current_q=quantise(drv.i_q + s.current_noise * n(), s.current_resolution),
-            current_d=quantise(drv.i_d + s.current_noise * n(), s.current_resolution),
-            rod_travel=b.y + s.travel_noise * n(),
+            current_q=quantise(drv.s.item(kn.M_IQ) + s.current_noise * n(), s.current_resolution),
+            current_d=quantise(drv.s.item(kn.M_ID) + s.current_noise * n(), s.current_resolution),
+            rod_travel=y + s.travel_noise * n(),
             pedal_travel=pedal,
             mc_pressure=p,
             bus_voltage=self.params.motor.bus_voltage,
@@ -344,7 +410,8 @@ class Plant:
         n = self._noise.normal
         veh = self.vehicle
         ws = tuple(
-            max(0.0, w + s.wheel_speed_noise * n()) if w > 0.05 else max(w, 0.0) for w in veh.w
+            max(0.0, w + s.wheel_speed_noise * n()) if w > 0.05 else max(w, 0.0)
+            for w in veh.w.tolist()
         )
         r = self.params.vehicle.wheel_radius
         speed = sum(ws) / 4.0 * r
@@ -359,38 +426,43 @@ class Plant:
         )
 
     def truth(self) -> Truth:
+        """The true state now (read from the kernels' state arrays in one copy each)."""
         veh, hyd, b, drv = self.vehicle, self.hyd, self.booster, self.drive
         lead = self.world.lead(self.t, veh.x)
-        return Truth(
-            wheel_pressure=tuple(hyd.p_w),
-            mc_pressure=hyd.p_mc,
-            circuit_pressure=(hyd.p_c[0], hyd.p_c[1]),
-            rod_position=b.y,
-            rod_speed=b.v,
-            motor_speed=b.motor_speed,
-            current_q=drv.i_q,
-            current_d=drv.i_d,
-            voltage_q=drv.u_q,
-            voltage_d=drv.u_d,
-            motor_torque=drv.kt * drv.i_q,
-            friction_force=b.friction,
-            hydraulic_force=hyd.p_mc * hyd.area,
+        hs, hf, bs, ms = hyd.s.tolist(), hyd.f.tolist(), b.s.tolist(), drv.s.tolist()
+        vs = veh.s.tolist()
+        p_mc, i_q, v = hs[kn.H_PMC], ms[kn.M_IQ], bs[kn.B_V]
+        return _record(
+            Truth,
+            wheel_pressure=tuple(hs[kn.H_PW : kn.H_PW + 4]),
+            mc_pressure=p_mc,
+            circuit_pressure=(hs[kn.H_PC], hs[kn.H_PC + 1]),
+            rod_position=bs[kn.B_Y],
+            rod_speed=v,
+            motor_speed=b.n * v,
+            current_q=i_q,
+            current_d=ms[kn.M_ID],
+            voltage_q=ms[kn.M_UQ],
+            voltage_d=ms[kn.M_UD],
+            motor_torque=drv.kt * i_q,
+            friction_force=bs[kn.B_FRICTION],
+            hydraulic_force=p_mc * hyd.area,
             pedal_force=self.pedal_force(self.t),
-            wheel_slip=tuple(veh.slip),
-            brake_torque=tuple(veh.tb),
-            tyre_force=tuple(veh.fx),
-            inlet_closed=tuple(hyd.inlet_closed),
-            outlet_open=tuple(hyd.outlet_open),
-            accumulator_volume=(hyd.v_lpa[0], hyd.v_lpa[1]),
-            pump_on=hyd.pump_on,
-            vehicle_speed=veh.v,
-            vehicle_acceleration=veh.a,
-            vehicle_position=veh.x,
+            wheel_slip=tuple(vs[kn.V_SLIP : kn.V_SLIP + 4]),
+            brake_torque=tuple(vs[kn.V_TB : kn.V_TB + 4]),
+            tyre_force=tuple(vs[kn.V_FX : kn.V_FX + 4]),
+            inlet_closed=tuple(hf[kn.F_INLET_CLOSED : kn.F_INLET_CLOSED + 4]),
+            outlet_open=tuple(hf[kn.F_OUTLET_OPEN : kn.F_OUTLET_OPEN + 4]),
+            accumulator_volume=(hs[kn.H_VLPA], hs[kn.H_VLPA + 1]),
+            pump_on=hf[kn.F_PUMP_ON],
+            vehicle_speed=vs[kn.V_V],
+            vehicle_acceleration=vs[kn.V_A],
+            vehicle_position=vs[kn.V_X],
             lead_position=lead.position if lead else math.inf,
             lead_speed=lead.speed(self.t) if lead else 0.0,
             gap=lead.position - veh.x if lead else math.inf,
-            road_mu=veh.mu,
-            grade=veh.grade,
-            electrical_energy=self.energy_in,
+            road_mu=vs[kn.V_MU],
+            grade=vs[kn.V_GRADE],
+            electrical_energy=self._acc.item(0),
             fault=self.fault,
         )

@@ -7,6 +7,7 @@ reports ticks that fell behind), otherwise it runs as fast as the machine allows
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -61,6 +62,9 @@ class PlantNodeOptions:
     epoch: float = param(
         "s", "sim-time origin after the Unix epoch; 0: the wall clock at start", 0.0, 4.0e9
     )
+    stats_file: str = param(
+        "-", "write the run's timing figures (state->command latency, late ticks) to this JSON"
+    )
     lockstep_timeout: float = param(
         "s", "lockstep: wall time to wait for a peer before the run goes on without it", 0.1, 600.0
     )
@@ -107,6 +111,9 @@ class PlantNode(Node):
             self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
         )
         self.late_ticks = 0
+        self._sent_ns = [0] * 4096  # wall time each state sample was sent, by seq
+        self._sent_seq = 0
+        self.latency_ns: list[int] = []
         self._drive_state = BoosterState.DRIVE_OK
         self.type_guard = guard_subscriptions(self, self.diag)
         self.get_logger().info(
@@ -118,10 +125,22 @@ class PlantNode(Node):
         if not math.isfinite(msg.current_ref):
             self.diag.count("rejected_motor_cmd", "non-finite current_ref")
             return
+        if 0 < self._sent_seq - msg.state_seq < len(self._sent_ns):
+            # Round trip from this state sample's publication to its answer [ns].
+            self.latency_ns.append(time.monotonic_ns() - self._sent_ns[msg.state_seq % 4096])
         if msg.mode == MotorCommand.MODE_FAULT:
             # The controller releases the drive: a fault command is no watchdog refresh, so
             # the drive zeroes its current and the HCU backup brakes (docs/reliability.md).
             self.diag.count("motor_cmd_fault_mode")
+            return
+        # Rx-lag check: a command that answers a sample older than the watchdog time is not
+        # applied (a late or re-sent command must not drive the motor); the watchdog trips.
+        age = self.now_ns() - stamp_to_ns(msg.state_stamp)
+        if age > self.plant.params.motor.watchdog_time * 1e9:
+            self.diag.count(
+                "stale_motor_cmd",
+                f"/ebooster/motor_cmd answers a sample {age * 1e-6:.1f} ms old: not applied",
+            )
             return
         self.plant.command_current(msg.current_ref)
 
@@ -173,6 +192,8 @@ class PlantNode(Node):
             self._report_drive(b.drive_state, b.backup_active)
         st.abs_active = b.abs_active
         st.backup_active = b.backup_active
+        self._sent_ns[b.seq % 4096] = time.monotonic_ns()
+        self._sent_seq = b.seq + 1
         self.pub_state.publish(st)
         t = out.truth
         tr = PlantTruth()
@@ -371,7 +392,32 @@ def run_real_time(node: PlantNode, ex: SingleThreadedExecutor) -> None:
                 f"worst lag {worst * 1e3:.2f} ms"
             )
             node.diag.publish()
+            if opts.stats_file:
+                write_stats(node, time.monotonic() - start, worst)
             break
+
+
+def write_stats(node: PlantNode, elapsed: float, worst_lag: float) -> None:
+    """The run's timing figures as JSON (benchmarks/bench_latency.py reads them)."""
+    lat = sorted(node.latency_ns)
+    ticks = node.plant.ticks
+
+    def pct(q: float) -> float:
+        return lat[min(len(lat) - 1, int(q * len(lat)))] * 1e-6 if lat else math.nan
+
+    stats = {
+        "ticks": ticks,
+        "sim_time_s": node.plant.t,
+        "wall_time_s": elapsed,
+        "answered": len(lat),
+        "latency_ms": {"p50": pct(0.5), "p99": pct(0.99), "max": lat[-1] * 1e-6 if lat else None},
+        "answers_later_than_2ms": sum(1 for x in lat if x > 2_000_000),
+        "unanswered": ticks - len(lat),
+        "late_ticks": node.late_ticks,
+        "worst_tick_lag_ms": worst_lag * 1e3,
+    }
+    with open(node.opts.stats_file, "w", encoding="utf-8") as f:
+        json.dump(stats, f, indent=1)
 
 
 if __name__ == "__main__":

@@ -15,86 +15,67 @@ torque lag.
 
 from __future__ import annotations
 
-import math
+import numpy as np
 
+from ebooster_plant import kernels as kn
 from ebooster_plant.params import BrakeParams, VehicleParams
 
 G = 9.80665
 
 
 class Vehicle:
+    """Car body, wheels, tyres and brakes. State in the float64 array ``s`` (layout
+    ``kernels.V_*``); ``w``, ``fx``, ``tb``, ``slip`` are writable numpy views of it (copy them
+    to keep a value). The step is ``kernels.vehicle_step``."""
+
+    v = kn.FloatSlot("s", kn.V_V, "body speed [m/s]")
+    x = kn.FloatSlot("s", kn.V_X, "travelled distance [m]")
+    a = kn.FloatSlot("s", kn.V_A, "body acceleration of the last step [m/s^2]")
+    drive = kn.FloatSlot("s", kn.V_DRIVE, "powertrain torque at the front axle [N m]")
+    drive_request = kn.FloatSlot("s", kn.V_DRIVE_REQ, "powertrain torque request [N m]")
+    mu = kn.FloatSlot("s", kn.V_MU, "road friction coefficient [-]")
+    grade = kn.FloatSlot("s", kn.V_GRADE, "road grade [rad], + uphill")
+    brake_loss = kn.FloatSlot("s", kn.V_BRAKE_LOSS, "energy dissipated by the pads [J]")
+    w = kn.view("_w", "wheel speeds [rad/s]")
+    fx = kn.view("_fx", "tyre forces [N]")
+    tb = kn.view("_tb", "brake torques [N m]")
+    slip = kn.view("_slip", "tyre slip (v - w r) / max(|v|, v_floor) [-]")
+
     def __init__(self, p: VehicleParams, b: BrakeParams, speed: float) -> None:
         self.p = p
         self.b = b
         self.kb = tuple(b.factor(i) for i in range(4))
         r = p.wheel_radius
         self.inertia = (p.front_wheel_inertia,) * 2 + (p.rear_wheel_inertia,) * 2
+        vp = self.vp = np.zeros(kn.VP_N)
+        vp[kn.VP_MASS], vp[kn.VP_CG_FRONT] = p.mass, p.cg_to_front
+        vp[kn.VP_WHEELBASE], vp[kn.VP_CG_HEIGHT] = p.wheelbase, p.cg_height
+        vp[kn.VP_DRIVE_MAX], vp[kn.VP_DRIVE_TAU] = p.drive_torque_max, p.drive_time_constant
+        vp[kn.VP_SLIP_FLOOR], vp[kn.VP_TYRE_B] = p.slip_speed_floor, p.tyre_b
+        vp[kn.VP_TYRE_C], vp[kn.VP_TYRE_E] = p.tyre_c, p.tyre_e
+        vp[kn.VP_ROLLING], vp[kn.VP_RADIUS] = p.rolling_resistance, r
+        vp[kn.VP_AIR_DENSITY], vp[kn.VP_DRAG_AREA] = p.air_density, p.drag_area
+        vp[kn.VP_PUSHOUT], vp[kn.VP_G] = b.pushout_pressure, G
+        vp[kn.VP_KB : kn.VP_KB + 4] = self.kb
+        vp[kn.VP_INERTIA : kn.VP_INERTIA + 4] = self.inertia
+        self.s = np.zeros(kn.V_N)
+        self._w = self.s[kn.V_W : kn.V_W + 4]
+        self._fx = self.s[kn.V_FX : kn.V_FX + 4]
+        self._tb = self.s[kn.V_TB : kn.V_TB + 4]
+        self._slip = self.s[kn.V_SLIP : kn.V_SLIP + 4]
         self.v = speed
-        self.x = 0.0
-        self.a = 0.0
-        self.w = [speed / r] * 4
-        self.drive = 0.0
-        self.drive_request = 0.0
+        self._w[:] = speed / r
         self.mu = 1.0
-        self.grade = 0.0
-        self.fx = [0.0] * 4
-        self.tb = [0.0] * 4
-        self.slip = [0.0] * 4
-        self.brake_loss = 0.0
 
     def step(self, dt: float, wheel_pressure: list[float]) -> None:
-        p, b = self.p, self.b
-        r = p.wheel_radius
-        cos_t, sin_t = math.cos(self.grade), math.sin(self.grade)
-        m = p.mass
-        lf = p.cg_to_front
-        lr = p.wheelbase - lf
-        transfer = m * self.a * p.cg_height / p.wheelbase
-        fz_f = max(0.0, 0.5 * (m * G * cos_t * lr / p.wheelbase - transfer))
-        fz_r = max(0.0, 0.5 * (m * G * cos_t * lf / p.wheelbase + transfer))
-        # Powertrain: first-order lag to the clipped request, split over the front wheels.
-        req = min(max(self.drive_request, 0.0), p.drive_torque_max)
-        self.drive += dt / p.drive_time_constant * (req - self.drive)
-        v = self.v
-        den_v = max(abs(v), p.slip_speed_floor)
-        bb, cc, ee = p.tyre_b, p.tyre_c, p.tyre_e
-        fx_sum = 0.0
-        for i in range(4):
-            fz = fz_f if i < 2 else fz_r
-            w = self.w[i]
-            den = max(den_v, abs(w * r))
-            k = (w * r - v) / den
-            bk = bb * k
-            phi = bk - ee * (bk - math.atan(bk))
-            fmax = self.mu * fz
-            fx = fmax * math.sin(cc * math.atan(phi))
-            # d fx / d w for the implicit wheel step (only the stabilising part).
-            dphi = bb * (1.0 - ee + ee / (1.0 + bk * bk))
-            dfx_dk = fmax * math.cos(cc * math.atan(phi)) * cc / (1.0 + phi * phi) * dphi
-            dfx_dw = max(dfx_dk, 0.0) * r / den
-            roll = p.rolling_resistance * fz * r
-            troll = roll * math.tanh(w * r / 0.05)
-            droll = roll * r / 0.05 / math.cosh(min(w * r / 0.05, 50.0)) ** 2
-            tdrive = 0.5 * self.drive if i < 2 else 0.0
-            inertia = self.inertia[i]
-            jac = (r * dfx_dw + droll) / inertia
-            f = (tdrive - r * fx - troll) / inertia
-            w_free = w + dt * f / (1.0 + dt * jac)
-            tb = self.kb[i] * max(0.0, wheel_pressure[i] - b.pushout_pressure)
-            dw_brake = dt * tb / inertia / (1.0 + dt * jac)
-            if abs(w_free) <= dw_brake:
-                w_new = 0.0
-                self.tb[i] = (w_free / dw_brake) * tb if dw_brake > 0 else 0.0
-            else:
-                w_new = w_free - math.copysign(dw_brake, w_free)
-                self.tb[i] = math.copysign(tb, w_free)
-            self.brake_loss += abs(self.tb[i] * w_new) * dt
-            self.w[i] = w_new
-            self.fx[i] = fx
-            self.slip[i] = -k
-            fx_sum += fx
-        aero = 0.5 * p.air_density * p.drag_area * v * abs(v)
-        acc = (fx_sum - aero - m * G * sin_t) / m
-        self.v = v + dt * acc
-        self.x += dt * self.v
-        self.a = acc
+        """Advance by ``dt`` with the wheel-cylinder pressures ``wheel_pressure`` [Pa].
+
+        Normal loads: static axle split plus the load transfer of the last step's acceleration;
+        powertrain: first-order lag to the clipped request, split over the front wheels; the
+        implicit wheel step uses d fx / d w (only its stabilising part); the brake holds a
+        stopped wheel up to T_brake (dry friction).
+        """
+        pw = np.asarray(wheel_pressure, dtype=np.float64)
+        if pw.shape != (4,):  # the kernel does not bounds-check
+            raise ValueError(f"wheel_pressure: expected 4 values, got shape {pw.shape}")
+        kn.vehicle_step(self.s, self.vp, float(dt), pw)

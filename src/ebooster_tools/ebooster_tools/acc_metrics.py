@@ -34,11 +34,12 @@ Definitions (``FIGURES`` in ebooster_common.scenario lists the names a limit can
   15622 counts braking onset, not release), envelope_jerk_ratio its ratio to J(v) = 5 / 2.5
   m/s^3. Both skip any window in which the emergency source braked (it may exceed them);
 * time gap gap / v with v > 1 m/s; TTC gap / (v - v_lead) with a closing speed > 0.1 m/s;
-* steady following: the lead present and its speed within 0.3 m/s of its current value for the
-  last ``settle_time`` (10 s), ego above 1 m/s, lead slower than the set speed - 0.5 m/s;
-  gap_error = |gap - (d_0 + tau v)|, speed_error = |v - v_lead|. Steady cruise: no lead (or a
-  lead faster than set speed + 0.5 m/s and beyond the desired gap) for the last
-  ``settle_time``: speed_error = |v - v_set|;
+* steady following: the last ``STEADY_TAIL`` (5 s) of a phase of at least ``settle_time`` (10 s)
+  + 5 s in which the lead is present, slower than the set speed - 0.5 m/s, the ego above 1 m/s
+  and the lead's speed within 0.3 m/s of its final value; gap_error = |gap - (d_0 + tau v)|,
+  speed_error = |v - v_lead|. Steady cruise: the last 5 s of a phase of at least 15 s without a
+  lead (or with one faster than set speed + 0.5 m/s and beyond the desired gap):
+  speed_error = |v - v_set|;
 * a standstill is ego speed < 0.05 m/s for >= 0.5 s; standstill_gap is (min, max) over the
   standstills behind a lead, each taken as the ego stops (before the lead may drive off);
   hold_drift the largest ego travel within one standstill; resume_time, for each lead
@@ -61,6 +62,8 @@ from numpy.typing import NDArray
 from ebooster_common.scenario import FIGURES, limit_figure
 
 Array = NDArray[np.float64]
+#: Steady-state errors are taken over the last STEADY_TAIL seconds of a phase [s].
+STEADY_TAIL = 5.0
 Figure = float | bool | tuple[float, float] | None
 
 
@@ -313,13 +316,18 @@ def _steady(
     d_des = d0 + time_gap * v
     follow_now = lead & (vlead < set_speed - 0.5) & (v > 1.0)
     cruise_now = ~lead | ((vlead > set_speed + 0.5) & (gg > d_des))
+    tail = max(1, round(STEADY_TAIL / dt))
     follow = np.zeros(n, dtype=bool)
     cruise = np.zeros(n, dtype=bool)
-    for i in range(k, n):
-        w = slice(i - k, i + 1)
-        if follow_now[i] and lead[w].all() and np.ptp(vlead[w]) < 0.6:
-            follow[i] = abs(vlead[i] - vlead[i - k]) < 0.3 and bool(follow_now[w].all())
-        cruise[i] = bool(cruise_now[w].all())
+    for i0, i1 in _runs(follow_now):
+        # The constant-lead-speed part at the end of this following phase.
+        same = np.abs(vlead[i0:i1] - vlead[i1 - 1]) < 0.3
+        start = i1 - (np.flatnonzero(~same[::-1])[0] if (~same).any() else i1 - i0)
+        if i1 - start >= k + tail:
+            follow[i1 - tail : i1] = True
+    for i0, i1 in _runs(cruise_now):
+        if i1 - i0 >= k + tail:
+            cruise[i1 - tail : i1] = True
     errs: list[float] = []
     if follow.any():
         out["gap_error"] = float(np.abs(gg[follow] - d_des[follow]).max())

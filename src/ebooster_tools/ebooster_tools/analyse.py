@@ -26,6 +26,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -67,7 +68,14 @@ SPEC: dict[str, tuple[str, ...]] = {
     "/ebooster/accel_cmd": ("accel.linear.x",),
     "/ebooster/state": ("mc_pressure", "rod_travel", "drive_state", "abs_active", "backup_active"),
     "/vehicle/state": ("speed", "acceleration"),
-    "/acc/status": ("state", "acceleration_command", "desired_gap", "takeover_request"),
+    "/acc/status": (
+        "state",
+        "acceleration_command",
+        "desired_gap",
+        "takeover_request",
+        "set_speed",
+        "time_gap",
+    ),
 }
 #: Integer/flag fields: a bin keeps its largest value (a fault or a flag is not averaged away).
 DISCRETE = {
@@ -199,7 +207,8 @@ def _available(reader: BagReader, topic: str, fields: tuple[str, ...]) -> list[s
     defs = reader.typestore.fielddefs
     out = []
     for f in fields:
-        typ, ok = mt, True
+        typ: Any = mt
+        ok = True
         for part in f.split("."):
             names = dict(defs.get(typ, ([], []))[1])
             if part not in names:
@@ -216,8 +225,8 @@ def load(bag: Path, progress: bool = True, max_points: int = MAX_POINTS) -> Run:
     """Stream the bag once: binned series per topic plus exact full-rate accumulators."""
     with BagReader(bag) as r:
         dur = r.duration
-        fields = {t: _available(r, t, f) for t, f in SPEC.items() if t in r.topics}
-        fields = {t: f for t, f in fields.items() if f}
+        avail = {t: _available(r, t, f) for t, f in SPEC.items() if t in r.topics}
+        fields: dict[str, Sequence[str] | None] = {t: f for t, f in avail.items() if f}
         binners = {t: Binner(max(1, math.ceil(r.topics[t].count / max_points))) for t in fields}
         ex = Exact()
         tgt_t: list[np.ndarray] = []
@@ -433,11 +442,11 @@ def metrics(run: Run) -> dict[str, Any]:
     if run.has("/ebooster/pressure_target", "mode"):
         m["target_mode_share"] = _shares(s["/ebooster/pressure_target"]["mode"], TARGET_MODES)
     if run.has("/ebooster/state", "abs_active"):
-        st = s["/ebooster/state"]
-        dt = float(np.median(np.diff(st["t"]))) if len(st["t"]) > 1 else 0.0
-        m["abs_active_s"] = float(np.sum(st["abs_active"] > 0) * dt)
-        m["backup_active_s"] = float(np.sum(st["backup_active"] > 0) * dt)
-        m["drive_not_ok_s"] = float(np.sum(st["drive_state"] > 0) * dt)
+        bs = s["/ebooster/state"]
+        dt_s = float(np.median(np.diff(bs["t"]))) if len(bs["t"]) > 1 else 0.0
+        m["abs_active_s"] = float(np.sum(bs["abs_active"] > 0) * dt_s)
+        m["backup_active_s"] = float(np.sum(bs["backup_active"] > 0) * dt_s)
+        m["drive_not_ok_s"] = float(np.sum(bs["drive_state"] > 0) * dt_s)
     m.update(_acc_metrics(run))
     return m
 
@@ -452,30 +461,50 @@ def _shares(mode: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:
 
 
 def _acc_metrics(run: Run) -> dict[str, Any]:
-    """The ACC engineer's metrics (``ebooster_tools.acc_metrics``), when that module exists."""
+    """The ACC figures of ``ebooster_tools.acc_metrics`` (the ACC engineer's functions on numpy
+    arrays) on the truth series, prefixed ``acc_``; skipped when that module is absent."""
     try:
         mod = importlib.import_module("ebooster_tools.acc_metrics")
     except ImportError:
         return {}
-    fn = getattr(mod, "from_series", None) or getattr(mod, "compute", None)
-    if fn is None or not run.has("/plant/truth", "vehicle_speed", "gap"):
+    if not run.has("/plant/truth", "vehicle_speed") or len(run.series["/plant/truth"]["t"]) < 2:
         return {}
-    tr = run.series["/plant/truth"]
-    kw = {
-        "t": tr["t"],
-        "speed": tr["vehicle_speed"],
-        "accel": tr.get("vehicle_acceleration"),
-        "gap": tr["gap"],
-        "lead_speed": tr.get("lead_speed"),
-    }
+    s = run.series
+    tr = s["/plant/truth"]
+    t = tr["t"]
+    kw: dict[str, Any] = {"accel": tr.get("vehicle_acceleration"), "lead_speed": None}
+    if "gap" in tr:
+        kw["gap"] = mod.gap_from_truth(tr["gap"])
+        kw["lead_speed"] = tr.get("lead_speed")
+    if run.has("/ebooster/decel_cmd", "deceleration"):
+        dc = s["/ebooster/decel_cmd"]
+        kw["decel_cmd"] = _hold(dc["t"], dc["deceleration"], t)
+    if run.has("/ebooster/pressure_target", "pressure") and "wheel_pressure" in tr:
+        tg = s["/ebooster/pressure_target"]
+        kw["p_target"] = _hold(tg["t"], tg["pressure"], t)
+        kw["p_wheel"] = tr["wheel_pressure"][:, 0]
+    if run.has("/acc/status", "takeover_request"):
+        st = s["/acc/status"]
+        kw["takeover"] = _hold(st["t"], st["takeover_request"], t) > 0
+        for f in ("set_speed", "time_gap"):
+            if f in st:
+                kw[f] = float(np.median(st[f]))
     try:
-        import inspect
-
-        params = inspect.signature(fn).parameters
-        res = fn(**{k: v for k, v in kw.items() if k in params})
-    except (TypeError, ValueError) as exc:  # an API mismatch must not stop the report
+        figs = mod.figures(
+            t, tr["vehicle_speed"], **{k: v for k, v in kw.items() if v is not None}
+        )
+    except (TypeError, ValueError) as exc:  # an input the module refuses must not stop the report
         return {"acc_metrics_error": str(exc)}
-    return {f"acc_{k}": v for k, v in dict(res).items()} if res else {}
+    out: dict[str, Any] = {}
+    for k, v in figs.items():
+        if v is None:
+            continue
+        if isinstance(v, tuple):
+            v = [float(x) for x in v]
+        elif isinstance(v, float) and not math.isfinite(v):
+            v = str(v)
+        out[f"acc_{k}"] = v
+    return out
 
 
 # ---- figures --------------------------------------------------------------------------------
@@ -488,9 +517,18 @@ def _plt() -> Any:
     return plt
 
 
-def _thin(*arrays: np.ndarray, n: int = 60_000) -> list[np.ndarray]:
+def _thin(*arrays: np.ndarray, n: int = 20_000) -> list[np.ndarray]:
+    """Every k-th sample, at most ~n per line (a 900 px wide axis shows no more)."""
     step = max(1, len(arrays[0]) // n)
     return [a[::step] for a in arrays]
+
+
+def _changes(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples where a discrete signal changes (plus the last): exact for a step plot."""
+    if len(y) < 2:
+        return t, y
+    i = np.concatenate([[0], np.flatnonzero(np.diff(y) != 0) + 1, [len(y) - 1]])
+    return t[i], y[i]
 
 
 def figures(run: Run, out: Path) -> list[Path]:
@@ -532,13 +570,14 @@ def figures(run: Run, out: Path) -> list[Path]:
     ax[0].set_ylabel("speed [km/h]")
     ax[1].set_ylabel("gap [m]")
     if has_tg:
-        ax[2].step(tg["t"], tg["pressure"] / BAR, where="post", label="target")
+        ax[2].step(*_thin(tg["t"], tg["pressure"] / BAR), where="post", label="target")
     if has_pw:
         t, pw = _thin(tr["t"], tr["wheel_pressure"])
         ax[2].plot(t, pw[:, 0] / BAR, label="FL wheel (true)")
         ax[2].plot(t, pw[:, 2] / BAR, label="RL wheel (true)", lw=0.8)
     ax[2].set_ylabel("pressure [bar]")
-    ax[2].legend(loc="best")
+    if has_tg or has_pw:
+        ax[2].legend(loc="best")
     if has_mc:
         t, i = _thin(mc["t"], mc["current_ref"])
         ax[3].plot(t, i, lw=0.8, label="I*")
@@ -598,14 +637,14 @@ def figures(run: Run, out: Path) -> list[Path]:
         ax[0].plot(t, r, "--", label="reference (integrated command)")
         ax[0].set_ylabel("(a) speed [m/s]")
         ax[0].legend(loc="best")
-        ax[1].step(dc["t"], -dc["deceleration"], where="post", label="command")
+        ax[1].step(*_thin(dc["t"], -dc["deceleration"]), where="post", label="command")
         if "vehicle_acceleration" in tr:
             t, a = _thin(tr["t"], tr["vehicle_acceleration"])
             ax[1].plot(t, a, lw=0.8, label="actual")
         ax[1].set_ylabel("(b) acceleration [m/s^2]")
         ax[1].legend(loc="best")
         if has_tg:
-            ax[2].step(tg["t"], tg["pressure"] / BAR, where="post", label="target")
+            ax[2].step(*_thin(tg["t"], tg["pressure"] / BAR), where="post", label="target")
         if has_pw:
             t, pw = _thin(tr["t"], tr["wheel_pressure"])
             ax[2].plot(t, pw[:, 0] / BAR, label="FL wheel (true)")
@@ -633,7 +672,7 @@ def figures(run: Run, out: Path) -> list[Path]:
         ax[0].set_ylabel("q current [A]")
         ax[0].legend(loc="best", fontsize=8)
         if "saturated" in mc:
-            ax[1].step(mc["t"], mc["saturated"], where="post", label="saturated")
+            ax[1].step(*_changes(mc["t"], mc["saturated"]), where="post", label="saturated")
         if has_tr and "motor_speed" in tr:
             ax3 = ax[1].twinx()
             t, w = _thin(tr["t"], tr["motor_speed"])
@@ -656,7 +695,7 @@ def figures(run: Run, out: Path) -> list[Path]:
         fig, ax = plt.subplots(len(rows), 1, figsize=(10, 1.6 * len(rows) + 1), sharex=True)
         ax = np.atleast_1d(ax)
         for a, (topic, f, lab) in zip(ax, rows, strict=True):
-            a.step(s[topic]["t"], s[topic][f], where="post")
+            a.step(*_changes(s[topic]["t"], s[topic][f]), where="post")
             a.set_ylabel(lab, fontsize=8)
         ax[-1].set_xlabel("time [s]")
         save(fig, "modes.png")

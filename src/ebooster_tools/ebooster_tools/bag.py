@@ -14,6 +14,7 @@ killed recorder's bag whole.
 from __future__ import annotations
 
 import re
+import struct
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -222,6 +223,12 @@ class BagWriter:
         f.start = min(f.start, int(np.min(log_times)))
         f.end = max(f.end, int(np.max(log_times)))
 
+    def flush(self) -> None:
+        """Close the open chunk now (the recorder calls it on a wall-clock timer, so a quiet
+        graph's last messages reach the disk too)."""
+        if self.writer is not None:
+            self.writer.flush_chunk()
+
     def _close_file(self) -> None:
         if self.writer is not None:
             self.writer.close()
@@ -363,9 +370,11 @@ class BagReader:
     def decoder(self, topic: str) -> BulkDecoder:
         if topic not in self._decoders:
             mt = self.topics[topic].msgtype
-            self._decoders[topic] = BulkDecoder(
-                self.typestore.fielddefs, mt, lambda raw, mt=mt: self.deserialize(raw, mt)
-            )
+
+            def fallback(raw: bytes, mt: str = mt) -> Any:
+                return self.deserialize(raw, mt)
+
+            self._decoders[topic] = BulkDecoder(self.typestore.fielddefs, mt, fallback)
         return self._decoders[topic]
 
     def _selected(
@@ -520,3 +529,45 @@ def reindex(path: Path) -> None:
         for t in topics:
             t.rihs01 = hashes.get(t.name) or _rihs01(r, t)
         _write_atomic(meta, metadata_yaml(topics, files, old_custom))
+
+
+def restamp(raw: bytes, shift_ns: int) -> bytes:
+    """Shift the ``header.stamp`` of a stamped message's CDR by ``shift_ns``; a zero stamp
+    ("now") stays zero. The header is the first field: int32 sec, uint32 nanosec at byte 4."""
+    if len(raw) < 12:
+        return raw
+    end = "<" if raw[1] in (1, 3) else ">"
+    sec, nsec = struct.unpack_from(end + "iI", raw, 4)
+    if sec == 0 and nsec == 0:
+        return raw
+    t = sec * 1_000_000_000 + nsec + shift_ns
+    out = bytearray(raw)
+    struct.pack_into(end + "iI", out, 4, t // 1_000_000_000, t % 1_000_000_000)
+    return bytes(out)
+
+
+def scenario_epoch(reader: BagReader) -> int:
+    """Sim time [ns] of scenario time zero of the run in the bag.
+
+    From /ebooster/state (the plant stamps sample ``seq`` at epoch + seq x period), else the
+    first /clock value, else the bag's first log time.
+    """
+    if "/ebooster/state" in reader.topics:
+        cols = ["header.stamp.sec", "header.stamp.nanosec", "seq"]
+        for b in reader.batches({"/ebooster/state": cols}):
+            c = b.columns
+            stamp = c["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + c[
+                "header.stamp.nanosec"
+            ].astype(np.int64)
+            seq = c["seq"].astype(np.int64)
+            dq, ds = np.diff(seq), np.diff(stamp)
+            if (dq > 0).any():
+                steps = np.sort(ds[dq > 0] // dq[dq > 0])
+                period = int(steps[len(steps) // 2])  # robust to an irregular first sample
+                e = np.sort(stamp - seq * period)
+                return int(e[len(e) // 2])  # integer median: ns epochs exceed float precision
+    if "/clock" in reader.topics:
+        for b in reader.batches({"/clock": ["clock.sec", "clock.nanosec"]}):
+            c = b.columns
+            return int(c["clock.sec"][0]) * 1_000_000_000 + int(c["clock.nanosec"][0])
+    return reader.start_time

@@ -166,7 +166,8 @@ def field_names(fielddefs: dict[str, Any], msgtype: str, sample: bytes) -> list[
 def gather(buf: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
     """(n, size) uint8 array of the ``size`` bytes at each start offset of ``buf``."""
     # rows of a strided window view: numpy copies whole rows, not byte by byte
-    return np.lib.stride_tricks.sliding_window_view(buf, size)[starts]
+    rows: np.ndarray = np.lib.stride_tricks.sliding_window_view(buf, size)[starts]
+    return rows
 
 
 def _column(arr: np.ndarray, name: str, layout: Layout) -> np.ndarray:

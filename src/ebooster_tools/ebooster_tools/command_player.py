@@ -48,8 +48,8 @@ class CommandPlayer(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        if now.nanoseconds == 0:
-            return  # no /clock yet
+        if now.nanoseconds == 0 or self.lockstep.pre_roll():
+            return  # no /clock yet (or the lockstep pre-roll: the profile starts at the start)
         t = now.nanoseconds * 1e-9
         if self.t0 is None:
             self.t0 = t

@@ -6,7 +6,7 @@ Writes ``compare.json`` (A, B, B - A and relative change of every numeric metric
 ``compare.png`` (speed, acceleration, pressure target and wheel pressure, I*, each with A and
 B overlaid on the left and B - A on the right) and ``compare.html``. The two runs are put on
 one time axis by their scenario time zero (found from /ebooster/state, see
-:func:`ebooster_tools.replay.scenario_epoch`), so a regression run recorded by another recorder
+:func:`ebooster_tools.bag.scenario_epoch`), so a regression run recorded by another recorder
 start still lines up; deltas are taken on A's samples with B held (zero-order) at those times.
 """
 
@@ -22,8 +22,7 @@ from typing import Any
 import numpy as np
 
 from ebooster_tools.analyse import BAR, Run, _hold, _plt, _thin, check_bag, load, metrics
-from ebooster_tools.bag import BagReader
-from ebooster_tools.replay import scenario_epoch
+from ebooster_tools.bag import BagReader, scenario_epoch
 
 SIGNALS = (
     ("/plant/truth", "vehicle_speed", 1.0, "speed [m/s]"),

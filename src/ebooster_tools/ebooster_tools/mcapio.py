@@ -224,6 +224,7 @@ class McapWriter:
         self.summary.channels[channel.id] = channel
         self.summary.counts.setdefault(channel.id, 0)
         self.f.write(channel.record())
+        self.f.flush()  # a killed writer's file still names the topic
 
     def write(self, channel_id: int, log_time: int, data: bytes, publish_time: int = -1) -> None:
         if log_time < self._chunk_start:
@@ -509,6 +510,11 @@ class McapReader:
             pos += 9 + n
             last_good = pos
         self.valid_end = last_good
+        known = set(s.channels)
+        if any(set(c.index_offsets) - known for c in s.chunks) or (s.chunks and not known):
+            # writers such as ros2 bag's put schemas and channels inside the chunks
+            for c in s.chunks:
+                self._parse_inner(c)
         if s.chunks:
             # The newest chunk's message indexes may be torn or missing (the writer was killed
             # between the chunk and its indexes): forget them, its records are scanned instead.
@@ -535,6 +541,20 @@ class McapReader:
             ts = np.concatenate([a["t"] for a in self._loose_index.values()])
             s.start_time = int(ts.min()) if not s.chunks else min(s.start_time, int(ts.min()))
             s.end_time = max(s.end_time, int(ts.max()))
+
+    def _parse_inner(self, info: ChunkInfo) -> None:
+        self.f.seek(info.offset + 9)
+        body = self.f.read(info.length - 9)
+        _, _, usize, _ = struct.unpack_from("<QQQI", body, 0)
+        comp, p = self._parse_str(body, 28)
+        (csize,) = _U64.unpack_from(body, p)
+        data = decompress(body[p + 8 : p + 8 + csize], comp, usize)
+        pos = 0
+        while pos + 9 <= len(data):
+            op, n = _REC.unpack_from(data, pos)
+            if op in (OP_SCHEMA, OP_CHANNEL):
+                self._parse(op, data[pos + 9 : pos + 9 + n], pos)
+            pos += 9 + n
 
     # ---- reading ---------------------------------------------------------------------------
     def chunk_infos(self) -> list[ChunkInfo]:

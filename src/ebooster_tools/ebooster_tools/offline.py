@@ -104,7 +104,7 @@ def run(
         if out.vehicle is not None:
             v = out.vehicle
             ego = Ego(v.speed, v.acceleration, v.grade)
-            inv.set_vehicle(v.speed, v.grade, v.acceleration, pp.sim.vehicle_period)
+            inv.set_vehicle(v.speed, v.grade, v.acceleration, pp.sim.vehicle_period, v.wheel_speed)
         if out.radar is not None:
             r = out.radar
             if acc is not None:

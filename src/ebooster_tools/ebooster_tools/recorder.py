@@ -89,6 +89,8 @@ class Recorder(Node):
         self.subs: list[Any] = []
         self.count = 0
         self.create_timer(0.5, self._discover, clock=rclpy.clock.Clock())
+        # a chunk also closes after chunk_interval_s of wall time without new messages
+        self.create_timer(chunk_s, self.writer.flush, clock=rclpy.clock.Clock())
         self._discover()
         self.get_logger().info(
             f"recording to {self.path} (compression {comp or 'none'}, split "

@@ -24,60 +24,18 @@ runs the whole workflow and records the new run.
 from __future__ import annotations
 
 import argparse
-import struct
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ebooster_tools.bag import BagReader
+from ebooster_tools.bag import BagReader, restamp, scenario_epoch
 
 COMMAND_TOPICS = ("/ebooster/decel_cmd", "/ebooster/accel_cmd", "/vehicle/drive_cmd")
 
 
 # ---- ROS-free helpers ------------------------------------------------------------------------
-def restamp(raw: bytes, shift_ns: int) -> bytes:
-    """Shift the ``header.stamp`` of a stamped message's CDR by ``shift_ns``; a zero stamp
-    ("now") stays zero. The header is the first field: int32 sec, uint32 nanosec at byte 4."""
-    if len(raw) < 12:
-        return raw
-    end = "<" if raw[1] in (1, 3) else ">"
-    sec, nsec = struct.unpack_from(end + "iI", raw, 4)
-    if sec == 0 and nsec == 0:
-        return raw
-    t = sec * 1_000_000_000 + nsec + shift_ns
-    out = bytearray(raw)
-    struct.pack_into(end + "iI", out, 4, t // 1_000_000_000, t % 1_000_000_000)
-    return bytes(out)
-
-
-def scenario_epoch(reader: BagReader) -> int:
-    """Sim time [ns] of scenario time zero of the run in the bag.
-
-    From /ebooster/state (the plant stamps sample ``seq`` at epoch + seq x period), else the
-    first /clock value, else the bag's first log time.
-    """
-    if "/ebooster/state" in reader.topics:
-        cols = ["header.stamp.sec", "header.stamp.nanosec", "seq"]
-        for b in reader.batches({"/ebooster/state": cols}):
-            c = b.columns
-            stamp = c["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + c[
-                "header.stamp.nanosec"
-            ].astype(np.int64)
-            seq = c["seq"].astype(np.int64)
-            if len(seq) >= 2 and seq[-1] != seq[0]:
-                period = round((stamp[-1] - stamp[0]) / (seq[-1] - seq[0]))
-                return int(np.median(stamp - seq * period))
-    if "/clock" in reader.topics:
-        for b in reader.batches({"/clock": ["clock.sec", "clock.nanosec"]}):
-            c = b.columns
-            return int(c["clock.sec"][0]) * 1_000_000_000 + int(c["clock.nanosec"][0])
-    return reader.start_time
-
-
 @dataclass
 class Command:
     topic: str
@@ -141,7 +99,9 @@ def _publishers(node: Any, topics: dict[str, Any]) -> dict[str, Any]:
     for name, meta in topics.items():
         rel, tl, depth = qos_of(meta.qos)
         qos = QoSProfile(
-            depth=depth,
+            # a reliable writer drops what a slow reader has not acked once its history is
+            # full: keep at least 100 samples, so a busy subscriber does not lose commands
+            depth=max(depth, 100) if rel else depth,
             reliability=ReliabilityPolicy.RELIABLE if rel else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if tl else DurabilityPolicy.VOLATILE,
         )
@@ -180,7 +140,10 @@ def play(ns: argparse.Namespace) -> int:
         from rclpy.qos import QoSProfile
 
         clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=1))
-    time.sleep(ns.delay)  # let subscribers match before the first message
+    # let subscribers match before the first message: until every topic has one, or --delay
+    end = time.monotonic() + ns.delay
+    while time.monotonic() < end and any(p.get_subscription_count() == 0 for p in pubs.values()):
+        time.sleep(0.05)
     start_ns = reader.start_time + round(ns.start * 1e9)
     prog = Progress(reader.duration, ns.quiet)
     sent = 0
@@ -224,7 +187,9 @@ def play_commands(ns: argparse.Namespace) -> int:
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
-    from ebooster_common.node_tools import QOS_COMMAND, QOS_SENSOR, lean_publisher, stamp_to_ns
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from ebooster_common.node_tools import QOS_SENSOR, lean_publisher, stamp_to_ns
 
     cmds, epoch_rec, types = load_commands(ns.bag, tuple(ns.commands))
     if not cmds:
@@ -236,24 +201,41 @@ def play_commands(ns: argparse.Namespace) -> int:
         parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)],
         start_parameter_services=False,
     )
-    pubs = {t: lean_publisher(node, _msg_class(mt), t, QOS_COMMAND) for t, mt in types.items()}
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    pubs = {t: lean_publisher(node, _msg_class(mt), t, qos) for t, mt in types.items()}
     epoch_new: list[int] = []
-    first: list[tuple[int, int]] = []
+    samples: list[tuple[int, int]] = []
 
     def on_state(msg: Any) -> None:
-        # the plant stamps sample seq at epoch + seq x period: two samples give both
+        # the plant stamps sample seq at epoch + seq x period: as scenario_epoch does for a bag,
+        # take the integer median over the first 5 samples (the very first may be irregular)
         if epoch_new:
             return
-        stamp, seq = stamp_to_ns(msg.header.stamp), int(msg.seq)
-        if not first:
-            first.append((stamp, seq))
-        elif seq != first[0][1]:
-            period = round((stamp - first[0][0]) / (seq - first[0][1]))
-            epoch_new.append(stamp - seq * period)
+        samples.append((stamp_to_ns(msg.header.stamp), int(msg.seq)))
+        if len(samples) >= 5:
+            steps = sorted(
+                round((b[0] - a[0]) / (b[1] - a[1]))
+                for a, b in zip(samples, samples[1:])
+                if b[1] > a[1]
+            )
+            if not steps:
+                return
+            period = steps[len(steps) // 2]
+            e = sorted(s - q * period for s, q in samples)
+            epoch_new.append(e[len(e) // 2])
 
     node.create_subscription(BoosterState, "/ebooster/state", on_state, QOS_SENSOR)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
+    # give the subscribers (the inverse model, a recorder) --delay s to match first
+    end = time.monotonic() + ns.delay
+    while time.monotonic() < end and any(p.get_subscription_count() == 0 for p in pubs.values()):
+        ex.spin_once(timeout_sec=0.05)
+    print(
+        f"[replay] {len(cmds)} commands on {', '.join(types)}; waiting for the plant",
+        file=sys.stderr,
+        flush=True,
+    )
     prog = Progress(cmds[-1].rel_ns * 1e-9, ns.quiet)
     i = 0
     deadline = time.monotonic() + ns.wait
@@ -298,7 +280,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--exclude", nargs="*", default=[], help="not these topics")
     ap.add_argument("--loop", action="store_true")
     ap.add_argument("--start", type=float, default=0.0, help="[s] into the bag")
-    ap.add_argument("--delay", type=float, default=1.0, help="[s] for discovery before playing")
+    ap.add_argument(
+        "--delay",
+        type=float,
+        default=3.0,
+        help="[s] at most, waiting for each topic to have a subscriber before playing",
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress line")
     ap.add_argument("--commands-only", action="store_true", help="regression replay (see doc)")
     ap.add_argument("--commands", nargs="*", default=list(COMMAND_TOPICS))

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.signal import lfilter
+from scipy.signal import lfilter  # type: ignore[import-untyped]
 
 from ebooster_tools.bag import BagWriter, qos_dict
 from ebooster_tools.bulk import compile_layout

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any, cast
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -50,7 +51,8 @@ def ensure_type(ts: Typestore, msgtype: str) -> bool:
         types = get_types_from_msg(path.read_text(), name)
         found.update(types)
         for _, fields in types.values():
-            for _, (kind, det) in fields:
+            for _, desc in fields:
+                kind, det = cast(tuple[int, Any], desc)
                 sub = (
                     det if kind == 2 else det[0][1] if kind in (3, 4) and det[0][0] == 2 else None
                 )

@@ -1,0 +1,152 @@
+"""Real-time figures of the node graph at 1 kHz on this machine (issue #8), while recording.
+
+1. A bare rclpy ping-pong (benchmarks/pingpong.py) with the loop's message types and QoS:
+   the floor that DDS + rclpy put under any Python node pair here.
+2. The whole graph in real time (scripts/start_graph.sh, recorder on) on a scenario: the
+   latency from each /ebooster/state sample to the /ebooster/motor_cmd that answers it, measured
+   by the plant (publication -> answer taken, wall clock), the answers later than 2 ms, the
+   plant's late ticks, and the CPU use of every node process.
+
+    python benchmarks/bench_latency.py [--scenario full_speed_acc] [--ping-seconds 10]
+
+Prints a markdown table (record it in the README with the machine). Takes the scenario's
+duration plus about 30 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import random
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+NODES = ("plant", "pressure_controller", "inverse_model", "acc_planner", "recorder")
+TICK_S = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float | None:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / TICK_S  # utime + stime
+
+
+def run_pingpong(seconds: float, env: dict[str, str]) -> dict[str, object]:
+    script = str(ROOT / "benchmarks/pingpong.py")
+    pong = subprocess.Popen([sys.executable, script, "pong"], env=env)
+    try:
+        out = subprocess.run(
+            [sys.executable, script, "ping", str(seconds)],
+            env=env,
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=seconds + 60,
+        )
+    finally:
+        pong.terminate()
+        pong.wait(timeout=10)
+    return dict(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def run_graph(scenario: str, env: dict[str, str], tmp: Path) -> dict[str, object]:
+    run_dir = tmp / "run"
+    env = dict(env, EBOOSTER_RUN_DIR=str(run_dir))
+    stats = tmp / "timing.json"
+    subprocess.run(
+        [
+            str(ROOT / "scripts/start_graph.sh"),
+            scenario,
+            str(tmp / "bag"),
+            "--",
+            "-p",
+            f"plant:stats_file:={stats}",
+        ],
+        check=True,
+        env=env,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+    )
+    try:
+        pids = {
+            n: int((run_dir / f"{n}.pid").read_text())
+            for n in NODES
+            if (run_dir / f"{n}.pid").exists()
+        }
+        t0 = time.monotonic()
+        c0 = {n: cpu_seconds(p) for n, p in pids.items()}
+        last = dict(c0)
+        t_last = t0
+        while cpu_seconds(pids["plant"]) is not None:
+            for n, p in pids.items():
+                c = cpu_seconds(p)
+                if c is not None:
+                    last[n] = c
+            t_last = time.monotonic()
+            time.sleep(0.5)
+    finally:
+        subprocess.run(
+            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
+        )
+    wall = max(t_last - t0, 1e-9)
+    cpu = {n: 100.0 * ((last[n] or 0.0) - (c0[n] or 0.0)) / wall for n in pids}
+    result = dict(json.loads(stats.read_text()))
+    result["cpu_percent"] = cpu
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="full_speed_acc")
+    ap.add_argument("--ping-seconds", type=float, default=10.0)
+    ns = ap.parse_args(argv)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(160, 200)))
+    with tempfile.TemporaryDirectory(prefix="ebooster-latency-") as d:
+        pp = run_pingpong(ns.ping_seconds, env)
+        g = run_graph(ns.scenario, env, Path(d))
+    lat_pp, lat_g = pp["latency_ms"], g["latency_ms"]
+    assert isinstance(lat_pp, dict) and isinstance(lat_g, dict)
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}"
+    )
+    print(f"graph: {ns.scenario}, {g['sim_time_s']:.0f} s of sim time in {g['wall_time_s']:.1f} s")
+    print()
+    print("| figure | bare ping-pong | graph (state -> motor_cmd) | goal |")
+    print("|---|---|---|---|")
+    for q in ("p50", "p99", "max"):
+        print(
+            f"| latency {q} [ms] | {lat_pp[q]:.3f} | {lat_g[q]:.3f} | "
+            f"{'<= 1' if q == 'p99' else '-'} |"
+        )
+    print(
+        f"| answers later than 2 ms | {pp['answers_later_than_2ms']} of {pp['answered']} | "
+        f"{g['answers_later_than_2ms']} of {g['answered']} | 0 |"
+    )
+    print(
+        f"| unanswered samples | {int(pp['sent']) - int(pp['answered'])} | {g['unanswered']} | 0 |"
+    )
+    print(
+        f"| plant ticks later than one period | - | {g['late_ticks']} "
+        f"(worst {g['worst_tick_lag_ms']:.2f} ms) | 0 |"
+    )
+    cpu = g["cpu_percent"]
+    assert isinstance(cpu, dict)
+    print()
+    print("| node | CPU [% of one core] |")
+    print("|---|---|")
+    for n, c in cpu.items():
+        print(f"| {n} | {c:.0f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,667 @@
+"""The plant's step code, compiled with numba: drive + windings, rod, hydraulic network (10 kHz),
+vehicle and ESC logic (1 kHz).
+
+This module IS the physics of motor.py, booster.py, hydraulics.py, vehicle.py and hcu.py (their
+docstrings explain the model and the discretisation); those classes keep their state in the
+numpy arrays below, expose it under the old attribute names, and call these kernels.
+``plant_run`` runs all the inner steps between two events and then the vehicle step and the ESC
+logic when due, so Python is entered once per 1 ms tick. The arithmetic is written in the same
+order as the pure-Python code it replaced (numba does not reassociate floating point without
+``fastmath``, which is off), so results agree bit for bit (tests/test_plant_kernels.py).
+
+Compiled with ``cache=True``: the first call in a fresh checkout compiles (~9 s CPU) and writes
+the machine code to ``__pycache__`` next to this file; later processes load it (~0.5 s). The
+kernels do not bounds-check: the Python wrappers check the shapes of what callers pass in.
+
+Array layouts (indices are the constants below; every array is owned by one Python object):
+motor ``ms``/``mp`` (MotorDrive.s/.mp), booster ``bs``/``bp`` (Booster.s/.bp), hydraulics
+``hs``/``hf``/``hp``/``hw`` (Hydraulics.s/.f/.hp/.work: state, valve and pump flags, parameters,
+scratch), vehicle ``vs``/``vp`` (Vehicle.s/.vp), ESC ``cs``/``ci``/``cp`` (Hcu.s/.si/.cp).
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Callable
+from typing import Any, TypeVar, cast, overload
+
+import numba  # type: ignore[import-untyped]
+import numpy as np
+from numpy.typing import NDArray
+
+Arr = NDArray[np.float64]
+Flags = NDArray[np.bool_]
+Ints = NDArray[np.int64]
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _njit(fn: _F) -> _F:
+    """``numba.njit(cache=True)`` that keeps the function's type for mypy."""
+    return cast(_F, numba.njit(cache=True)(fn))
+
+
+# --- motor: state ms, parameters mp --------------------------------------------------------
+M_ID, M_IQ, M_UD, M_UQ, M_INT_D, M_INT_Q, M_IQ_REF, M_COPPER = range(8)
+M_IQ0, M_IQ_SLOPE, M_VLIM, M_ENABLED, M_PHASE_LOSS = range(8, 13)
+M_N = 13
+MP_L, MP_R, MP_PP, MP_FLUX, MP_KP, MP_KI, MP_KT, MP_ILIM, MP_MOD, MP_VBUS = range(10)
+MP_N = 10
+
+# --- booster: state bs, parameters bp ------------------------------------------------------
+B_Y, B_V, B_TRAVEL_SPEED, B_TORQUE, B_FRICTION = range(5)
+B_STOP_LOSS, B_FRICTION_LOSS, B_BEARING_LOSS, B_MOTOR_WORK, B_INPUT_WORK, B_PISTON_WORK = range(
+    5, 11
+)
+B_N = 11
+BP_N_RATIO, BP_M_EQ, BP_B_MOTOR, BP_PRELOAD, BP_RATE = range(5)
+BP_COULOMB, BP_STATIC, BP_LOAD_FRICTION, BP_VISCOUS, BP_STRIBECK_V, BP_MAX_TRAVEL = range(5, 11)
+BP_N = 11
+
+# --- hydraulics: state hs, flags hf, parameters hp, scratch hw -----------------------------
+H_PMC = 0
+H_PC = 1  # 2 circuits
+H_PW = 3  # 4 wheels
+H_VW = 7  # 4 wheels
+H_VLPA = 11  # 2 accumulators
+H_USV_LIMIT = 13  # 2 circuits
+H_THROTTLE, H_PUMP_WORK, H_RESERVOIR = 15, 16, 17
+H_N = 18
+F_INLET_CLOSED = 0  # 4
+F_OUTLET_OPEN = 4  # 4
+F_USV_CLOSED = 8  # 2
+F_HSV_OPEN = 10  # 2
+F_STUCK_CLOSED = 12  # 4
+F_PUMP_ON, F_PUMP_FAILED = 16, 17
+F_N = 18
+HP_AREA, HP_G_USV, HP_G_IN, HP_G_OUT, HP_G_CHK, HP_G_PORT, HP_LAMINAR = range(7)
+HP_DEAD_TRAVEL, HP_PORT_CLOSE, HP_MC_COMPLIANCE, HP_LINE_COMPLIANCE = range(7, 11)
+HP_PUMP_FLOW, HP_PUMP_STALL, HP_ACC_CAPACITY, HP_ACC_PRESSURE = range(11, 15)
+HP_PV = 15  # 4 wheels x (v_soft, p_soft, k_stiff)
+HP_N = 27
+HW_N = 42
+#: Gauge pressure at which brake fluid outgasses in a pump's suction (hydraulics.py) [Pa].
+SUCTION_CAVITATION = -0.8e5
+
+
+# --- motor ---------------------------------------------------------------------------------
+@_njit
+def motor_prepare(
+    ms: Arr, mp: Arr, dt: float, i_q_ref: float, omega_m: float
+) -> tuple[float, float]:
+    """MotorDrive.prepare: current loops, d axis; (T_0, S) of T_m = T_0 - S omega_m'."""
+    L, R = mp[MP_L], mp[MP_R]
+    we = mp[MP_PP] * omega_m
+    if ms[M_ENABLED] == 0.0:
+        ms[M_IQ_REF] = 0.0
+        ms[M_INT_D] = 0.0
+        ms[M_INT_Q] = 0.0
+        ms[M_UD] = 0.0
+        ms[M_UQ] = 0.0
+        ms[M_ID] = 0.0
+        ms[M_IQ] = 0.0
+        ms[M_VLIM] = 0.0
+        ms[M_IQ0] = 0.0
+        ms[M_IQ_SLOPE] = 0.0
+        return 0.0, 0.0
+    lim = mp[MP_ILIM]
+    iq_ref = lim if i_q_ref > lim else (-lim if i_q_ref < -lim else i_q_ref)
+    ms[M_IQ_REF] = iq_ref
+    i_d0, i_q0 = ms[M_ID], ms[M_IQ]
+    ed = -i_d0
+    eq = iq_ref - i_q0
+    kp = mp[MP_KP]
+    vd = kp * ed + ms[M_INT_D] - we * L * i_q0
+    vq = kp * eq + ms[M_INT_Q] + we * (L * i_d0 + mp[MP_FLUX])
+    umax = mp[MP_MOD] * mp[MP_VBUS] / math.sqrt(3.0)
+    vd_s = umax if vd > umax else (-umax if vd < -umax else vd)
+    vq_max = math.sqrt(max(umax * umax - vd_s * vd_s, 0.0))
+    vq_s = vq_max if vq > vq_max else (-vq_max if vq < -vq_max else vq)
+    ki = mp[MP_KI]
+    ms[M_INT_D] += ki * ed * dt + (vd_s - vd)
+    ms[M_INT_Q] += ki * eq * dt + (vq_s - vq)
+    ms[M_UD] = vd_s
+    ms[M_UQ] = vq_s
+    ms[M_VLIM] = 1.0 if (vd_s != vd or vq_s != vq) else 0.0
+    a = 1.0 + dt * R / L
+    i_d = (i_d0 + dt / L * (vd_s + we * L * i_q0)) / a
+    ms[M_ID] = i_d
+    k = 0.5 if ms[M_PHASE_LOSS] != 0.0 else 1.0
+    iq0 = k * (i_q0 + dt / L * vq_s) / a
+    slope = k * dt / L * mp[MP_PP] * (L * i_d + mp[MP_FLUX]) / a
+    ms[M_IQ0] = iq0
+    ms[M_IQ_SLOPE] = slope
+    kt = mp[MP_KT]
+    return kt * iq0, kt * slope
+
+
+@_njit
+def motor_finish(ms: Arr, mp: Arr, dt: float, omega_m: float) -> float:
+    """MotorDrive.finish: i_q at the rotor's new speed, copper loss; returns T_m [N m]."""
+    if ms[M_ENABLED] == 0.0:
+        return 0.0
+    i_q = ms[M_IQ0] - ms[M_IQ_SLOPE] * omega_m
+    ms[M_IQ] = i_q
+    i_d = ms[M_ID]
+    ms[M_COPPER] += 1.5 * mp[MP_R] * (i_d * i_d + i_q * i_q) * dt
+    return float(mp[MP_KT] * i_q)
+
+
+# --- booster -------------------------------------------------------------------------------
+@_njit
+def booster_step(
+    bs: Arr,
+    bp: Arr,
+    dt: float,
+    motor_torque: float,
+    input_force: float,
+    hyd_force: float,
+    torque_slope: float,
+) -> None:
+    """Booster.step: the rod under T_0 - S omega_m', the driver, the MC load and friction."""
+    n = bp[BP_N_RATIO]
+    y0 = bs[B_Y]
+    spring = bp[BP_PRELOAD] + bp[BP_RATE] * y0
+    drive = n * motor_torque + input_force - hyd_force - spring
+    load = abs(hyd_force)
+    f_c = bp[BP_COULOMB] + bp[BP_LOAD_FRICTION] * load
+    f_s = bp[BP_STATIC] + bp[BP_LOAD_FRICTION] * load
+    b_motor = bp[BP_B_MOTOR]
+    b = bp[BP_VISCOUS] + b_motor
+    m = bp[BP_M_EQ]
+    v = bs[B_V]
+    f_stop = drive + m * v / dt
+    if abs(f_stop) <= f_s:
+        v_new = 0.0
+        friction = f_stop
+    else:
+        stribeck = (f_s - f_c) * math.exp(-((v / bp[BP_STRIBECK_V]) ** 2))
+        f = math.copysign(f_c + stribeck, f_stop)
+        b_emf = torque_slope * n * n
+        v_new = (v + dt / m * (drive - f)) / (1.0 + dt * (b + b_emf) / m)
+        friction = f + b * v_new
+    bs[B_FRICTION] = friction
+    y_new = y0 + dt * v_new
+    v_end = v_new
+    max_travel = bp[BP_MAX_TRAVEL]
+    if y_new < 0.0 or y_new > max_travel:
+        y_new = 0.0 if y_new < 0.0 else max_travel
+        v_end = 0.0
+        v_work = (y_new - y0) / dt
+    else:
+        v_work = v_new
+    bearing = b_motor * v_new
+    w_fric = (friction - bearing) * v_work * dt
+    w_bear = bearing * v_work * dt
+    torque = motor_torque - torque_slope * n * v_work
+    bs[B_TORQUE] = torque
+    w_motor = n * torque * v_work * dt
+    w_in = input_force * v_work * dt
+    w_hyd = hyd_force * v_work * dt
+    bs[B_FRICTION_LOSS] += w_fric
+    bs[B_BEARING_LOSS] += w_bear
+    bs[B_MOTOR_WORK] += w_motor
+    bs[B_INPUT_WORK] += w_in
+    bs[B_PISTON_WORK] += w_hyd
+    if v_end != v_new:
+        w_spring = spring * v_work * dt
+        net = w_motor + w_in - w_hyd - w_spring - w_fric - w_bear
+        bs[B_STOP_LOSS] += 0.5 * m * v * v + net
+    bs[B_Y] = y_new
+    bs[B_V] = v_end
+    bs[B_TRAVEL_SPEED] = v_work
+
+
+# --- hydraulics ----------------------------------------------------------------------------
+@_njit
+def pv_compliance(v_soft: float, p_soft: float, k: float, p: float) -> float:
+    pe = p if p > 0.0 else 0.0
+    return v_soft / p_soft * math.exp(-pe / p_soft) + 1.0 / k
+
+
+@_njit
+def pv_volume(v_soft: float, p_soft: float, k: float, p: float) -> float:
+    if p <= 0.0:
+        return p * pv_compliance(v_soft, p_soft, k, 0.0)
+    return v_soft * (1.0 - math.exp(-p / p_soft)) + p / k
+
+
+@_njit
+def pv_pressure(v_soft: float, p_soft: float, k: float, v: float, guess: float) -> float:
+    """PvCurve.pressure: Newton inverse of the PV curve from ``guess``."""
+    c0 = pv_compliance(v_soft, p_soft, k, 0.0)
+    if v <= 0.0:
+        return v / c0
+    p = guess if guess > 0.0 else v / c0
+    for _ in range(8):
+        dp = (pv_volume(v_soft, p_soft, k, p) - v) / pv_compliance(v_soft, p_soft, k, p)
+        p -= dp
+        if p <= 0.0:
+            p = 0.5 * (p + dp)
+        if abs(dp) < 1e-3:
+            break
+    return p
+
+
+@_njit
+def lpa_pressure(hs: Arr, hp: Arr, k: int) -> float:
+    fill = hs[H_VLPA + k] / hp[HP_ACC_CAPACITY]
+    if fill <= 1.0:
+        return float(hp[HP_ACC_PRESSURE] * (1.0 + fill))
+    return float(hp[HP_ACC_PRESSURE] * 2.0 + (fill - 1.0) * 1e8)
+
+
+@_njit
+def pump_flow(hs: Arr, hf: Flags, hp: Arr, k: int) -> float:
+    if not hf[F_PUMP_ON] or hf[F_PUMP_FAILED]:
+        return 0.0
+    q = hp[HP_PUMP_FLOW] * max(0.0, 1.0 - hs[H_PC + k] / hp[HP_PUMP_STALL])
+    if hf[F_HSV_OPEN + k]:
+        if hs[H_PMC] < 0.0:
+            x = hs[H_PMC] / SUCTION_CAVITATION
+            q *= max(0.0, 1.0 - x * x)
+        return float(q)
+    return float(q) if hs[H_VLPA + k] > 0.0 else 0.0
+
+
+@_njit
+def _g(gmax: float, dp: float, lam: float) -> float:
+    return gmax / math.sqrt(abs(dp) + lam)
+
+
+@_njit
+def hyd_step(
+    hs: Arr, hf: Flags, hp: Arr, hw: Arr, dt: float, rod_travel: float, rod_speed: float
+) -> None:
+    """Hydraulics.step: the network by linearised backward Euler, wheels -> circuits -> MC."""
+    # scratch: alpha 0-1, beta 2-3, g_usv 4-5, q_pump 6-7, p_lpa 8-9, wheel e 10-13, f 14-17,
+    # g_in 18-21, g_out 22-25, pc' 26-27, pw' 28-31, q_in 32-35, q_out 36-39, q_usv 40-41
+    pm0 = hs[H_PMC]
+    g_lam = hp[HP_LAMINAR]
+    open_frac = (hp[HP_DEAD_TRAVEL] - rod_travel) / hp[HP_PORT_CLOSE]
+    open_frac = 0.0 if open_frac < 0.0 else (1.0 if open_frac > 1.0 else open_frac)
+    g_port = hp[HP_G_PORT] * open_frac / math.sqrt(abs(pm0) + g_lam)
+    if pm0 < 0.0:
+        g_port += hp[HP_G_PORT] / math.sqrt(abs(pm0) + g_lam)
+    q_piston = hp[HP_AREA] * rod_speed
+    a_m = hp[HP_MC_COMPLIANCE] / dt
+    lhs_m = a_m + g_port
+    rhs_m = a_m * pm0 + q_piston
+    for k in range(2):
+        hw[6 + k] = pump_flow(hs, hf, hp, k)
+    for k in range(2):
+        hw[8 + k] = lpa_pressure(hs, hp, k)
+    for k in range(2):
+        if not hf[F_HSV_OPEN + k]:
+            hw[6 + k] = min(hw[6 + k], hs[H_VLPA + k] / dt)
+    for k in range(2):
+        pc0 = hs[H_PC + k]
+        a_c = hp[HP_LINE_COMPLIANCE] / dt
+        lhs_c = a_c
+        rhs_c = a_c * pc0 + hw[6 + k]
+        if hf[F_USV_CLOSED + k]:
+            excess = pc0 - pm0 - hs[H_USV_LIMIT + k]
+            gu = _g(hp[HP_G_USV], excess, g_lam) if excess > 0.0 else 0.0
+            hw[4 + k] = gu
+            rhs_c += gu * hs[H_USV_LIMIT + k]
+        else:
+            gu = _g(hp[HP_G_USV], pc0 - pm0, g_lam)
+            hw[4 + k] = gu
+        lhs_c += hw[4 + k]
+        for jj in range(2):
+            j = (0, 3)[jj] if k == 0 else (1, 2)[jj]
+            pw0 = hs[H_PW + j]
+            pv = HP_PV + 3 * j
+            a_w = pv_compliance(hp[pv], hp[pv + 1], hp[pv + 2], pw0) / dt
+            dp = pc0 - pw0
+            g_in = 0.0
+            if not hf[F_INLET_CLOSED + j] and not hf[F_STUCK_CLOSED + j]:
+                g_in = _g(hp[HP_G_IN], dp, g_lam)
+            if dp < 0.0:
+                g_in += _g(hp[HP_G_CHK], dp, g_lam)
+            pl = hw[8 + k]
+            g_out = _g(hp[HP_G_OUT], pw0 - pl, g_lam) if hf[F_OUTLET_OPEN + j] else 0.0
+            d = a_w + g_in + g_out
+            e = (a_w * pw0 + g_out * pl) / d
+            f = g_in / d
+            hw[10 + j], hw[14 + j], hw[18 + j], hw[22 + j] = e, f, g_in, g_out
+            lhs_c += g_in * (1.0 - f)
+            rhs_c += g_in * e
+        hw[k] = rhs_c / lhs_c
+        hw[2 + k] = hw[4 + k] / lhs_c
+        lhs_m += hw[4 + k] * (1.0 - hw[2 + k])
+        rhs_m += hw[4 + k] * hw[k]
+        if hf[F_HSV_OPEN + k]:
+            rhs_m -= hw[6 + k]
+    if hf[F_USV_CLOSED] or hf[F_USV_CLOSED + 1]:
+        for k in range(2):
+            if hf[F_USV_CLOSED + k]:
+                rhs_m -= hw[4 + k] * hs[H_USV_LIMIT + k]
+    pm = rhs_m / lhs_m
+    for k in range(2):
+        hw[26 + k] = hw[k] + hw[2 + k] * pm
+    for j in range(4):
+        k = 0 if (j == 0 or j == 3) else 1
+        pc = hw[26 + k]
+        pw = hw[10 + j] + hw[14 + j] * pc
+        q_in = hw[18 + j] * (pc - pw)
+        q_out = hw[22 + j] * (pw - hw[8 + k])
+        hw[32 + j], hw[36 + j] = q_in, q_out
+        hs[H_VLPA + k] += q_out * dt
+        hs[H_VW + j] += (q_in - q_out) * dt
+        pv = HP_PV + 3 * j
+        hw[28 + j] = pv_pressure(hp[pv], hp[pv + 1], hp[pv + 2], hs[H_VW + j], pw)
+    for k in range(2):
+        limit = hs[H_USV_LIMIT + k] if hf[F_USV_CLOSED + k] else 0.0
+        hw[40 + k] = hw[4 + k] * (hw[26 + k] - pm - limit)
+        if hw[6 + k] > 0.0 and not hf[F_HSV_OPEN + k]:
+            hs[H_VLPA + k] = max(0.0, hs[H_VLPA + k] - hw[6 + k] * dt)
+    q_port = g_port * pm
+    hs[H_RESERVOIR] += q_port * dt
+    mm = 0.5 * (pm0 + pm)
+    mc0 = 0.5 * (hs[H_PC] + hw[26])
+    mc1 = 0.5 * (hs[H_PC + 1] + hw[27])
+    ml0 = 0.5 * (hw[8] + lpa_pressure(hs, hp, 0))
+    ml1 = 0.5 * (hw[9] + lpa_pressure(hs, hp, 1))
+    loss = q_port * mm
+    for j in range(4):
+        c = 0 if (j == 0 or j == 3) else 1
+        mc = mc0 if c == 0 else mc1
+        ml = ml0 if c == 0 else ml1
+        mw = 0.5 * (hs[H_PW + j] + hw[28 + j])
+        loss += hw[32 + j] * (mc - mw) + hw[36 + j] * (mw - ml)
+    for k in range(2):
+        mc = mc0 if k == 0 else mc1
+        ml = ml0 if k == 0 else ml1
+        loss += hw[40 + k] * (mc - mm)
+        if hw[6 + k] > 0.0:
+            suction = mm if hf[F_HSV_OPEN + k] else ml
+            hs[H_PUMP_WORK] += hw[6 + k] * (mc - suction) * dt
+    hs[H_THROTTLE] += loss * dt
+    hs[H_PMC] = pm
+    hs[H_PC] = hw[26]
+    hs[H_PC + 1] = hw[27]
+    for j in range(4):
+        hs[H_PW + j] = hw[28 + j]
+
+
+# --- vehicle: state vs, parameters vp -------------------------------------------------------
+V_V, V_X, V_A, V_DRIVE, V_DRIVE_REQ, V_MU, V_GRADE, V_BRAKE_LOSS = range(8)
+V_W, V_FX, V_TB, V_SLIP = 8, 12, 16, 20  # 4 wheels each
+V_N = 24
+VP_MASS, VP_CG_FRONT, VP_WHEELBASE, VP_CG_HEIGHT, VP_DRIVE_MAX, VP_DRIVE_TAU = range(6)
+VP_SLIP_FLOOR, VP_TYRE_B, VP_TYRE_C, VP_TYRE_E, VP_ROLLING, VP_RADIUS = range(6, 12)
+VP_AIR_DENSITY, VP_DRAG_AREA, VP_PUSHOUT, VP_G = range(12, 16)
+VP_KB, VP_INERTIA = 16, 20  # 4 wheels each
+VP_N = 24
+
+
+@_njit
+def vehicle_step(vs: Arr, vp: Arr, dt: float, wheel_pressure: Arr) -> None:
+    """Vehicle.step: tyres, brakes, implicit wheels, explicit body (vehicle.py)."""
+    r = vp[VP_RADIUS]
+    g = vp[VP_G]
+    cos_t, sin_t = math.cos(vs[V_GRADE]), math.sin(vs[V_GRADE])
+    m = vp[VP_MASS]
+    wb = vp[VP_WHEELBASE]
+    lf = vp[VP_CG_FRONT]
+    lr = wb - lf
+    transfer = m * vs[V_A] * vp[VP_CG_HEIGHT] / wb
+    fz_f = max(0.0, 0.5 * (m * g * cos_t * lr / wb - transfer))
+    fz_r = max(0.0, 0.5 * (m * g * cos_t * lf / wb + transfer))
+    req = min(max(vs[V_DRIVE_REQ], 0.0), vp[VP_DRIVE_MAX])
+    vs[V_DRIVE] += dt / vp[VP_DRIVE_TAU] * (req - vs[V_DRIVE])
+    drive = vs[V_DRIVE]
+    v = vs[V_V]
+    den_v = max(abs(v), vp[VP_SLIP_FLOOR])
+    bb, cc, ee = vp[VP_TYRE_B], vp[VP_TYRE_C], vp[VP_TYRE_E]
+    mu = vs[V_MU]
+    fx_sum = 0.0
+    for i in range(4):
+        fz = fz_f if i < 2 else fz_r
+        w = vs[V_W + i]
+        den = max(den_v, abs(w * r))
+        k = (w * r - v) / den
+        bk = bb * k
+        phi = bk - ee * (bk - math.atan(bk))
+        fmax = mu * fz
+        fx = fmax * math.sin(cc * math.atan(phi))
+        dphi = bb * (1.0 - ee + ee / (1.0 + bk * bk))
+        dfx_dk = fmax * math.cos(cc * math.atan(phi)) * cc / (1.0 + phi * phi) * dphi
+        dfx_dw = max(dfx_dk, 0.0) * r / den
+        roll = vp[VP_ROLLING] * fz * r
+        troll = roll * math.tanh(w * r / 0.05)
+        droll = roll * r / 0.05 / math.cosh(min(w * r / 0.05, 50.0)) ** 2
+        tdrive = 0.5 * drive if i < 2 else 0.0
+        inertia = vp[VP_INERTIA + i]
+        jac = (r * dfx_dw + droll) / inertia
+        f = (tdrive - r * fx - troll) / inertia
+        w_free = w + dt * f / (1.0 + dt * jac)
+        tb = vp[VP_KB + i] * max(0.0, wheel_pressure[i] - vp[VP_PUSHOUT])
+        dw_brake = dt * tb / inertia / (1.0 + dt * jac)
+        if abs(w_free) <= dw_brake:
+            w_new = 0.0
+            tb_i = (w_free / dw_brake) * tb if dw_brake > 0 else 0.0
+        else:
+            w_new = w_free - math.copysign(dw_brake, w_free)
+            tb_i = math.copysign(tb, w_free)
+        vs[V_TB + i] = tb_i
+        vs[V_BRAKE_LOSS] += abs(tb_i * w_new) * dt
+        vs[V_W + i] = w_new
+        vs[V_FX + i] = fx
+        vs[V_SLIP + i] = -k
+        fx_sum += fx
+    aero = 0.5 * vp[VP_AIR_DENSITY] * vp[VP_DRAG_AREA] * v * abs(v)
+    acc = (fx_sum - aero - m * g * sin_t) / m
+    vs[V_V] = v + dt * acc
+    vs[V_X] += dt * vs[V_V]
+    vs[V_A] = acc
+
+
+# --- ESC logic: state cs (float), ci (int), parameters cp -----------------------------------
+NORMAL, HOLD, DUMP, REAPPLY = 0, 1, 2, 3
+C_VREF, C_PUMP_TIMER, C_BACKUP, C_BACKUP_REQ = range(4)
+C_PULSE_T, C_W_PREV = 4, 8  # 4 wheels each
+C_N = 12
+CI_STATE, CI_PULSES = 0, 4  # 4 wheels each
+CI_N = 8
+CP_MIN_SPEED, CP_SLIP_HOLD, CP_SLIP_DUMP, CP_SLIP_REAPPLY, CP_DECEL_HOLD = range(5)
+CP_OPEN_TIME, CP_CLOSED_TIME, CP_PULSES, CP_RUN_ON, CP_RADIUS = range(5, 10)
+CP_N = 10
+
+
+@_njit
+def _abs_step(cs: Arr, ci: Ints, cp: Arr, i: int, slip: float, rim_acc: float, dt: float) -> None:
+    s = ci[CI_STATE + i]
+    if s == NORMAL:
+        if slip > cp[CP_SLIP_HOLD] or (
+            rim_acc < -cp[CP_DECEL_HOLD] and slip > cp[CP_SLIP_REAPPLY]
+        ):
+            s = HOLD
+    elif s == HOLD:
+        if slip > cp[CP_SLIP_DUMP]:
+            s = DUMP
+        elif slip < cp[CP_SLIP_REAPPLY]:
+            s = REAPPLY
+            cs[C_PULSE_T + i] = 0.0
+            ci[CI_PULSES + i] = 0
+    elif s == DUMP:
+        if slip < cp[CP_SLIP_HOLD] and rim_acc > 0.0:
+            s = HOLD
+    else:
+        cycle = cp[CP_OPEN_TIME] + cp[CP_CLOSED_TIME]
+        before = int(cs[C_PULSE_T + i] // cycle)
+        cs[C_PULSE_T + i] += dt
+        ci[CI_PULSES + i] += int(cs[C_PULSE_T + i] // cycle) - before
+        if slip > cp[CP_SLIP_DUMP]:
+            s = DUMP
+        elif slip > cp[CP_SLIP_HOLD]:
+            s = HOLD
+        elif ci[CI_PULSES + i] >= cp[CP_PULSES]:
+            s = NORMAL
+    ci[CI_STATE + i] = s
+
+
+@_njit
+def hcu_update(
+    cs: Arr,
+    ci: Ints,
+    cp: Arr,
+    hs: Arr,
+    hf: Flags,
+    dt: float,
+    wheel_speeds: Arr,
+    booster_ok: bool,
+    accel: float,
+) -> None:
+    """Hcu.update: ABS per wheel, the booster backup and the pump (hcu.py)."""
+    r = cp[CP_RADIUS]
+    vmax = wheel_speeds[0]
+    for i in range(1, 4):
+        if wheel_speeds[i] > vmax:
+            vmax = wheel_speeds[i]
+    vmax = vmax * r
+    cs[C_VREF] = max(vmax, cs[C_VREF] + min(0.0, max(accel, -1.2 * 9.81)) * dt)
+    v_ref = cs[C_VREF]
+    for i in range(4):
+        w = wheel_speeds[i]
+        rim_acc = (w - cs[C_W_PREV + i]) * r / dt
+        cs[C_W_PREV + i] = w
+        if v_ref < cp[CP_MIN_SPEED]:
+            ci[CI_STATE + i] = NORMAL
+        else:
+            slip = (v_ref - w * r) / v_ref
+            _abs_step(cs, ci, cp, i, slip, rim_acc, dt)
+        s = ci[CI_STATE + i]
+        if s == NORMAL:
+            hf[F_INLET_CLOSED + i], hf[F_OUTLET_OPEN + i] = False, False
+        elif s == HOLD:
+            hf[F_INLET_CLOSED + i], hf[F_OUTLET_OPEN + i] = True, False
+        elif s == DUMP:
+            hf[F_INLET_CLOSED + i], hf[F_OUTLET_OPEN + i] = True, True
+        else:
+            cycle = cp[CP_OPEN_TIME] + cp[CP_CLOSED_TIME]
+            hf[F_INLET_CLOSED + i] = cs[C_PULSE_T + i] % cycle >= cp[CP_OPEN_TIME]
+            hf[F_OUTLET_OPEN + i] = False
+    request = cs[C_BACKUP_REQ]
+    backup = (not booster_ok) and request > 0.0
+    cs[C_BACKUP] = 1.0 if backup else 0.0
+    for k in range(2):
+        hf[F_USV_CLOSED + k] = backup
+        hf[F_HSV_OPEN + k] = backup and hs[H_PC + k] < request
+        hs[H_USV_LIMIT + k] = request if backup else 0.0
+    active = False
+    for i in range(4):
+        if ci[CI_STATE + i] != NORMAL:
+            active = True
+    if active or hs[H_VLPA] > 0.0 or hs[H_VLPA + 1] > 0.0:
+        cs[C_PUMP_TIMER] = cp[CP_RUN_ON]
+    else:
+        cs[C_PUMP_TIMER] = max(0.0, cs[C_PUMP_TIMER] - dt)
+    hf[F_PUMP_ON] = cs[C_PUMP_TIMER] > 0.0 or hf[F_HSV_OPEN] or hf[F_HSV_OPEN + 1]
+
+
+# --- the whole inner loop ------------------------------------------------------------------
+@_njit
+def plant_run(
+    n: int,
+    steps: int,
+    dt: float,
+    current_ref: float,
+    last_cmd_t: float,
+    watchdog: float,
+    pedal: Arr,
+    acc: Arr,
+    ms: Arr,
+    mp: Arr,
+    bs: Arr,
+    bp: Arr,
+    hs: Arr,
+    hf: Flags,
+    hp: Arr,
+    hw: Arr,
+    vehicle_dt: float,
+    vs: Arr,
+    vp: Arr,
+    abs_dt: float,
+    cs: Arr,
+    ci: Ints,
+    cp: Arr,
+) -> bool:
+    """``n`` plant steps from step count ``steps`` (Plant.step without the 1 kHz events).
+
+    ``pedal``: the input-rod force of each step [N] (empty: none); ``acc[0]``: the electrical
+    energy in [J]. ``vehicle_dt`` > 0: the vehicle's step of that length is due after the last
+    step (``vs``, ``vp``: Vehicle); ``abs_dt`` > 0: then the ESC logic of that period (``cs``,
+    ``ci``, ``cp``: Hcu), on the drive state of the last step. Returns whether the drive was OK
+    (enabled, watchdog fed) at the last step.
+    """
+    ok = False
+    nratio = bp[BP_N_RATIO]
+    area = hp[HP_AREA]
+    for s in range(n):
+        t = (steps + s) * dt
+        ok = ms[M_ENABLED] != 0.0 and not (t - last_cmd_t > watchdog)
+        i_ref = current_ref if ok else 0.0
+        t0, slope = motor_prepare(ms, mp, dt, i_ref, nratio * bs[B_V])
+        f_in = pedal[s] if pedal.size > 0 else 0.0
+        booster_step(bs, bp, dt, t0, f_in, hs[H_PMC] * area, slope)
+        motor_finish(ms, mp, dt, nratio * bs[B_TRAVEL_SPEED])
+        acc[0] += 1.5 * (ms[M_UD] * ms[M_ID] + ms[M_UQ] * ms[M_IQ]) * dt
+        hyd_step(hs, hf, hp, hw, dt, bs[B_Y], bs[B_TRAVEL_SPEED])
+    if vehicle_dt > 0.0:
+        vehicle_step(vs, vp, vehicle_dt, hs[H_PW : H_PW + 4])
+    if abs_dt > 0.0:
+        hcu_update(cs, ci, cp, hs, hf, abs_dt, vs[V_W : V_W + 4], ok, vs[V_A])
+    return ok
+
+
+# --- attribute views for the Python classes -------------------------------------------------
+# The classes read these at 1 kHz (HCU, truth, sensors): kept to one Python call (scalars) or
+# none (arrays: a property whose getter is C code).
+class FloatSlot:
+    """Descriptor: a float attribute kept in ``obj.<array>[index]``."""
+
+    def __init__(self, array: str, index: int, doc: str) -> None:
+        self.array, self.index, self.__doc__ = array, index, doc
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> FloatSlot: ...
+    @overload
+    def __get__(self, obj: object, owner: type | None = None) -> float: ...
+    def __get__(self, obj: object, owner: type | None = None) -> FloatSlot | float:
+        if obj is None:
+            return self
+        return cast(float, getattr(obj, self.array).item(self.index))
+
+    def __set__(self, obj: object, value: float) -> None:
+        getattr(obj, self.array)[self.index] = value
+
+
+class FlagSlot:
+    """Descriptor: a bool attribute in ``obj.<array>[index]`` (bool array, or 0/1 floats)."""
+
+    def __init__(self, array: str, index: int, doc: str) -> None:
+        self.array, self.index, self.__doc__ = array, index, doc
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> FlagSlot: ...
+    @overload
+    def __get__(self, obj: object, owner: type | None = None) -> bool: ...
+    def __get__(self, obj: object, owner: type | None = None) -> FlagSlot | bool:
+        if obj is None:
+            return self
+        return bool(getattr(obj, self.array).item(self.index))
+
+    def __set__(self, obj: object, value: bool) -> None:
+        getattr(obj, self.array)[self.index] = bool(value)
+
+
+def view(private: str, doc: str) -> Any:
+    """Property for a numpy VIEW into a state array that the instance keeps as ``private``:
+    item assignments act on the kernels' state, assigning the attribute copies values in."""
+
+    def set_(obj: object, value: Any) -> None:
+        getattr(obj, private)[:] = value
+
+    return property(operator.attrgetter(private), set_, doc=doc)
