@@ -12,6 +12,7 @@ inverse_model:
       measurement_time_constant: 0.05  # [s] accelerometer low-pass
       reference_lag: 0.03       # [s] residual lag of the nominal brake (tuned offline)
       slip_freeze: 0.08         # [-] tyres peak near 0.1-0.15 slip; ABS acts from ~0.1
+      full_correction_deceleration: 2.0  # [m/s^2] lighter requests get d/2.0 of the correction
     vehicle:
       mass: 1720.0              # [kg]
       rotating_mass_factor: 1.03  # [-]

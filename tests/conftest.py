@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import random
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,8 @@ from ebooster_plant.params import PlantParams
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
+# The benchmark scripts define the paper's test figures once; tests import them from there.
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 @pytest.fixture(scope="session")

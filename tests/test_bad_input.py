@@ -534,13 +534,17 @@ def test_flood_of_10khz_commands_does_not_starve_the_inverse_model(tmp_path: Pat
         msg.header.frame_id = "base_link"
         t0 = time.time()
         sent = 0
+        spun = t0
         while time.time() - t0 < 3.0:  # 10 kHz: 10 messages per ms, paced
-            due = int((time.time() - t0) * 10_000)
+            now = time.time()
+            due = int((now - t0) * 10_000)
+            _stamp(msg.header, now)  # one stamp per batch: the sender must keep up
             while sent < due:
-                _stamp(msg.header, time.time())
                 pub.publish(msg)
                 sent += 1
-            ex.spin_once(timeout_sec=0.0)
+            if now - spun > 0.01:  # take the targets now and then, not per message
+                ex.spin_once(timeout_sec=0.0)
+                spun = now
         t1 = time.time()
         spin_until(ex, lambda: False, 2.0)  # the queued targets, one more diagnostics period
         rate_sent = sent / (t1 - t0)

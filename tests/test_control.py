@@ -5,12 +5,11 @@ benchmarks/bench_control.py held with margins (on the plant's true pressure and 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import replace
 
+import bench_control as bench
 import pytest
 
-from conftest import ROOT
 from ebooster_common import paramspec
 from ebooster_control.cascade import (
     DRIVE_FAULT,
@@ -30,9 +29,6 @@ from ebooster_control.inverse_model import (
     pressure_for_deceleration,
 )
 from ebooster_control.pid import IncrementalPid, PiController, profile_step
-
-sys.path.insert(0, str(ROOT / "benchmarks"))
-import bench_control as bench  # noqa: E402
 
 
 # --- PI --------------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import bench_control as bench
 import pytest
 
 from conftest import make_scenario
@@ -24,7 +25,6 @@ from ebooster_plant.hcu import NORMAL
 from ebooster_plant.limits import PressureRig, pressure_step_limit, static_pressure_reach
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import EnergyAccount, Plant
-from test_physics_and_loop import _step_response
 
 G = 9.80665
 
@@ -301,7 +301,8 @@ def test_step_limit_grows_with_the_step_and_bounds_the_controller(
     assert l_20_80.p_settled == pytest.approx(20e5, abs=0.5e5)
     assert l_20_80.t_to_target < l80.t_to_target
     # The full controller cannot beat the limit (same signal: front-left wheel pressure).
-    ts, ps = _step_response(plant_params, ctrl_params, 80e5, 0.4)
+    run = bench.pressure_loop(plant_params, ctrl_params, lambda t: 80e5, 0.4)
+    ts, ps = list(run.t), list(run.wheel)
     t10 = next(t for t, p in zip(ts, ps) if p >= 8e5)
     t90 = next(t for t, p in zip(ts, ps) if p >= 72e5)
     assert t90 - t10 >= l80.t_10_90 - 1e-3  # the controller samples at 1 ms

@@ -29,9 +29,11 @@ integrates only while braking actively above ``min_deceleration`` and above stan
 frozen when the pressure sits at zero and the error asks for less, or the adhesion limit is
 reached and it asks for more (conditional integration, no wind-up), and while a wheel slips
 more than ``slip_freeze`` (ABS on low mu: the missing deceleration is the road's, not the
-model's; learning it would over-brake once the grip returns); it is kept between brake
-applications (the vehicle's mass does not change between two stops) and cleared by
-``reset_feedback``. ``integral_gain`` = 0 switches it off (pure eq. 12 feed-forward).
+model's; learning it would over-brake once the grip returns). Below
+``full_correction_deceleration`` the correction is applied in proportion to the request (mass
+and pad-mu errors scale with it). It is kept between brake applications (the vehicle's mass
+does not change between two stops) and cleared by ``reset_feedback``. ``integral_gain`` = 0
+switches it off (pure eq. 12 feed-forward).
 """
 
 from __future__ import annotations
@@ -97,6 +99,9 @@ class DecelFeedback:
     )
     slip_freeze: float = param(
         "-", "freeze the correction while a wheel slips more than this (ABS, low mu)", 0.01, 1
+    )
+    full_correction_deceleration: float = param(
+        "m/s^2", "requests below this get the correction in proportion (d / d_full) c", 0.01, 10
     )
 
 
@@ -282,7 +287,10 @@ class BrakeRequestManager:
     def _pressure(self, mode: int, stopped: bool, dt: float) -> tuple[float, float, bool]:
         """Eq. (12) inverted for the request plus the feedback correction."""
         fb = self.p.feedback
-        c = self.correction if self.decel > 0.0 else 0.0
+        # Mass and pad-mu errors scale with the request: a correction learned in a firm stop
+        # is applied in proportion to a light request, not in full (0.1 m/s^2 asked must not
+        # brake at 1.5 m/s^2 because the last stop learned +1.4 m/s^2).
+        c = self.correction * min(1.0, max(self.decel, 0.0) / fb.full_correction_deceleration)
         p, achieved, limited = pressure_for_deceleration(
             self.p.vehicle, max(self.decel + c, 0.0), self.speed, self.grade
         )

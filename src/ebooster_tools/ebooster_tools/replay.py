@@ -142,7 +142,9 @@ def play(ns: argparse.Namespace) -> int:
         clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=1))
     # let subscribers match before the first message: until every topic has one, or --delay
     end = time.monotonic() + ns.delay
-    while time.monotonic() < end and any(p.get_subscription_count() == 0 for p in pubs.values()):
+    while time.monotonic() < end and any(
+        p.get_subscription_count() < ns.subscribers for p in pubs.values()
+    ):
         time.sleep(0.05)
     start_ns = reader.start_time + round(ns.start * 1e9)
     prog = Progress(reader.duration, ns.quiet)
@@ -186,7 +188,6 @@ def play_commands(ns: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
-
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from ebooster_common.node_tools import QOS_SENSOR, lean_publisher, stamp_to_ns
@@ -229,7 +230,9 @@ def play_commands(ns: argparse.Namespace) -> int:
     ex.add_node(node)
     # give the subscribers (the inverse model, a recorder) --delay s to match first
     end = time.monotonic() + ns.delay
-    while time.monotonic() < end and any(p.get_subscription_count() == 0 for p in pubs.values()):
+    while time.monotonic() < end and any(
+        p.get_subscription_count() < ns.subscribers for p in pubs.values()
+    ):
         ex.spin_once(timeout_sec=0.05)
     print(
         f"[replay] {len(cmds)} commands on {', '.join(types)}; waiting for the plant",
@@ -285,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=3.0,
         help="[s] at most, waiting for each topic to have a subscriber before playing",
+    )
+    ap.add_argument(
+        "--subscribers", type=int, default=1, help="subscribers per topic to wait for (--delay)"
     )
     ap.add_argument("--quiet", action="store_true", help="no progress line")
     ap.add_argument("--commands-only", action="store_true", help="regression replay (see doc)")
