@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The main job: set up (when needed), run the graph on a scenario in real time, record the run
 # to bags/<scenario>-<time>/, and write the analysis (metrics + plots) to reports/<same name>/.
-#   ./run.sh [--lockstep] [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
-#   --lockstep: deterministic run, as fast as the machine allows (README, "Lockstep runs")
+#   ./run.sh [--real-time] [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
+# By default the graph runs in lockstep (deterministic, as fast as the machine allows: on a
+# 2-core machine ~0.5 x real time); --real-time paces it to the wall clock, as another ADAS
+# stack publishing in real time needs (README, "Real time" and "Lockstep runs").
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 cd "$ROOT"
-mode=(); pace="in real time"
-if [[ "${1:-}" == "--lockstep" ]]; then mode=(--lockstep); pace="in lockstep"; shift; fi
+mode=(--lockstep); pace="in lockstep"
+if [[ "${1:-}" == "--real-time" ]]; then mode=(); pace="in real time"; shift; fi
 scenario="${1:-full_speed_acc}"
 [[ -f "config/scenarios/$scenario.yaml" || -f "$scenario" ]] \
   || { echo "no scenario '$scenario'; have: $(ls config/scenarios | sed 's/.yaml//' | xargs)"; exit 2; }

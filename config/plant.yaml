@@ -12,6 +12,7 @@ plant:
     real_time: true              # pace sim time to the wall clock (false: as fast as possible)
     real_time_factor: 1.0        # sim seconds per wall second when real_time is true
     exit_at_end: true            # the node exits when the scenario's duration is reached
+    clock_period: 0.01           # [s] real-time runs publish /clock at 100 Hz (lockstep: every tick)
     stats_file: ""               # JSON of the run's timing figures (benchmarks/bench_latency.py); "": none
     epoch: 0.0                   # [s] sim-time origin after the Unix epoch; 0: the wall clock at start
     lockstep_timeout: 5.0        # [s] lockstep: wall time a silent peer is waited for, then dropped

@@ -39,8 +39,9 @@ data["name"] = str(data.get("name", "scenario")) + "_regress"
 open(sys.argv[2], "w").write(yaml.safe_dump(data, sort_keys=False))
 PY
 cleanup() {
-  [[ -f "$EBOOSTER_RUN_DIR/command_replay.pid" ]] && kill "$(cat "$EBOOSTER_RUN_DIR/command_replay.pid")" 2>/dev/null
-  ./scripts/stop_graph.sh >/dev/null
+  local pidf="$EBOOSTER_RUN_DIR/command_replay.pid"
+  if [[ -f "$pidf" ]]; then kill "$(cat "$pidf")" 2>/dev/null || true; rm -f "$pidf"; fi
+  ./scripts/stop_graph.sh >/dev/null || true
 }
 trap cleanup EXIT INT TERM
 echo "[replay] commands of $old -> scenario $scenario (no ACC) -> $new"

@@ -23,6 +23,7 @@ node publishes no answers.
 from __future__ import annotations
 
 import heapq
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -60,14 +61,23 @@ def declare_lockstep(node: Node) -> bool:
 class LockstepPeer:
     """The node side: stamp-gated inputs, work after the queue is drained, answers."""
 
-    def __init__(self, node: Node, every_tick: bool, answer_period: float = 0.0) -> None:
+    def __init__(
+        self,
+        node: Node,
+        every_tick: bool,
+        answer_period: float = 0.0,
+        time_fn: Callable[[], int] | None = None,
+    ) -> None:
         """``every_tick``: the node works on every sample (the controller); otherwise it is
         waited for at its timers' due times, or every ``answer_period`` [s] if that is set
-        (the recorder: it only has to keep up within its queue depth)."""
+        (the recorder: it only has to keep up within its queue depth). ``time_fn``: the
+        node's own time [ns] if not its clock (the controller runs on its samples' stamps; the
+        plant sends /clock only at ticks where a clock-driven peer is due)."""
         self.node = node
         self.enabled = declare_lockstep(node)
         self.every_tick = every_tick
         self._answer_ns = round(answer_period * 1e9)
+        self._time_fn = time_fn
         self._deferred: list[tuple[int, str, int, Callable[[], None]]] = []
         self._order = 0
         self._idle: list[Callable[[], None]] = []
@@ -78,6 +88,8 @@ class LockstepPeer:
         self._pub = lean_publisher(node, LockstepAck, ACK_TOPIC, QOS_ACK) if self.enabled else None
 
     def now_ns(self) -> int:
+        if self._time_fn is not None:
+            return self._time_fn()
         return int(self.node.get_clock().now().nanoseconds)
 
     def pre_roll(self) -> bool:
@@ -144,6 +156,7 @@ class LockstepPeer:
             self._run_periodic(now)
         for fn in self._idle:
             fn()
+        now = self.now_ns()  # the idle work may have moved it (the controller's sample time)
         # Answer when the plant waits for this node: every tick, or from the announced due on.
         if now > self._acked and now >= self._announced and self._pub is not None:
             m = LockstepAck()
@@ -166,20 +179,26 @@ class LockstepPeer:
             self._pub.publish(m)
 
     def spin(
-        self, executor: SingleThreadedExecutor, until: Callable[[], bool] = lambda: False
+        self,
+        executor: SingleThreadedExecutor,
+        until: Callable[[], bool] = lambda: False,
+        batch: float = 0.0,
     ) -> None:
-        """Spin the node (until ``until()``); in lockstep, answer after each drained burst."""
-        if not self.enabled:
-            while rclpy.ok() and not until():
-                executor.spin_once(timeout_sec=0.1)
-            return
+        """Spin the node (until ``until()``); in lockstep, answer after each drained burst.
+
+        ``batch`` [s]: after a drained burst, sleep this long so that the next wake-up takes
+        many messages at once (rclpy builds its wait set once per wake-up, the main cost of a
+        busy Python node); for a node whose latency does not matter, e.g. the recorder."""
         busy = False
         while rclpy.ok() and not until():
             try:
                 handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0 if busy else 0.2)
             except TimeoutException:
                 if busy:
-                    self._answer()
+                    if self.enabled:
+                        self._answer()
+                    if batch > 0.0:
+                        time.sleep(batch)
                 busy = False
                 continue
             except ShutdownException:
@@ -198,6 +217,7 @@ class LockstepBarrier:
         self.peers = list(peers)
         self.acked: dict[str, int] = {p: -1 for p in self.peers}
         self.due: dict[str, int] = {p: 0 for p in self.peers}
+        self.every_tick: dict[str, bool] = {p: False for p in self.peers}
         self.unknown: set[str] = set()
         lean_subscription(node, LockstepAck, ACK_TOPIC, self._on_ack, QOS_ACK)
 
@@ -210,10 +230,18 @@ class LockstepBarrier:
         due = stamp_to_ns(msg.next_due)
         self.acked[name] = max(self.acked[name], stamp)
         self.due[name] = due if due > stamp else stamp + 1
+        self.every_tick[name] = due == 0
 
     def waiting_for(self, t_ns: int) -> list[str]:
         """The peers that have not answered sim time ``t_ns`` and have work due by then."""
         return [p for p in self.peers if self.acked[p] < t_ns and self.due[p] <= t_ns]
+
+    def clock_needed(self, t_ns: int) -> bool:
+        """Whether a peer that runs on /clock (not on every sample) is due by ``t_ns``."""
+        return any(
+            self.due[p] <= t_ns and not self.every_tick[p] and self.acked[p] < t_ns
+            for p in self.peers
+        )
 
     def drop(self, name: str) -> None:
         """Stop waiting for a peer that stopped answering (the run goes on, reported)."""

@@ -13,12 +13,11 @@ import math
 import rclpy.time
 from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ebooster_common.lockstep import LockstepPeer
 from ebooster_common.node_tools import (
     QOS_COMMAND,
-    QOS_SENSOR,
     Diagnostics,
     declare_params,
     guard_subscriptions,
@@ -37,6 +36,11 @@ from ebooster_control.monitor import (
 )
 
 TARGET_TIMEOUT_NS = 200_000_000
+
+
+QOS_STATE = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+)
 
 
 class PressureControllerNode(Node):
@@ -60,10 +64,15 @@ class PressureControllerNode(Node):
         lean_subscription(
             self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
         )
-        lean_subscription(self, BoosterState, "/ebooster/state", self._on_state, QOS_SENSOR)
+        # Depth 1: a control loop wants the newest sample; an older one waiting is stale.
+        lean_subscription(self, BoosterState, "/ebooster/state", self._on_state, QOS_STATE)
         # Lockstep graph: answer each state sample once the queue is drained, with the targets
         # stamped before the sample (ebooster_common.lockstep).
-        self.lockstep = LockstepPeer(self, every_tick=True)
+        self.lockstep = LockstepPeer(
+            self,
+            every_tick=True,
+            time_fn=lambda: self._now_ns or self.get_clock().now().nanoseconds,
+        )
         self._pending: BoosterState | None = None
         self.lockstep.on_idle(self._answer_pending)
         self._now_ns = 0
@@ -101,8 +110,10 @@ class PressureControllerNode(Node):
 
     def _answer(self, msg: BoosterState) -> None:
         t_ns = stamp_to_ns(msg.header.stamp)
+        # The sample's stamp is the controller's time (sim time at 1 ms resolution; /clock
+        # comes at 100 Hz in real-time runs).
+        self._now_ns = t_ns
         if self.lockstep.enabled:
-            self._now_ns = t_ns  # lockstep: the sample's time is the controller's time
             self.lockstep.flush(t_ns)
         dt = 1e-3 if self._last_ns is None else (t_ns - self._last_ns) * 1e-9
         if self._last_seq >= 0 and msg.seq != self._last_seq + 1:

@@ -12,6 +12,7 @@ import math
 import os
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import rclpy
 from ebooster_msgs.msg import (
@@ -26,19 +27,17 @@ from ebooster_msgs.msg import (
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import (
     ExternalShutdownException,
-    ShutdownException,
     SingleThreadedExecutor,
-    TimeoutException,
 )
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 
 from ebooster_common import scenario as scenario_mod
 from ebooster_common.lockstep import LockstepBarrier, declare_lockstep
 from ebooster_common.node_tools import (
     QOS_COMMAND,
-    QOS_SENSOR,
     Diagnostics,
     declare_params,
     fatal,
@@ -62,12 +61,23 @@ class PlantNodeOptions:
     epoch: float = param(
         "s", "sim-time origin after the Unix epoch; 0: the wall clock at start", 0.0, 4.0e9
     )
+    clock_period: float = param(
+        "s", "real-time runs: /clock every this much sim time (lockstep: every tick)", 1e-3, 0.1
+    )
     stats_file: str = param(
         "-", "write the run's timing figures (state->command latency, late ticks) to this JSON"
     )
     lockstep_timeout: float = param(
         "s", "lockstep: wall time to wait for a peer before the run goes on without it", 0.1, 600.0
     )
+
+
+#: Sensor streams out: best effort (a late sample is worthless to a controller, whose reader
+#: keeps the newest only), but a deep writer history, so that a reader that takes in batches
+#: (the recorder) finds every sample: Fast DDS delivers from the writer's history on one host.
+QOS_SENSOR_OUT = QoSProfile(
+    depth=500, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+)
 
 
 class PlantNode(Node):
@@ -95,10 +105,10 @@ class PlantNode(Node):
         self.barrier = LockstepBarrier(self, [p for p in peers.replace(",", " ").split() if p])
         self.diag = Diagnostics(self, "ebooster_plant")
         self.pub_clock = lean_publisher(self, Clock, "/clock", QoSProfile(depth=1))
-        self.pub_state = lean_publisher(self, BoosterState, "/ebooster/state", QOS_SENSOR)
-        self.pub_truth = lean_publisher(self, PlantTruth, "/plant/truth", QOS_SENSOR)
-        self.pub_vehicle = lean_publisher(self, VehicleState, "/vehicle/state", QOS_SENSOR)
-        self.pub_radar = lean_publisher(self, RadarTarget, "/vehicle/radar", QOS_SENSOR)
+        self.pub_state = lean_publisher(self, BoosterState, "/ebooster/state", QOS_SENSOR_OUT)
+        self.pub_truth = lean_publisher(self, PlantTruth, "/plant/truth", QOS_SENSOR_OUT)
+        self.pub_vehicle = lean_publisher(self, VehicleState, "/vehicle/state", QOS_SENSOR_OUT)
+        self.pub_radar = lean_publisher(self, RadarTarget, "/vehicle/radar", QOS_SENSOR_OUT)
         lean_subscription(
             self,
             MotorCommand,
@@ -111,6 +121,9 @@ class PlantNode(Node):
             self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
         )
         self.late_ticks = 0
+        # /clock wakes every sim-time node: at 100 Hz instead of 1 kHz it costs them a tenth
+        # (their periodic steps are 100 Hz and slower; the controller runs on the state stamps).
+        self._clock_every = max(1, round(self.opts.clock_period / params.sim.state_period))
         self._sent_ns = [0] * 4096  # wall time each state sample was sent, by seq
         self._sent_seq = 0
         self.latency_ns: list[int] = []
@@ -121,13 +134,15 @@ class PlantNode(Node):
             f"{params.sim.step * 1e6:.0f} us, real_time={self.opts.real_time}"
         )
 
-    def _on_motor(self, msg: MotorCommand) -> None:
+    def _on_motor(self, msg: MotorCommand, info: Any) -> None:
         if not math.isfinite(msg.current_ref):
             self.diag.count("rejected_motor_cmd", "non-finite current_ref")
             return
         if 0 < self._sent_seq - msg.state_seq < len(self._sent_ns):
-            # Round trip from this state sample's publication to its answer [ns].
-            self.latency_ns.append(time.monotonic_ns() - self._sent_ns[msg.state_seq % 4096])
+            # Round trip from this state sample's publication to the answer's arrival (DDS
+            # reception time, system clock) [ns].
+            got = int(info["received_timestamp"]) or time.time_ns()
+            self.latency_ns.append(got - self._sent_ns[msg.state_seq % 4096])
         if msg.mode == MotorCommand.MODE_FAULT:
             # The controller releases the drive: a fault command is no watchdog refresh, so
             # the drive zeroes its current and the HCU backup brakes (docs/reliability.md).
@@ -192,7 +207,7 @@ class PlantNode(Node):
             self._report_drive(b.drive_state, b.backup_active)
         st.abs_active = b.abs_active
         st.backup_active = b.backup_active
-        self._sent_ns[b.seq % 4096] = time.monotonic_ns()
+        self._sent_ns[b.seq % 4096] = time.time_ns()
         self._sent_seq = b.seq + 1
         self.pub_state.publish(st)
         t = out.truth
@@ -243,7 +258,13 @@ class PlantNode(Node):
                 r.range_rate,
             )
             self.pub_radar.publish(rt)
-        self.pub_clock.publish(Clock(clock=stamp))
+        # Real time: /clock at clock_period. Lockstep: also at every tick where a peer that
+        # runs on the clock is due (the controller runs on the samples' stamps).
+        ticks = self.plant.ticks
+        if ticks % self._clock_every == 0 or (
+            self.lockstep and self.barrier.clock_needed(self.now_ns())
+        ):
+            self.pub_clock.publish(Clock(clock=stamp))
 
 
 def main(args: list[str] | None = None) -> int:
@@ -265,17 +286,23 @@ def main(args: list[str] | None = None) -> int:
     return 0
 
 
-def drain(ex: SingleThreadedExecutor) -> None:
-    """Run every callback that is ready now, without waiting for more."""
-    while rclpy.ok():
-        try:
-            handler, _, _ = ex.wait_for_ready_callbacks(timeout_sec=0.0)
-        except (TimeoutException, ShutdownException):
-            return
-        handler()
-        exc = handler.exception()
-        if exc is not None:
-            raise exc
+def poll(node: PlantNode) -> int:
+    """Take every message waiting on the plant's subscriptions and run its callback, without
+    an rclpy wait set: the plant's loop is time-driven, and building a wait set (~0.3 ms of
+    Python here) costs more than a whole plant tick. Returns the number of messages."""
+    n = 0
+    for sub in node.subscriptions:
+        while True:
+            with sub.handle:
+                got = sub.handle.take_message(sub.msg_type, sub.raw)
+            if got is None:
+                break
+            if sub._callback_type is Subscription.CallbackType.MessageOnly:  # noqa: SLF001
+                sub.callback(got[0])
+            else:
+                sub.callback(*got)
+            n += 1
+    return n
 
 
 def await_peers(node: PlantNode, ex: SingleThreadedExecutor, t_ns: int, timeout: float) -> bool:
@@ -285,7 +312,7 @@ def await_peers(node: PlantNode, ex: SingleThreadedExecutor, t_ns: int, timeout:
     while rclpy.ok():
         waiting = barrier.waiting_for(t_ns)
         if not waiting:
-            drain(ex)  # the peers' outputs arrived before their answers
+            poll(node)  # the peers' outputs arrived before their answers
             return True
         if time.monotonic() > deadline:
             for name in waiting:
@@ -293,7 +320,8 @@ def await_peers(node: PlantNode, ex: SingleThreadedExecutor, t_ns: int, timeout:
                 node.diag.count("lockstep_peers_lost", f"lockstep peer {name} stopped answering")
                 node.diag.set_fault(f"lockstep peer(s) lost: {', '.join(waiting)}")
             return False
-        ex.spin_once(timeout_sec=0.05)
+        if poll(node) == 0:
+            time.sleep(0.0001)
     return False
 
 
@@ -361,11 +389,11 @@ def run_real_time(node: PlantNode, ex: SingleThreadedExecutor) -> None:
     start = time.monotonic()
     worst = 0.0
     while rclpy.ok():
+        poll(node)  # the commands that arrived during the last period act from this tick
         out = plant.tick()
-        if not rclpy.ok():
-            break
         node.publish(out)
-        ex.spin_once(timeout_sec=0.0)  # serve a waiting callback (the motor command)
+        if plant.ticks % 100 == 0:
+            ex.spin_once(timeout_sec=0.0)  # timers (diagnostics) and services
         if opts.real_time:
             deadline = start + plant.ticks * wall_period
             lag = time.monotonic() - deadline
@@ -374,12 +402,7 @@ def run_real_time(node: PlantNode, ex: SingleThreadedExecutor) -> None:
                     node.late_ticks += 1
                 worst = max(worst, lag)
             else:
-                # Wait for the next tick, serving callbacks meanwhile.
-                while True:
-                    rest = deadline - time.monotonic()
-                    if rest <= 0.0:
-                        break
-                    ex.spin_once(timeout_sec=min(rest, 0.0005))
+                time.sleep(-lag)
         if plant.ticks % 1000 == 0:
             node.diag.values["sim_time"] = f"{plant.t:.1f}"
             node.diag.values["late_ticks"] = str(node.late_ticks)

@@ -36,6 +36,9 @@ import numpy as np
 from ebooster_tools.bag import BagReader
 
 MAX_POINTS = 360_000
+#: The time axis of a stamped topic is its header stamp (the sample's sim time), not the
+#: recorder's receive time, which bunches up when a loaded recorder falls behind.
+STAMP = ("header.stamp.sec", "header.stamp.nanosec")
 BAR = 1e5
 #: Topics and fields the analysis reads (top-level field names; missing ones are skipped).
 SPEC: dict[str, tuple[str, ...]] = {
@@ -227,6 +230,9 @@ def load(bag: Path, progress: bool = True, max_points: int = MAX_POINTS) -> Run:
         dur = r.duration
         avail = {t: _available(r, t, f) for t, f in SPEC.items() if t in r.topics}
         fields: dict[str, Sequence[str] | None] = {t: f for t, f in avail.items() if f}
+        stamped = {t for t in fields if _available(r, t, STAMP) == list(STAMP)}
+        for t in stamped:
+            fields[t] = [*(fields[t] or ()), *STAMP]
         binners = {t: Binner(max(1, math.ceil(r.topics[t].count / max_points))) for t in fields}
         ex = Exact()
         tgt_t: list[np.ndarray] = []
@@ -255,8 +261,11 @@ def load(bag: Path, progress: bool = True, max_points: int = MAX_POINTS) -> Run:
             tgt_t[0], tgt_p[0] = tt[keep:], pp[keep:]
 
         for b in r.batches(fields, Progress(bag.name, progress)):
-            binners[b.topic].add(b.t, b.columns)
             c = b.columns
+            if b.topic in stamped:  # the sample's own time; log time where the stamp is zero
+                st = c.pop(STAMP[0]).astype(np.int64) * 1_000_000_000 + c.pop(STAMP[1])
+                b.t = np.where(st > 0, st, b.t)
+            binners[b.topic].add(b.t, c)
             if b.topic == "/plant/truth":
                 for f in ("vehicle_speed", "vehicle_acceleration", "current_q", "mc_pressure"):
                     if f in c:
@@ -383,9 +392,9 @@ def metrics(run: Run) -> dict[str, Any]:
             m["max_deceleration_mps2"] = -ex.lo.get("vehicle_acceleration", float(a.min()))
             if len(a) > 10:
                 dt = float(np.median(np.diff(tr["t"])))
-                k = max(1, round(0.05 / dt))  # jerk of the 50 ms moving average
+                k = max(1, round(0.05 / dt)) if dt > 0 else len(a)  # 50 ms moving average
                 a_s = np.convolve(a, np.ones(k) / k, mode="valid")
-                if len(a_s) > 1:
+                if len(a_s) > 1 and dt > 0:
                     m["max_jerk_mps3"] = float(np.abs(np.diff(a_s)).max() / dt)
         if "gap" in tr and "gap_valid" in ex.lo:
             gap = tr["gap"]

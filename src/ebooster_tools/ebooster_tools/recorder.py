@@ -135,11 +135,12 @@ class Recorder(Node):
                 [qos_dict(not best_effort, depth, latched)],
             )
             self.conns[topic] = tid
-            self.subs.append(
-                lean_subscription(
-                    self, self._msg_class(msgtype), topic, self._make_cb(tid), qos, raw=True
-                )
+            holder: list[Any] = []
+            sub = lean_subscription(
+                self, self._msg_class(msgtype), topic, self._make_cb(tid, holder), qos, raw=True
             )
+            holder.append(sub)
+            self.subs.append(sub)
 
     @staticmethod
     def _msg_class(msgtype: str) -> Any:
@@ -147,16 +148,25 @@ class Recorder(Node):
         module = __import__(f"{pkg}.msg", fromlist=[name])
         return getattr(module, name)
 
-    def _make_cb(self, tid: int) -> Any:
+    def _make_cb(self, tid: int, holder: list[Any]) -> Any:
+        """The topic's callback: writes the message, then every other one already waiting on
+        the subscription (the executor takes one message per subscription per wake-up; with
+        batched wake-ups a 1 kHz topic would fall behind)."""
         clock = self.get_clock()
         write = self.writer.write
-
         pre_roll = self.lockstep.pre_roll
 
         def cb(data: bytes) -> None:
             if pre_roll():
                 return  # lockstep: what arrives before the start tick may race discovery
             write(tid, clock.now().nanoseconds or time.time_ns(), data)
+            sub = holder[0]
+            while True:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    return
+                write(tid, clock.now().nanoseconds or time.time_ns(), got[0])
 
         return cb
 
@@ -177,7 +187,8 @@ def main(args: list[str] | None = None) -> int:
         node = Recorder()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        node.lockstep.spin(executor)
+        # Batched wake-ups (every 2 ms at most): the queues (depth 1000) hold far more.
+        node.lockstep.spin(executor, batch=0.002)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:
