@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The main job: set up (when needed), run the graph on a scenario in real time, record the run
+# The main job: set up (when needed), run the graph on a scenario, record the run
 # to bags/<scenario>-<time>/, and write the analysis (metrics + plots) to reports/<same name>/.
 #   ./run.sh [--real-time] [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
 # By default the graph runs in lockstep (deterministic, as fast as the machine allows: on a

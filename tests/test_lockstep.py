@@ -73,8 +73,9 @@ def lockstep_bags(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path,
 def test_two_lockstep_runs_give_identical_bags(lockstep_bags: tuple[Path, Path, Path]) -> None:
     a, b = _messages(lockstep_bags[0]), _messages(lockstep_bags[1])
     assert set(a) == set(b)
-    for topic in ("/ebooster/state", "/ebooster/motor_cmd", "/plant/truth", "/clock"):
+    for topic in ("/ebooster/state", "/ebooster/motor_cmd", "/plant/truth"):
         assert len(a[topic]) >= 2999, f"{topic}: {len(a[topic])} messages for 3 s at 1 kHz"
+    assert len(a["/clock"]) >= 300  # at the clock-driven nodes' ticks (100 Hz and slower)
     assert len(a["/ebooster/pressure_target"]) >= 300
     assert len(a["/ebooster/decel_cmd"]) >= 140
     for topic in sorted(a):

@@ -98,7 +98,7 @@ def test_graph_smoke_run_records_every_topic(tmp_path: Path) -> None:
     expected = {
         "/ebooster/state": 1000,
         "/plant/truth": 1000,
-        "/clock": 1000,
+        "/clock": 100,  # clock_period 10 ms in real-time runs
         "/ebooster/motor_cmd": 1000,
         "/ebooster/pressure_target": 100,
         "/vehicle/state": 100,

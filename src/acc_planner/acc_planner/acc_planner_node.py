@@ -52,9 +52,6 @@ class AccPlannerNode(Node):
         self.period = 1.0 / self.params.rate
         # Lockstep graph: inputs are used from the tick after their stamp (deterministic runs).
         self.lockstep = LockstepPeer(self, every_tick=False)
-        # Wake-ups batched by 1 ms (rclpy's wait set is the main cost of a Python node);
-        # the inputs come at 100 Hz and slower, the step is periodic.
-        self.spin_batch = 0.001
         self.lockstep.create_timer(self.period, self._tick)
         self.type_guard = guard_subscriptions(self, self.diag)
 

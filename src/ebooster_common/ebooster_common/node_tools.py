@@ -350,7 +350,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int
         # A node in a lockstep graph answers every tick (ebooster_common.lockstep).
         peer = getattr(node, "lockstep", None)
         if peer is not None:
-            peer.spin(executor, batch=getattr(node, "spin_batch", 0.0))
+            peer.spin(executor)
         else:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -46,9 +46,6 @@ class InverseModelNode(Node):
         lean_subscription(self, VehicleState, "/vehicle/state", self._on_vehicle, QOS_SENSOR)
         # Lockstep graph: inputs are used from the tick after their stamp (deterministic runs).
         self.lockstep = LockstepPeer(self, every_tick=False)
-        # Wake-ups batched by 1 ms (rclpy's wait set is the main cost of a Python node);
-        # the inputs come at 100 Hz and slower, the step is periodic.
-        self.spin_batch = 0.001
         self.lockstep.create_timer(PERIOD, self._tick)
         self._offered = OfferedCounter()  # commands sent to us since the last tick (flood)
         self.type_guard = guard_subscriptions(self, self.diag)
