@@ -3,7 +3,8 @@
 Each sample draws the plant's true parameters from the spread of issue #4 (uniform: PV
 stiffness +-15 %, rod friction +-30 %, pad mu +-20 %, vehicle mass 0..+40 %) and a new sensor
 noise seed, then runs offline (the ROS-free cores, no DDS) the 0->80 bar step, the 1 Hz
-10-50 bar sine and the Fig. 10 trapezoid, with the controller's nominal model untouched. The
+10-50 bar sine (both with the target as the graph sends it, bench_control's default) and the
+Fig. 10 trapezoid, with the controller's nominal model untouched. The
 samples run in a process pool over all cores. Prints the distribution of each figure.
 
     python benchmarks/monte_carlo.py [--samples 16] [--workers N] [--seed 1]
@@ -31,6 +32,8 @@ from ebooster_common import scenario as scenario_mod  # noqa: E402
 #: Units of the figures bench_control computes, by the last word of their name.
 UNITS = {
     "rise": "s",
+    "t10": "s",
+    "t90": "s",
     "overshoot": "bar",
     "settle": "s",
     "steady": "bar",

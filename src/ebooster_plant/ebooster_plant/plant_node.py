@@ -90,6 +90,9 @@ class PlantNode(Node):
             self.scenario = scenario_mod.load(scenario_mod.find(self.opts.scenario, cfg))
         except scenario_mod.ScenarioError as exc:
             fatal(self, str(exc))
+        # Load the compiled kernels (numba cache) on a throw-away plant before the clock starts:
+        # the first call takes ~0.5 s, which would be a stall in a real-time run.
+        Plant(params, self.scenario).tick()
         self.plant = Plant(params, self.scenario)
         if self.opts.epoch > 0.0:
             self.epoch_ns = round(self.opts.epoch * 1e3) * 1_000_000
