@@ -99,36 +99,43 @@ def stops(pp: PlantParams) -> None:
         )
 
 
+def boost_ratios(pp: PlantParams, cp: ControllerParams, foot: float) -> tuple[list[float], float]:
+    """Passive braking at a pedal force ``foot`` [N], the controller in passive mode: output-rod
+    force / input-rod force over 0.6-0.9 s, and the MC pressure at the end [Pa]."""
+    plant = Plant(pp, make_scenario(pedal=[[0.0, 0.0], [0.1, foot], [10.0, foot]]))
+    ctrl = PressureController(cp)
+    out = plant.tick()
+    ratios = []
+    for k in range(900):
+        b = out.booster
+        o = ctrl.step(
+            1e-3,
+            ControllerInput(
+                0.0,
+                TARGET_RELEASE,
+                b.mc_pressure,
+                b.motor_angle,
+                b.motor_speed,
+                b.pedal_travel,
+                b.rod_travel,
+                b.abs_active,
+                b.drive_state,
+            ),
+        )
+        plant.command_current(o.current_ref)
+        out = plant.tick()
+        if k >= 600:
+            ratios.append(plant.hyd.p_mc * plant.hyd.area / (foot * pp.pedal.pedal_ratio))
+    return ratios, plant.hyd.p_mc
+
+
 def boost(pp: PlantParams, cp: ControllerParams) -> None:
     print("== passive braking: output-rod force / input-rod force (controller, passive mode) ==")
     for foot in (50.0, 100.0, 150.0, 200.0, 300.0):
-        plant = Plant(pp, make_scenario(pedal=[[0.0, 0.0], [0.1, foot], [10.0, foot]]))
-        ctrl = PressureController(cp)
-        out = plant.tick()
-        ratios = []
-        for k in range(900):
-            b = out.booster
-            o = ctrl.step(
-                1e-3,
-                ControllerInput(
-                    0.0,
-                    TARGET_RELEASE,
-                    b.mc_pressure,
-                    b.motor_angle,
-                    b.motor_speed,
-                    b.pedal_travel,
-                    b.rod_travel,
-                    b.abs_active,
-                    b.drive_state,
-                ),
-            )
-            plant.command_current(o.current_ref)
-            out = plant.tick()
-            if k >= 600:
-                ratios.append(plant.hyd.p_mc * plant.hyd.area / (foot * pp.pedal.pedal_ratio))
+        ratios, p_mc = boost_ratios(pp, cp, foot)
         print(
             f"foot {foot:5.0f} N (input rod {foot * pp.pedal.pedal_ratio:5.0f} N): MC "
-            f"{plant.hyd.p_mc / 1e5:6.1f} bar, ratio {sum(ratios) / len(ratios):.3f} "
+            f"{p_mc / 1e5:6.1f} bar, ratio {sum(ratios) / len(ratios):.3f} "
             f"(1/disc_area_ratio = {1 / pp.pedal.disc_area_ratio:.3f})"
         )
 

@@ -41,7 +41,10 @@ start() {  # start NODE [program args]: with its lockstep flag when asked
   "$S/start_node.sh" "$node" "${prog[@]}" --ros-args "${ros[@]}"
 }
 if (( record )); then start recorder --ros-args -p "recorder:output:=$bag"; fi
-start pressure_controller
+# Real-time runs: the 1 kHz loop (plant, controller) at SCHED_FIFO priority 20 where allowed
+# (EBOOSTER_RT_PRIORITY=0 turns it off); lockstep runs need no priority.
+rt="${EBOOSTER_RT_PRIORITY-20}"; (( lockstep )) && rt=0
+EBOOSTER_RT_PRIORITY="$rt" start pressure_controller
 start inverse_model
 if (( acc )); then
   start acc_planner --ros-args -p "acc_planner:set_speed:=$set_speed" \
@@ -58,4 +61,4 @@ if (( lockstep )); then
 else
   sleep 2  # let discovery settle before the clock starts
 fi
-"$S/start_node.sh" plant --ros-args "${plant_args[@]}"
+EBOOSTER_RT_PRIORITY="$rt" "$S/start_node.sh" plant --ros-args "${plant_args[@]}"

@@ -31,7 +31,18 @@ while [[ $# -gt 0 && "$1" != "--ros-args" ]]; do prog_args+=("$1"); shift; done
 [[ $# -gt 0 ]] && { shift; ros_args=("$@"); }
 export EBOOSTER_CONFIG="$ROOT/config"
 cd "$ROOT"
-nohup "$exe_path" "${prog_args[@]}" --ros-args -p use_sim_time:=true "${params[@]}" \
-  "${ros_args[@]}" > "$RUN/logs/$node.log" 2>&1 &
+# EBOOSTER_RT_PRIORITY=N (1-99): run the node under SCHED_FIFO priority N, as a real-time
+# deployment would (needs the right to: root or CAP_SYS_NICE; otherwise the node runs normally
+# and this says so). start_graph.sh sets it for the plant and the controller in real-time runs.
+sched=()
+if [[ -n "${EBOOSTER_RT_PRIORITY:-}" && "${EBOOSTER_RT_PRIORITY}" != 0 ]]; then
+  if chrt -f "$EBOOSTER_RT_PRIORITY" true 2>/dev/null; then
+    sched=(chrt -f "$EBOOSTER_RT_PRIORITY")
+  else
+    echo "[start_node] $node: no right to SCHED_FIFO here; normal scheduling" >&2
+  fi
+fi
+nohup "${sched[@]}" "$exe_path" "${prog_args[@]}" --ros-args -p use_sim_time:=true \
+  "${params[@]}" "${ros_args[@]}" > "$RUN/logs/$node.log" 2>&1 &
 echo $! > "$pidf"
 echo "[start_node] $node started (pid $!, log $RUN/logs/$node.log)"

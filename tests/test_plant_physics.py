@@ -20,7 +20,6 @@ import pytest
 
 from conftest import make_scenario
 from ebooster_common import paramspec
-from ebooster_control.cascade import TARGET_RELEASE, ControllerInput, PressureController
 from ebooster_plant.hcu import NORMAL
 from ebooster_plant.limits import PressureRig, pressure_step_limit, static_pressure_reach
 from ebooster_plant.params import PlantParams
@@ -247,32 +246,10 @@ def test_passive_braking_gives_the_reaction_disc_boost_ratio(plant_params, ctrl_
     """Driver on the pedal, no ADAS request: output-rod force / input-rod force = 1 / the
     reaction disc's area ratio (config/plant.yaml: 0.22 -> 4.55) at every pedal force."""
     expected = 1.0 / plant_params.pedal.disc_area_ratio
+    from plant_checks import boost_ratios  # (it imports this module's helpers)
+
     for foot in (50.0, 150.0, 300.0):  # [N] at the pedal pad
-        plant = Plant(plant_params, make_scenario(pedal=[[0.0, 0.0], [0.1, foot], [10.0, foot]]))
-        ctrl = PressureController(ctrl_params)
-        out = plant.tick()
-        ratios = []
-        for k in range(900):
-            b = out.booster
-            o = ctrl.step(
-                1e-3,
-                ControllerInput(
-                    0.0,
-                    TARGET_RELEASE,
-                    b.mc_pressure,
-                    b.motor_angle,
-                    b.motor_speed,
-                    b.pedal_travel,
-                    b.rod_travel,
-                    b.abs_active,
-                    b.drive_state,
-                ),
-            )
-            plant.command_current(o.current_ref)
-            out = plant.tick()
-            if k >= 600:
-                f_in = foot * plant_params.pedal.pedal_ratio
-                ratios.append(plant.hyd.p_mc * plant.hyd.area / f_in)
+        ratios, _ = boost_ratios(plant_params, ctrl_params, foot)
         assert sum(ratios) / len(ratios) == pytest.approx(expected, rel=0.03), foot
 
 
