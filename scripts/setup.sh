@@ -81,7 +81,7 @@ fi
 # (--symlink-install links each file, so an edited file needs no rebuild, a new one does).
 build_hash="$( { find src -type f \( -name package.xml -o -name CMakeLists.txt -o -name setup.py \
   -o -name setup.cfg -o -name '*.msg' \) -print0 | sort -z | xargs -0 cat;
-  find src -type f | sort; echo "$req_hash"; } | sha256sum | cut -d' ' -f1)"
+  find src -type f -not -path '*/__pycache__/*' | sort; echo "$req_hash"; } | sha256sum | cut -d' ' -f1)"
 if [[ ! -f install/setup.bash || "$(cat install/.build-stamp 2>/dev/null)" != "$build_hash" ]]; then
   say "building the colcon workspace (messages and packages; about 30 s)"
   mkdir -p build

@@ -343,7 +343,8 @@ def test_controller_death_trips_the_watchdog_backup_holds_and_restart_recovers(
         # now and then while the controller lives: answers later than 10 ms; counted by the
         # plant as drive_watchdog_trips, see docs/reliability.md.)
         t_last = max(answered) - t_begin
-        after = [(t, d, bk) for t, d, bk in states if t - t_begin > t_last + 0.013]
+        # (+ one more tick: the plant takes commands at its tick boundary, from its queue)
+        after = [(t, d, bk) for t, d, bk in states if t - t_begin > t_last + 0.015]
 
         def target_at(t: float) -> float:
             before = [q for s, q in targets if s <= t - 0.02]
@@ -357,7 +358,7 @@ def test_controller_death_trips_the_watchdog_backup_holds_and_restart_recovers(
             if t - t_begin > t_last and d == BoosterState.DRIVE_WATCHDOG
         )
         t_bk = next(t - t_begin for t, _, bk in states if t - t_begin > t_last and bk)
-        assert t_wd - t_last <= 0.013 and t_bk - t_last <= 0.013
+        assert t_wd - t_last <= 0.015 and t_bk - t_last <= 0.015
         alive = [d for t, d, _ in states if t_kill - 3.0 < t - t_begin < t_kill]
         ok_share = sum(d == BoosterState.DRIVE_OK for d in alive) / max(len(alive), 1)
 
