@@ -33,7 +33,7 @@ import numpy as np
 
 from ebooster_common import paramspec
 from ebooster_common import scenario as scenario_mod
-from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
+from ebooster_control.cascade import ControllerParams, PressureController
 from ebooster_control.inverse_model import G, InverseModelParams
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant
@@ -178,17 +178,7 @@ def pressure_loop(
         b = out.booster
         o = ctrl.step(
             period,
-            ControllerInput(
-                p_t,
-                1 if p_t > 0.0 else 0,
-                b.mc_pressure,
-                b.motor_angle,
-                b.motor_speed,
-                b.pedal_travel,
-                b.rod_travel,
-                b.abs_active,
-                b.drive_state,
-            ),
+            offline.controller_input(p_t, 1 if p_t > 0.0 else 0, b),
         )
         pending = o.current_ref
         out = plant.tick()

@@ -20,13 +20,13 @@ from conftest import make_scenario  # noqa: E402
 from ebooster_common import paramspec  # noqa: E402
 from ebooster_control.cascade import (  # noqa: E402
     TARGET_RELEASE,
-    ControllerInput,
     ControllerParams,
     PressureController,
 )
 from ebooster_plant.limits import PressureRig, pressure_step_limit  # noqa: E402
 from ebooster_plant.params import PlantParams  # noqa: E402
 from ebooster_plant.plant import Plant  # noqa: E402
+from ebooster_tools.offline import controller_input  # noqa: E402
 from test_plant_physics import (  # noqa: E402
     G,
     _command_for_08g,
@@ -110,17 +110,7 @@ def boost_ratios(pp: PlantParams, cp: ControllerParams, foot: float) -> tuple[li
         b = out.booster
         o = ctrl.step(
             1e-3,
-            ControllerInput(
-                0.0,
-                TARGET_RELEASE,
-                b.mc_pressure,
-                b.motor_angle,
-                b.motor_speed,
-                b.pedal_travel,
-                b.rod_travel,
-                b.abs_active,
-                b.drive_state,
-            ),
+            controller_input(0.0, TARGET_RELEASE, b),
         )
         plant.command_current(o.current_ref)
         out = plant.tick()

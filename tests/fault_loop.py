@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 from ebooster_common.scenario import Scenario
 from ebooster_control.cascade import (
     MODE_FAULT,
-    ControllerInput,
     ControllerParams,
     PressureController,
 )
@@ -25,6 +24,7 @@ from ebooster_control.monitor import (
 )
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant
+from ebooster_tools.offline import controller_input
 
 
 @dataclass
@@ -79,17 +79,7 @@ def run_loop(
             ctrl = PressureController(ctrl_params)
             mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
         if alive:
-            u = ControllerInput(
-                p_t,
-                1 if p_t > 0.0 else 0,
-                b.mc_pressure,
-                b.motor_angle,
-                b.motor_speed,
-                b.pedal_travel,
-                b.rod_travel,
-                b.abs_active,
-                b.drive_state,
-            )
+            u = controller_input(p_t, 1 if p_t > 0.0 else 0, b)
             o, r = supervised_step(ctrl, mon, period, u, b.current_q, t)
             pending = (o.current_ref, o.mode)
             if r.detected_now and tr.detected_at is None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 import rclpy
@@ -339,17 +339,36 @@ def guard_subscriptions(node: Node, diag: Diagnostics) -> TopicTypeGuard:
     return TopicTypeGuard(node, diag, topics)
 
 
-def spin_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """The Jazzy entry idiom: init, spin, shut down cleanly on Ctrl-C or external shutdown."""
+def take_waiting(sub: Any) -> Iterator[tuple[Any, Any]]:
+    """Every (message, info) already waiting on a subscription, taken without a wait set (a
+    wait set's build is the main cost of a busy Python node)."""
+    while True:
+        with sub.handle:
+            got = sub.handle.take_message(sub.msg_type, sub.raw)
+        if got is None:
+            return
+        yield got
+
+
+def spin_node(
+    factory: Callable[[], Node],
+    args: list[str] | None = None,
+    run: Callable[[Any, SingleThreadedExecutor], None] | None = None,
+) -> int:
+    """The Jazzy entry idiom: init, spin, shut down cleanly on Ctrl-C or external shutdown.
+
+    ``run(node, executor)`` replaces the default spin (the plant's own loop); by default a node
+    with a ``lockstep`` peer spins through it (ebooster_common.lockstep)."""
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     try:
         node = factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        # A node in a lockstep graph answers every tick (ebooster_common.lockstep).
         peer = getattr(node, "lockstep", None)
-        if peer is not None:
+        if run is not None:
+            run(node, executor)
+        elif peer is not None:
             peer.spin(executor)
         else:
             executor.spin()

@@ -26,7 +26,6 @@ from ebooster_msgs.msg import (
 )
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import (
-    ExternalShutdownException,
     SingleThreadedExecutor,
 )
 from rclpy.node import Node
@@ -45,7 +44,9 @@ from ebooster_common.node_tools import (
     lean_publisher,
     lean_subscription,
     ns_to_stamp,
+    spin_node,
     stamp_to_ns,
+    take_waiting,
 )
 from ebooster_common.paramspec import param
 from ebooster_plant.params import PlantParams
@@ -141,9 +142,9 @@ class PlantNode(Node):
         if not math.isfinite(msg.current_ref):
             self.diag.count("rejected_motor_cmd", "non-finite current_ref")
             return
-        if 0 < self._sent_seq - msg.state_seq < len(self._sent_ns):
+        if self.opts.stats_file and 0 < self._sent_seq - msg.state_seq < len(self._sent_ns):
             # Round trip from this state sample's publication to the answer's arrival (DDS
-            # reception time, system clock) [ns].
+            # reception time, system clock) [ns]; kept only when asked (a list that grows).
             got = int(info["received_timestamp"]) or time.time_ns()
             self.latency_ns.append(got - self._sent_ns[msg.state_seq % 4096])
         if msg.mode == MotorCommand.MODE_FAULT:
@@ -271,22 +272,7 @@ class PlantNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node: PlantNode | None = None
-    try:
-        node = PlantNode()
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        run(node, ex)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(PlantNode, args, run=run)
 
 
 def poll(node: PlantNode) -> int:
@@ -295,11 +281,7 @@ def poll(node: PlantNode) -> int:
     Python here) costs more than a whole plant tick. Returns the number of messages."""
     n = 0
     for sub in node.subscriptions:
-        while True:
-            with sub.handle:
-                got = sub.handle.take_message(sub.msg_type, sub.raw)
-            if got is None:
-                break
+        for got in take_waiting(sub):
             if sub._callback_type is Subscription.CallbackType.MessageOnly:  # noqa: SLF001
                 sub.callback(got[0])
             else:

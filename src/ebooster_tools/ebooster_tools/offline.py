@@ -31,7 +31,7 @@ from ebooster_control.inverse_model import (
     InverseModelParams,
 )
 from ebooster_plant.params import PlantParams
-from ebooster_plant.plant import Plant
+from ebooster_plant.plant import BoosterSample, Plant
 from ebooster_plant.world import Profile
 from ebooster_tools import acc_metrics
 
@@ -52,6 +52,22 @@ class Trace:
     takeover: list[bool] = field(default_factory=list)  # ACC takeover request
     decel_emergency: list[float] = field(default_factory=list)  # emergency request [m/s^2]
     source: list[int] = field(default_factory=list)  # inverse model's winning source
+
+
+def controller_input(target: float, mode: int, b: BoosterSample) -> ControllerInput:
+    """The pressure controller's input from a booster sample, as its node builds it from
+    /ebooster/state: target pressure [Pa] and mode, and the sensors."""
+    return ControllerInput(
+        target,
+        mode,
+        b.mc_pressure,
+        b.motor_angle,
+        b.motor_speed,
+        b.pedal_travel,
+        b.rod_travel,
+        b.abs_active,
+        b.drive_state,
+    )
 
 
 def load_configs(
@@ -134,17 +150,7 @@ def run(
         b = out.booster
         o = ctrl.step(
             period,
-            ControllerInput(
-                target.pressure if target else 0.0,
-                target.mode if target else 0,
-                b.mc_pressure,
-                b.motor_angle,
-                b.motor_speed,
-                b.pedal_travel,
-                b.rod_travel,
-                b.abs_active,
-                b.drive_state,
-            ),
+            controller_input(target.pressure if target else 0.0, target.mode if target else 0, b),
         )
         pending = o.current_ref
         out = plant.tick()

@@ -24,12 +24,11 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ebooster_common.lockstep import LockstepPeer
-from ebooster_common.node_tools import lean_subscription
+from ebooster_common.node_tools import lean_subscription, spin_node, take_waiting
 from ebooster_tools.bag import BagWriter, qos_dict
 from ebooster_tools.typestore import ensure_type, project_typestore
 
@@ -160,45 +159,26 @@ class Recorder(Node):
             if pre_roll():
                 return  # lockstep: what arrives before the start tick may race discovery
             write(tid, clock.now().nanoseconds or time.time_ns(), data)
-            sub = holder[0]
-            while True:
-                with sub.handle:
-                    got = sub.handle.take_message(sub.msg_type, True)
-                if got is None:
-                    return
+            for got in take_waiting(holder[0]):
                 write(tid, clock.now().nanoseconds or time.time_ns(), got[0])
 
         return cb
 
-    def close(self) -> None:
+    def destroy_node(self) -> None:
+        """Close the bag (metadata, summary), then the node."""
         self.writer.close()
         n = self.writer.message_count
         print(
             f"[recorder] wrote {n} messages, {len(self.writer.files)} file(s), to {self.path}",
             file=sys.stderr,
         )
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    node = None
-    try:
-        node = Recorder()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        # Batched wake-ups (every 2 ms at most): the queues (depth 1000) hold far more.
-        node.lockstep.spin(executor, batch=0.002)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # Batched wake-ups (every 2 ms at most): the queues (depth 1000) hold far more.
+    return spin_node(Recorder, args, run=lambda node, ex: node.lockstep.spin(ex, batch=0.002))
 
 
 if __name__ == "__main__":
