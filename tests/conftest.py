@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-import os
-import random
-import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 # The benchmark scripts define the paper's test figures once; tests import them from there.
 sys.path.insert(0, str(ROOT / "benchmarks"))
+import graph_run  # noqa: E402 - found through the path set just above
 
 
 @pytest.fixture(scope="session")
@@ -54,32 +51,9 @@ def make_scenario(**kw: Any) -> scenario.Scenario:
 def run_graph(
     scenario_ref: str, bag: Path, run_dir: Path, timeout: float, *extra: str, domain: int = 0
 ) -> dict[str, str]:
-    """Start the real node processes on a scenario (scripts/start_graph.sh), wait for the plant
-    to finish it (fail after ``timeout`` s of wall time), stop the graph. Returns the env used
-    (its own ROS domain, so parallel runs do not cross)."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain or random.randint(102, 119))
-    env["EBOOSTER_RUN_DIR"] = str(run_dir)
-    subprocess.run(
-        [str(ROOT / "scripts/start_graph.sh"), scenario_ref, str(bag), *extra],
-        check=True,
-        env=env,
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-    )
+    """The real node processes on a scenario (benchmarks/graph_run.py); a run that does not
+    finish fails the test. Returns the env used (its own ROS domain)."""
     try:
-        pid = int((run_dir / "plant.pid").read_text())
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                break
-            time.sleep(0.2)
-        else:
-            pytest.fail(f"the plant did not finish {scenario_ref} within {timeout:.0f} s")
-    finally:
-        subprocess.run(
-            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
-        )
-    return env
+        return graph_run.run_graph(scenario_ref, bag, run_dir, timeout, *extra, domain=domain)
+    except (TimeoutError, RuntimeError) as exc:
+        pytest.fail(str(exc))

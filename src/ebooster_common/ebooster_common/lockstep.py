@@ -14,7 +14,7 @@ The mechanism (both sides live here, so that it is in one place):
   inputs at the same sim time in every run: the bag's contents repeat exactly (the
   /diagnostics values that report wall-clock figures excepted).
 * Cost: one round trip per tick (plant -> controller -> plant) plus the answers; on the
-  project's 2-core machine a lockstep run is about as fast as real time (see README).
+  project's 2-core machine a lockstep run takes about twice its sim time (see README).
 
 Outside lockstep (the default, real-time runs) the gate passes inputs straight through and the
 node publishes no answers.
@@ -147,7 +147,11 @@ class LockstepPeer:
             return 0
         dues = [int(e[1]) for e in self._periodic]
         if self._answer_ns:
-            dues.append(now + self._answer_ns)
+            # The next whole multiple of the answer period, not ``now`` + period: the sim time
+            # at which a node happens to answer depends on when DDS woke it, and the plant
+            # sends /clock at the ticks where a peer is due, so a due taken from ``now`` made
+            # the /clock messages (and what the clock-driven nodes see) differ between runs.
+            dues.append((now // self._answer_ns + 1) * self._answer_ns)
         return min(dues) if dues else 0
 
     def _answer(self) -> None:

@@ -85,7 +85,7 @@ class Recorder(Node):
             custom_data={"recorder": "ebooster_tools"},
         )
         self.conns: dict[str, int | None] = {}
-        self.subs: list[Any] = []
+        self.subs: list[tuple[int, Any]] = []  # (topic id in the bag, subscription)
         self.count = 0
         self.create_timer(0.5, self._discover, clock=rclpy.clock.Clock())
         # a chunk also closes after chunk_interval_s of wall time without new messages
@@ -139,7 +139,7 @@ class Recorder(Node):
                 self, self._msg_class(msgtype), topic, self._make_cb(tid, holder), qos, raw=True
             )
             holder.append(sub)
-            self.subs.append(sub)
+            self.subs.append((tid, sub))
 
     @staticmethod
     def _msg_class(msgtype: str) -> Any:
@@ -165,7 +165,16 @@ class Recorder(Node):
         return cb
 
     def destroy_node(self) -> None:
-        """Close the bag (metadata, summary), then the node."""
+        """Write what is still queued on the subscriptions (a stop must not lose the tail of
+        the run), close the bag (metadata, summary), then the node."""
+        now = time.time_ns()
+        for tid, sub in [] if self.lockstep.pre_roll() else self.subs:
+            try:
+                for got in take_waiting(sub):
+                    self.writer.write(tid, self.get_clock().now().nanoseconds or now, got[0])
+            except Exception as exc:  # noqa: BLE001 - a context torn down: keep what we have
+                print(f"[recorder] could not drain {sub.topic_name}: {exc}", file=sys.stderr)
+                break
         self.writer.close()
         n = self.writer.message_count
         print(

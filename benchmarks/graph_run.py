@@ -1,0 +1,67 @@
+"""Run a scenario on the real node graph: the one helper the graph tests and the graph
+benchmarks share (scripts/start_graph.sh, wait for the plant to finish, scripts/stop_graph.sh).
+
+Each run gets its own ROS domain (unless one is given) so that parallel runs do not cross.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import subprocess
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def graph_env(run_dir: Path, domain: int = 0) -> dict[str, str]:
+    """The environment of a graph run: its run directory (PID files, logs) and a ROS domain
+    (``domain``, or a random one in 102-119)."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain or random.randint(102, 119))
+    env["EBOOSTER_RUN_DIR"] = str(run_dir)
+    return env
+
+
+def wait_for_exit(pid: int, timeout: float, poll: float = 0.2) -> bool:
+    """Wait until process ``pid`` has exited; False if it still runs after ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(poll)
+    return False
+
+
+def run_graph(
+    scenario_ref: str,
+    bag: Path,
+    run_dir: Path,
+    timeout: float,
+    *extra: str,
+    domain: int = 0,
+    env: dict[str, str] | None = None,
+) -> dict[str, str]:
+    """Start the graph on ``scenario_ref`` (a library name or a YAML path) recording to ``bag``
+    (``extra``: start_graph.sh options, e.g. ``--lockstep``), wait for the plant to finish the
+    scenario, stop the graph. Returns the environment used. Raises TimeoutError when the plant
+    has not finished within ``timeout`` [s] of wall time, RuntimeError when it did not reach
+    the scenario's end (its log says why); the graph is stopped in every case."""
+    env = env or graph_env(run_dir, domain)
+    env["EBOOSTER_RUN_DIR"] = str(run_dir)
+    start = [str(ROOT / "scripts/start_graph.sh"), scenario_ref, str(bag), *extra]
+    subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
+    try:
+        pid = int((run_dir / "plant.pid").read_text())
+        if not wait_for_exit(pid, timeout):
+            raise TimeoutError(f"the plant did not finish {scenario_ref} within {timeout:.0f} s")
+    finally:
+        stop = [str(ROOT / "scripts/stop_graph.sh")]
+        subprocess.run(stop, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
+    log = run_dir / "logs" / "plant.log"
+    if log.exists() and "scenario done" not in log.read_text(errors="replace"):
+        raise RuntimeError(f"{scenario_ref}: the plant stopped before the end (see {log})")
+    return env
