@@ -1,4 +1,4 @@
-"""Benchmark of the pressure controller against the paper's tests (offline, no DDS).
+"""Benchmark of the pressure controller against the paper's tests (offline and on the graph).
 
 Runs the controller core and the plant core in one process with the graph's timing: the
 pressure target arrives at 100 Hz (zero-order hold, as /ebooster/pressure_target), the
@@ -16,6 +16,13 @@ without retuning.
     python benchmarks/bench_control.py            # table -> stdout + docs/control_benchmark.md,
                                                   # plots -> docs/img/control_*.png
     python benchmarks/bench_control.py --quick    # fewer spread corners (two extremes)
+    python benchmarks/bench_control.py --graph    # + this controller's tests on the running
+                                                  # node graph in lockstep (column "graph")
+
+The graph variant starts the real processes (ROS domain ``GRAPH_DOMAIN``): for the pressure
+tests plant, pressure_controller, recorder and this file as a 100 Hz pressure-target source
+(``--target-node``, standing in for the inverse model), for Fig. 10 the whole
+``scripts/start_graph.sh SCENARIO BAG --lockstep`` graph; figures from the recorded bags.
 """
 
 from __future__ import annotations
@@ -23,13 +30,18 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import os
+import subprocess
 import sys
+import tempfile
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from ebooster_common import paramspec
 from ebooster_common import scenario as scenario_mod
@@ -349,10 +361,26 @@ def fig10_run(
 ) -> Fig10Run:
     tr = offline.run(sc, config, plant_params=pp, ctrl_params=cp)
     t = np.asarray(tr.t)
-    # The speed the command asks for: the initial speed minus the integral of the commanded
-    # deceleration, but never less than the car's own coast-down (rolling resistance and drag
-    # of the NOMINAL vehicle, config/inverse_model.yaml): a brake cannot push, and with no drive
-    # torque in these open-loop tests a command below the coast-down is not reachable.
+    d, v_ref = speed_reference(sc, t, config)
+    return Fig10Run(
+        t,
+        np.asarray(tr.speed),
+        v_ref,
+        np.asarray(tr.accel),
+        d,
+        np.asarray(tr.p_target),
+        np.asarray(tr.p_wheel),
+    )
+
+
+def speed_reference(
+    sc: scenario_mod.Scenario, t: np.ndarray, config: Path = CONFIG
+) -> tuple[np.ndarray, np.ndarray]:
+    """The commanded deceleration [m/s^2] and the speed it asks for [m/s] at the times ``t``
+    [s of scenario time]: the initial speed minus the integral of the commanded deceleration,
+    but never less than the car's own coast-down (rolling resistance and drag of the NOMINAL
+    vehicle, config/inverse_model.yaml): a brake cannot push, and with no drive torque in these
+    open-loop tests a command below the coast-down is not reachable."""
     prof = scenario_mod_profile(sc)
     ip = paramspec.load(InverseModelParams, config / "inverse_model.yaml", "inverse_model")
     veh = ip.vehicle
@@ -367,15 +395,7 @@ def fig10_run(
         v = max(v - max(dk, coast if v > 0.0 else 0.0) * (tk - t_prev), 0.0)
         t_prev = tk
         v_ref[k] = v
-    return Fig10Run(
-        t,
-        np.asarray(tr.speed),
-        v_ref,
-        np.asarray(tr.accel),
-        d,
-        np.asarray(tr.p_target),
-        np.asarray(tr.p_wheel),
-    )
+    return d, v_ref
 
 
 def scenario_mod_profile(sc: scenario_mod.Scenario) -> Callable[[float], float]:
@@ -520,6 +540,242 @@ def run_all(corners: Sequence[Spread], log: Callable[[str], None] = print) -> Re
     return res
 
 
+# --- the same tests on the running node graph (lockstep) -----------------------------------
+#: Sim time of a lockstep run starts here (scripts/start_graph.sh: 2026-01-01T00:00:00Z) [s].
+LOCKSTEP_EPOCH = 1767225600.0
+#: The graph runs' own ROS domain (apart from other graphs on the machine).
+GRAPH_DOMAIN = 61
+TARGET_NODE = "bench_target"
+STAMP = ["header.stamp.sec", "header.stamp.nanosec"]
+
+
+def target_node(test_name: str) -> int:
+    """The pressure-target source of a graph pressure test (a lockstep peer, 100 Hz, like the
+    inverse model it stands in for): publishes the test's profile on /ebooster/pressure_target
+    from its first tick on, then leaves the run."""
+    import rclpy
+    from ebooster_msgs.msg import PressureTarget
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from ebooster_common.lockstep import LockstepPeer
+    from ebooster_common.node_tools import QOS_COMMAND
+
+    test = next(x for x in (*STEPS, *SINES) if x.name == test_name)
+    prof = test.profile()
+    rclpy.init()
+    node = Node(TARGET_NODE)
+    pub = node.create_publisher(PressureTarget, "/ebooster/pressure_target", QOS_COMMAND)
+    peer = LockstepPeer(node, every_tick=False)
+    t0: list[float] = []
+
+    def tick() -> None:
+        now = node.get_clock().now()
+        if now.nanoseconds == 0 or peer.pre_roll():
+            return
+        t = now.nanoseconds * 1e-9
+        t0 or t0.append(t)
+        m = PressureTarget()
+        m.header.stamp = now.to_msg()
+        m.pressure = prof(t - t0[0])
+        m.mode = PressureTarget.MODE_ACTIVE if m.pressure > 0.0 else PressureTarget.MODE_RELEASE
+        m.source = 1  # EXTERNAL
+        pub.publish(m)
+
+    peer.create_timer(TARGET_PERIOD, tick)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        peer.spin(
+            ex,
+            until=lambda: (
+                bool(t0) and node.get_clock().now().nanoseconds * 1e-9 - t0[0] > test.duration
+            ),
+        )
+        peer.leave()
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def _wait_plant(run_dir: Path, timeout: float) -> None:
+    pid = int((run_dir / "plant.pid").read_text())
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.2)
+    raise TimeoutError(f"the plant did not finish within {timeout:.0f} s")
+
+
+def _graph_env(run_dir: Path) -> dict[str, str]:
+    return {**os.environ, "ROS_DOMAIN_ID": str(GRAPH_DOMAIN), "EBOOSTER_RUN_DIR": str(run_dir)}
+
+
+def _stop_graph(env: dict[str, str]) -> None:
+    subprocess.run(
+        [str(ROOT / "scripts/stop_graph.sh")], env=env, check=False, stdout=subprocess.DEVNULL
+    )
+
+
+def _read_bag(bag: Path, fields: dict[str, list[str]]) -> dict[str, dict[str, np.ndarray]]:
+    """Topic -> columns with ``t``: the messages' stamps [s of sim time since the epoch]."""
+    from ebooster_tools.bag import BagReader
+
+    with BagReader(bag) as r:
+        data = r.read({k: [*v, *STAMP] for k, v in fields.items()})
+    out = {}
+    for topic, (_, c) in data.items():
+        st = c.pop(STAMP[0]).astype(np.int64) * 1_000_000_000 + c.pop(STAMP[1])
+        out[topic] = {**c, "t": (st - round(LOCKSTEP_EPOCH * 1e9)) * 1e-9}
+    return out
+
+
+def graph_pressure_run(test: StepTest | SineTest, work: Path) -> PressureRun:
+    """One pressure test on the real processes in lockstep: plant, pressure_controller,
+    recorder and the test's target source (``target_node``, 100 Hz); figures from the bag
+    (true FL wheel pressure from /plant/truth, time from the first target's stamp)."""
+    run_dir, bag = work / "run", work / "bag"
+    run_dir.mkdir(parents=True)
+    scen = work / "scenario.yaml"
+    scen.write_text(
+        yaml.safe_dump(
+            {
+                "name": "bench_" + test.name.replace(" ", "_").replace(">", ""),
+                "duration": round(test.duration + 0.1, 3),
+                "road": {"mu": 1.0, "grade": 0.0},
+                "ego": {"speed": 0.0},
+                "acc": {"enabled": False, "set_speed": 0.0, "time_gap": 1.8},
+            }
+        )
+    )
+    env = _graph_env(run_dir)
+    node_sh = str(ROOT / "scripts/start_node.sh")
+    topics = "['/plant/truth','/ebooster/pressure_target','/ebooster/motor_cmd']"
+
+    def start(node: str, *args: str) -> None:
+        cmd = [node_sh, node, "--ros-args", "-p", f"{node}:lockstep:=true", *args]
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+
+    src = None
+    try:
+        start("recorder", "-p", f"recorder:output:={bag}", "-p", f"recorder:topics:={topics}")
+        start("pressure_controller")
+        src = subprocess.Popen(
+            [
+                sys.executable,
+                __file__,
+                "--target-node",
+                test.name,
+                "--ros-args",
+                "-p",
+                "use_sim_time:=true",
+                "-p",
+                "lockstep:=true",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+        )
+        start(
+            "plant",
+            "-p",
+            f"plant:scenario:={scen}",
+            "-p",
+            f"plant:lockstep_peers:=recorder,pressure_controller,{TARGET_NODE}",
+            "-p",
+            "plant:real_time:=false",
+            "-p",
+            f"plant:epoch:={LOCKSTEP_EPOCH}",
+        )
+        _wait_plant(run_dir, 120.0 + 20.0 * test.duration)
+    finally:
+        _stop_graph(env)
+        if src is not None and src.poll() is None:
+            src.terminate()
+            src.wait(10)
+    d = _read_bag(
+        bag,
+        {
+            "/plant/truth": ["wheel_pressure"],
+            "/ebooster/pressure_target": ["pressure"],
+            "/ebooster/motor_cmd": ["current_ref"],
+        },
+    )
+    tr, tg, mc = d["/plant/truth"], d["/ebooster/pressure_target"], d["/ebooster/motor_cmd"]
+    t0 = tg["t"][0]
+    t = tr["t"] - t0
+    keep = (t >= 0.0) & (t <= test.duration)  # the plant runs 0.1 s longer than the source
+    held = np.searchsorted(tg["t"] - t0, t[keep], side="right") - 1
+    cur = np.interp(t[keep], mc["t"] - t0, mc["current_ref"])
+    return PressureRun(
+        t[keep], tg["pressure"][np.maximum(held, 0)], tr["wheel_pressure"][keep, 0], cur
+    )
+
+
+def graph_fig10_run(sc: scenario_mod.Scenario, work: Path) -> Fig10Run:
+    """A Fig. 10 scenario on the whole graph in lockstep (``scripts/start_graph.sh --lockstep``:
+    command_player -> inverse_model -> pressure_controller -> plant, recorded)."""
+    run_dir, bag = work / "run", work / "bag"
+    run_dir.mkdir(parents=True)
+    env = _graph_env(run_dir)
+    try:
+        subprocess.run(
+            [str(ROOT / "scripts/start_graph.sh"), sc.name, str(bag), "--lockstep"],
+            env=env,
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
+        _wait_plant(run_dir, 120.0 + 20.0 * sc.duration)
+    finally:
+        _stop_graph(env)
+    d = _read_bag(
+        bag,
+        {
+            "/plant/truth": ["wheel_pressure", "vehicle_speed", "vehicle_acceleration"],
+            "/ebooster/pressure_target": ["pressure"],
+        },
+    )
+    tr, tg = d["/plant/truth"], d["/ebooster/pressure_target"]
+    t = tr["t"]
+    held = np.maximum(np.searchsorted(tg["t"], t, side="right") - 1, 0)
+    dcmd, v_ref = speed_reference(sc, t)
+    return Fig10Run(
+        t,
+        tr["vehicle_speed"],
+        v_ref,
+        tr["vehicle_acceleration"],
+        dcmd,
+        np.where(t >= tg["t"][0], tg["pressure"][held], 0.0),
+        tr["wheel_pressure"][:, 0],
+    )
+
+
+def run_graph(res: Results, log: Callable[[str], None] = print) -> None:
+    """This controller's tests on the node graph in lockstep, into ``res`` as ``graph``; the
+    pressure tests with the graph's 100 Hz target stream."""
+    with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
+        for i, test in enumerate((*STEPS, *SINES)):
+            r = graph_pressure_run(test, Path(tmp) / str(i))
+            if isinstance(test, StepTest):
+                name, figs = test.name, step_figures(r, test)
+                lim = res.figures[name].get("limit", {}).get("rise")
+                if lim:
+                    figs["rise_ratio"] = figs["rise"] / lim
+            else:
+                name, figs = test.name + " (100 Hz target)", sine_figures(r, test)
+            res.put(name, "graph", figs, r)
+            log(f"  graph {name}: {figs}")
+        for kind in ("sine", "trapezoid"):
+            sc = fig10_scenario(kind)
+            r10 = graph_fig10_run(sc, Path(tmp) / kind)
+            res.put(f"Fig. 10 {kind}", "graph", fig10_figures(r10, sc), r10)
+            log(f"  graph Fig. 10 {kind}: {res.figures[f'Fig. 10 {kind}']['graph']}")
+
+
 # --- the report ----------------------------------------------------------------------------
 def _fmt(v: float | None, unit: str) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
@@ -529,13 +785,25 @@ def _fmt(v: float | None, unit: str) -> str:
     return f"{v:.3g} {unit}".strip()
 
 
-Row = tuple[str, str, str, float | None, float | None, float | None, str, bool | None, bool | None]
+Row = tuple[
+    str,
+    str,
+    str,
+    float | None,
+    float | None,
+    float | None,
+    float | None,
+    str,
+    bool | None,
+    bool | None,
+]
 
 
 def table_rows(
     res: Results,
 ) -> list[Row]:
-    """(figure, paper, goal, this, baseline, spread worst, unit, goal met, spread within 2x)."""
+    """(figure, paper, goal, this, baseline, spread worst, graph, unit, goal met, spread within
+    2x)."""
     F = res.figures
     rows: list[Row] = []
 
@@ -552,11 +820,14 @@ def table_rows(
         ok: Callable[[float, float | None], bool] | None = None,
     ) -> None:
         this, base, spr = g(test, "this", key), g(test, "baseline", key), g(test, "spread", key)
+        graph = g(test, "graph", key)
         met = spread_ok = None
         if ok is not None and this is not None:
             met = ok(this, spr)
             spread_ok = within2(this, spr, key == "lag")
-        rows.append((f"{test}: {label}", paper, goal, this, base, spr, unit, met, spread_ok))
+        rows.append(
+            (f"{test}: {label}", paper, goal, this, base, spr, graph, unit, met, spread_ok)
+        )
 
     def within2(nom: float, spr: float | None, absval: bool = False) -> bool:
         if spr is None:
@@ -658,7 +929,7 @@ def table_rows(
 
 def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
     lines = [
-        "# Pressure controller benchmark (offline, true pressure and speed)",
+        "# Pressure controller benchmark (offline and on the node graph, true pressure and speed)",
         "",
         f"Made by `{command}`. Controller core + plant core in one process with the graph's "
         "timing (one 1 ms sample of transport delay); the pressure tests feed the target at "
@@ -671,18 +942,28 @@ def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
         "it overshoots 0->80 bar by ~39 bar). *Spread worst*: this controller, not retuned, "
         "on the worst of "
         f"{len(corners)} spread plants ({', '.join(s.label for s in corners)}); the pressure "
-        "tests use only the corners that act on the booster (stiffness, friction).",
+        "tests use only the corners that act on the booster (stiffness, friction). The rise "
+        "of a spread plant is judged by its ratio to THAT plant's own physical limit "
+        "(`ebooster_plant.limits.pressure_step_limit` on the spread plant: a softer PV curve "
+        "needs more travel and is physically slower); the absolute rise is tabled too. "
+        "*Graph, lockstep*: this controller on the real node processes (`--graph`; empty "
+        "without it) in lockstep, deterministic, figures from the recorded bag: for the "
+        "pressure tests plant + pressure_controller + recorder + a 100 Hz pressure-target "
+        "source standing in for the inverse model (so the sines sit on the *100 Hz target* "
+        "rows), for Fig. 10 the whole `scripts/start_graph.sh SCENARIO BAG --lockstep` graph "
+        "(command_player -> inverse_model -> pressure_controller -> plant). Real-time timing "
+        "on the 2 shared cores is issue #8's latency benchmark, not this table.",
         "",
-        "| figure | paper | goal | this controller | baseline | spread worst | goal met | "
-        "spread <= 2 x nominal |",
-        "|---|---|---|---|---|---|---|---|",
+        "| figure | paper | goal | this controller | baseline | spread worst | graph, lockstep | "
+        "goal met | spread <= 2 x nominal |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for fig, paper, goal, this, base, spr, unit, met, sp_ok in table_rows(res):
+    for fig, paper, goal, this, base, spr, graph, unit, met, sp_ok in table_rows(res):
         mark = "-" if met is None else ("yes" if met else "**no**")
         mark += " | " + ("-" if sp_ok is None else ("yes" if sp_ok else "**no**"))
         lines.append(
             f"| {fig} | {paper} | {goal} | {_fmt(this, unit)} | {_fmt(base, unit)} | "
-            f"{_fmt(spr, unit)} | {mark} |"
+            f"{_fmt(spr, unit)} | {_fmt(graph, unit)} | {mark} |"
         )
     lines += [
         "",
@@ -725,6 +1006,10 @@ def plots(res: Results, out_dir: Path) -> list[Path]:
             ax.plot(
                 runs["baseline"].t, runs["baseline"].wheel / BAR, "C3", lw=0.9, label="baseline"
             )
+            graph = res.runs.get(test.name + ("" if test in STEPS else " (100 Hz target)"), {})
+            if "graph" in graph:
+                g = graph["graph"]
+                ax.plot(g.t, g.wheel / BAR, "C2", lw=0.8, ls=":", label="graph, lockstep")
             ax.set_ylabel("pressure [bar]")
             ax.set_title(test.name, fontsize=9)
             ax.grid(alpha=0.3)
@@ -751,6 +1036,11 @@ def plots(res: Results, out_dir: Path) -> list[Path]:
         axes[2].plot(r.t, r.target / BAR, "k--", lw=1, label="target")
         axes[2].plot(r.t, r.wheel / BAR, "C0", label="this")
         axes[2].plot(b.t, b.wheel / BAR, "C3", lw=0.9, label="baseline")
+        if "graph" in runs:
+            axes[0].plot(runs["graph"].t, runs["graph"].speed, "C2", lw=0.8, ls=":", label="graph")
+            axes[2].plot(
+                runs["graph"].t, runs["graph"].wheel / BAR, "C2", lw=0.8, ls=":", label="graph"
+            )
         axes[2].set_ylabel("(c) pressure [bar]")
         axes[2].set_xlabel("time [s]")
         for ax in axes:
@@ -771,10 +1061,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "control_benchmark.md")
     ap.add_argument("--img", type=Path, default=ROOT / "docs" / "img")
     ap.add_argument("--no-write", action="store_true", help="print only")
-    ns = ap.parse_args(argv)
+    ap.add_argument(
+        "--graph", action="store_true", help="also run this controller's tests on the node graph"
+    )
+    ap.add_argument("--target-node", metavar="TEST", help=argparse.SUPPRESS)  # graph's source
+    ns, _ = ap.parse_known_args(argv)  # --ros-args ... of --target-node are rclpy's
+    if ns.target_node:
+        return target_node(ns.target_node)
     corners = spread_corners(ns.quick)
     res = run_all(corners)
+    if ns.graph:
+        run_graph(res)
     cmd = "python benchmarks/bench_control.py" + (" --quick" if ns.quick else "")
+    cmd += " --graph" if ns.graph else ""
     md = markdown(res, corners, cmd)
     print(md)
     if not ns.no_write:

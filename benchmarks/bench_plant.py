@@ -17,8 +17,11 @@ ebooster_plant/kernels.py); its one-off compile or cache load is timed and print
 Figures (2 cores, load average 3-7 from other work; CPU time per 1 ms tick, hold / dry stop /
 ABS stop): pure-Python step code 451 / 460 / 500 us; compiled (numba: inner loop, vehicle and ESC
 logic in one call per tick) 59.1 / 60.0 / 60.7 us, of which ~13 us are the physics and the rest
-the Python-side sensor samples and truth record. First tick 0.5 s CPU (cache load); a cold
-compile ~9 s CPU.
+the Python-side sensor samples and truth record; with the booster sample in the same compiled
+call (kernels.plant_tick, load average ~8: the previous code measured 58.7 / 59.9 / 61.1 us in
+the same minutes) 44-56 us, of which the Truth record (``tick()``; ``tick_samples()`` skips
+it, as the offline runner does) is ~15 us. First tick 0.5 s CPU (cache load); a cold compile
+~9 s CPU.
 
     python benchmarks/bench_plant.py [--repeat 3] [--scale 1.0]
 """

@@ -36,6 +36,7 @@ acc_planner:
     resume_exit_speed: 2.0      # [m/s]
     takeover_margin: 1.0        # [m]
     takeover_hold_time: 1.0     # [s]
+    lost_hold_time: 3.0         # [s] after losing a followed lead: hold the speed, then cruise
     tracker:
       alpha: 0.5                # [-]
       beta: 0.1                 # [-]

@@ -15,7 +15,7 @@ plant:
     clock_period: 0.01           # [s] real-time runs publish /clock at 100 Hz (lockstep: every tick)
     stats_file: ""               # JSON of the run's timing figures (benchmarks/bench_latency.py); "": none
     epoch: 0.0                   # [s] sim-time origin after the Unix epoch; 0: the wall clock at start
-    lockstep_timeout: 5.0        # [s] lockstep: wall time a silent peer is waited for, then dropped
+    lockstep_timeout: 20.0       # [s] lockstep: wall time a silent peer is waited for, then dropped
     motor:
       pole_pairs: 4              # [E] 8-pole surface PMSM, typical of 12 V EBB motors
       flux_linkage: 0.0055       # [Wb] -> K_t = 0.033 N m/A [E]
@@ -58,7 +58,7 @@ plant:
       usv_area: 2.0e-06          # [m^2] change-over valve, ~1.6 mm [E]
       inlet_area: 5.0e-07        # [m^2] inlet valve, ~0.8 mm [R]
       outlet_area: 5.0e-07       # [m^2] outlet valve [R]
-      check_area: 3.0e-07        # [m^2] inlet-valve check valve [E]
+      check_area: 3.0e-07        # [m^2] check valves of the inlet valves and the USVs [E]
       pump_flow: 1.2e-05         # [m^3/s] 12 cm^3/s per circuit, ESP class (8-14 cm^3/s) [R]
       pump_stall_pressure: 2.0e+07  # [Pa] [E]
       accumulator_pressure: 2.0e+05 # [Pa] low-pressure accumulator spring [R]
@@ -107,6 +107,7 @@ plant:
       reapply_closed_time: 0.007 # [s]
       reapply_pulses: 8          # [-]
       pump_run_on: 0.5           # [s]
+      handback_tolerance: 1.0e+05  # [Pa] 1 bar, 0..10 bar: USV opens at p_mc >= p_circuit - this [E]
     sensors:
       seed: 1
       pressure_noise: 3000.0     # [Pa] 0.03 bar, 1 sigma (250 bar sensor, 0.25 % FS class)

@@ -32,8 +32,9 @@ pressure_controller:
       pressure_kp: 1.0           # [-] travel = kp * compliance * pressure error (+ I, D)
       pressure_ti: 0.015         # [s]
       pressure_td: 0.0           # [s]
-      pressure_trim: 0.003       # [m]
+      pressure_trim: 0.005       # [m] nominal-vs-real offset ~1.3 mm + stiffness spread ~1.5 mm
       pressure_deadband: 3000.0  # [Pa] ~ sensor noise (0.03 bar 1 sigma), half a 12-bit step
+      pv_adaptation: 1.0         # [-] learn the PV offset at the measured travel while lagging
       max_compliance: 5.0e-09    # [m/Pa] 0.5 mm/bar: the curve's slope from ~2 bar up
       baseline_compliance_pressure: 3.0e+06  # [Pa] compliance point when not scheduling
       position_kp: 40.0          # [1/s] ~6 Hz position loop
@@ -54,8 +55,9 @@ pressure_controller:
       pressure_rate_down: 1.5e+08  # [Pa/s]
       rest_current: 2.0          # [A]
       rest_travel: 0.0005        # [m]
-      friction_speed: 5.0        # [rad/s]
+      friction_speed: 10.0       # [rad/s] 5: +-1.5 bar limit cycle at 20 bar, stiff low-friction plant
       reference_time_constant: 0.001  # [s] one sample: the feed-forward trajectory bounds the rest
+      target_hold_max: 0.015     # [s] the 100 Hz request stream (+50 %); 1 kHz and steps pass
     passive:
       pedal_threshold: 0.0005    # [m]
       relative_travel_gain: 2.0e+09  # [Pa/m] 1 mm of disc deflection asks for 20 bar more
@@ -85,3 +87,4 @@ pressure_controller:
       pv_learn_fast: 0.05             # [s]
       pv_learn_slow: 60.0             # [s] a drift must not be learned away
       pv_offset_max: 4.0e-03          # [m]
+      takeover_tolerance: 2.0e+05     # [Pa] 2 bar (0..10 bar): after a backup phase the travel offset is learned up to here

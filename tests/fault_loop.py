@@ -36,6 +36,8 @@ class FaultTrace:
     level: list[int] = field(default_factory=list)
     mode: list[int] = field(default_factory=list)
     backup: list[bool] = field(default_factory=list)
+    handback: list[bool] = field(default_factory=list)  # HCU hand-back: USVs hold the wheels
+    travel_offset: list[float] = field(default_factory=list)  # the monitor's surplus [m]
     drive_state: list[int] = field(default_factory=list)
     current_ref: list[float] = field(default_factory=list)
     reasons: list[str] = field(default_factory=list)
@@ -96,6 +98,8 @@ def run_loop(
         tr.level.append(r.level if r is not None else 0)
         tr.mode.append(pending[1] if pending is not None else -1)
         tr.backup.append(out.booster.backup_active)
+        tr.handback.append(plant.hcu.handback)
+        tr.travel_offset.append(r.travel_offset if r is not None else 0.0)
         tr.drive_state.append(out.booster.drive_state)
         tr.current_ref.append(pending[0] if pending is not None else 0.0)
     return tr

@@ -94,6 +94,21 @@ def test_incremental_pid_hold_and_clamp() -> None:
     assert pid.step(1.0, 0.5) == -2.0 + 1.5 + 0.5
 
 
+def test_incremental_pid_gain_scale_is_bumpless_and_hold_integrates() -> None:
+    # A scheduled gain scales the increment, not the error: with e constant, halving the gain
+    # changes only the integral rate (kp s dt/Ti e), no proportional kick (s(n) - s(n-1)) e.
+    pid = IncrementalPid(kp=1.0, ti=2.0, td=0.0, lo=-100.0, hi=100.0)
+    assert pid.step(1.0, 4.0, gain_scale=2.0) == 2.0 * (4.0 + 2.0)  # 12
+    assert pid.step(1.0, 4.0, gain_scale=1.0) == 12.0 + 0.0 + 2.0  # 14, no kick of -4
+    # The hold freezes P (and tracks e) but integrates its own error: kp s dt/Ti e_hold.
+    assert pid.step(1.0, 9.0, gain_scale=1.0, hold=True, hold_error=-2.0) == 14.0 - 1.0
+    assert pid.e1 == 9.0
+    assert pid.step(1.0, 9.0, hold=True) == 13.0  # hold_error 0: frozen
+    assert pid.step(1.0, 9.0, gain_scale=1.0) == 13.0 + 0.0 + 4.5  # bumpless release
+    with pytest.raises(ValueError, match="non-finite"):
+        pid.step(1.0, 0.0, hold=True, hold_error=math.nan)
+
+
 def test_profile_step_by_hand() -> None:
     # goal 10, v_max 2, a_max 1, dt 1: speed grows by 1 per step up to 2, then brakes to land.
     y, v = 0.0, 0.0
@@ -167,6 +182,32 @@ def test_cascade_saturates_with_anti_windup(ctrl_params) -> None:  # type: ignor
     for _ in range(4):
         o = c.step(1e-3, _u(150e5, motor_angle=y_past * c.n))
     assert o.current_ref < 0.1 * lim
+
+
+def test_cascade_extrapolates_a_held_request_stream(ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    # A 100 Hz staircase 0, 1, 2, 3 bar (1 bar per 10 ms): the first change passes as it is;
+    # from the second on the reference goes on at the stream's rate (100 bar/s = 0.1 bar/ms)
+    # for one hold and is dropped when no change follows within 1.5 holds (the stream
+    # stopped); a step after a long hold passes unchanged (no extrapolation).
+    assert ctrl_params.limits.target_hold_max >= 0.01
+    c = PressureController(ctrl_params)
+    refs = []
+    for k in range(50):
+        c.step(1e-3, _u(1e5 * min(k // 10, 3)))
+        refs.append(c.p_ref / 1e5)
+    assert refs[9] == 0.0 and refs[10] == pytest.approx(1.0) and refs[15] == pytest.approx(1.0)
+    assert refs[20] == pytest.approx(2.0)
+    assert refs[25] == pytest.approx(2.5)  # 2 bar + 5 ms x 100 bar/s
+    assert refs[29] == pytest.approx(2.9)
+    assert refs[30] == pytest.approx(3.0) and refs[39] == pytest.approx(3.0 + 0.9)
+    assert refs[44] == pytest.approx(4.0)  # held up to 1.5 holds after the last change
+    assert refs[49] == pytest.approx(3.0)  # then the request as it is (rate-limited back)
+    s = PressureController(ctrl_params)
+    for _ in range(200):
+        s.step(1e-3, _u(0.0))
+    for _ in range(30):
+        s.step(1e-3, _u(10e5))
+    assert s.p_ref == pytest.approx(10e5)  # rate-limited step, not extrapolated
 
 
 def test_cascade_abs_holds_travel(ctrl_params) -> None:  # type: ignore[no-untyped-def]
@@ -316,6 +357,12 @@ def test_sine_1hz(params) -> None:  # type: ignore[no-untyped-def]
     assert f["rms"] <= 0.5
     assert abs(f["lag"]) <= 10.0
     assert f["gain"] == pytest.approx(1.0, abs=0.05)
+    # With the graph's 100 Hz target stream (held): the extrapolation keeps it close
+    # (benchmark: 0.17 bar, 0.16 deg; 1.24 bar and 3.8 deg with the plain hold).
+    f100 = bench.sine_figures(
+        bench.pressure_loop(pp, cp, sn.profile(), sn.duration, bench.TARGET_PERIOD), sn
+    )
+    assert f100["rms"] <= 0.4 and abs(f100["lag"]) <= 1.5
     # The plain cascade (features off) on the same plant is far behind (benchmark: 4.2 bar,
     # 17 deg): the feed-forward, compensation and scheduling earn their keep.
     base = bench.sine_figures(
@@ -333,3 +380,37 @@ def test_fig10_trapezoid_plateau_and_speed(params) -> None:  # type: ignore[no-u
     f = bench.fig10_figures(bench.fig10_run(sc, pp, cp), sc)
     assert f["plateau_rms"] <= 0.1
     assert f["speed_err"] <= 0.3
+
+
+# --- closed loop on spread plants (issue #4's spread, not retuned) -------------------------
+#: Monte-Carlo draw 4 of ``benchmarks/monte_carlo.py --samples 16`` (seed 1): PV stiffness
+#: +12 %, friction -28 %, pad mu -19 %, mass +22 %. Before the compliance scheduled the PID's
+#: gain instead of its error, the 0 -> 80 bar step (100 Hz target) overshot by 16.4 bar: the
+#: trim jumped +0.76 mm when the operating point crossed 7 bar, and froze there for the build.
+OUTLIER = bench.Spread(1.1204282372834449, 0.7183539898201321, 0.8101783443973843, 1.2165649891)
+OUTLIER_SEED = 2016807462
+
+
+def test_monte_carlo_outlier_draw_does_not_overshoot(params) -> None:  # type: ignore[no-untyped-def]
+    pp, cp = params
+    ps = paramspec.replace_flat(bench.spread_plant(pp, OUTLIER), {"sensors.seed": OUTLIER_SEED})
+    st = bench.STEPS[2]
+    f = bench.step_figures(bench.pressure_loop(ps, cp, st.profile(), st.duration), st)
+    assert f["overshoot"] <= 2.5  # measured 1.5 bar (a +12 % stiffer PV curve)
+    assert f["steady"] <= 0.2
+
+
+def test_soft_corner_rise_against_its_own_limit(params) -> None:  # type: ignore[no-untyped-def]
+    """The -15 % PV stiffness corner needs more travel; the PV adaptation during the build
+    keeps its rise within 2 x the nominal ratio of its own physical limit (measured 1.22 vs
+    1.02 nominal; 2.42 before the adaptation)."""
+    pp, cp = params
+    ps = bench.spread_plant(pp, bench.Spread(0.85, 1.3, 0.8, 1.4))
+    st = bench.STEPS[2]
+    f = bench.step_figures(
+        bench.pressure_loop(ps, cp, st.profile(), st.duration, bench.PRESSURE_TEST_PERIOD), st
+    )
+    lim = bench.physical_rise_limit(ps, st.p_end)
+    assert lim is not None
+    assert f["rise"] / lim <= 1.6
+    assert f["overshoot"] <= 1.0

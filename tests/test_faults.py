@@ -188,7 +188,9 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
 ) -> None:
     """The controller's commands stop at 1.0 s (while holding 50 bar) and a fresh controller
     starts at 1.6 s: the drive's watchdog trips after watchdog_time, the HCU backup holds and
-    follows the target (100 bar from 1.3 s), and the booster takes over again."""
+    follows the target (100 bar from 1.3 s), and the booster takes over again: the HCU holds
+    the wheels until the booster's MC pressure has come up to them (hand-back), the cascade
+    re-learns its travel offset, the pressure stays within HANDBACK_OVERSHOOT of the target."""
     wd = plant_params.motor.watchdog_time
     tr = run_loop(
         plant_params,
@@ -211,9 +213,66 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
     assert t_ok is not None and t_ok - 1.6 <= 0.003
     assert not any(tr.backup[at(tr, 1.65) :])
     assert max(tr.level[: at(tr, 1.6)]) == OK  # a silent controller is not a booster fault
-    # Known limit (docs/reliability.md): the hand-back from the backup while braking leaves
-    # the fluid the pump drew from the reservoir in the circuit; the booster's travel trim
-    # cannot absorb it, so the pressure overshoots after the take-over. Not asserted here.
+    check_handback(tr, 1.6, 1.7)
+    # The release to 30 bar after the take-over: the surplus goes out through the ports.
+    assert max(tr.level) == OK, tr.reasons
+    assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.05))
+
+
+#: Largest wheel pressure above the target while the booster takes back over from the HCU
+#: backup (docs/reliability.md, hand-back table: measured +1.1 to +4.5 bar in these cases).
+HANDBACK_OVERSHOOT = 5 * BAR
+#: The same in real processes on two cores loaded by other work, as a share of the target
+#: plus an allowance: the restarted Python process is starved in its first 100 ms (measured
+#: +2.7, +7.4, +8.1, +14.4 and once +52 bar over a ~21 bar target; docs/reliability.md).
+HANDBACK_REAL_TIME_SHARE, HANDBACK_REAL_TIME_ALLOWANCE = 0.5, 5 * BAR
+#: Longest hand-back: the USVs open once the booster's MC pressure has met the wheels'
+#: (measured 48-104 ms; the rod passes the compensation ports at the port speed).
+HANDBACK_TIME = 0.15
+
+
+def check_handback(tr: FaultTrace, t_restart: float, t_end: float) -> None:
+    """From ``t_restart`` (the controller answers again) to ``t_end`` (the target is steady):
+    the HCU holds the wheels, hands back within HANDBACK_TIME, and the wheels stay within
+    HANDBACK_OVERSHOOT above and 10 bar below the target."""
+    k0, k1 = at(tr, t_restart), at(tr, t_end)
+    t_hb = tr.first(tr.handback, after=t_restart)
+    assert t_hb is not None and t_hb - t_restart <= 0.003
+    t_open = tr.first([not h for h in tr.handback], after=t_hb)
+    assert t_open is not None and t_open - t_restart <= HANDBACK_TIME
+    over = max(max(tr.p_wheel[k]) - tr.target[k] for k in range(k0, k1))
+    under = max(tr.target[k] - min(tr.p_wheel[k]) for k in range(k0, k1))
+    assert over <= HANDBACK_OVERSHOOT, f"hand-back overshoot {over / BAR:.2f} bar"
+    assert under <= 10 * BAR, f"hand-back dip {under / BAR:.2f} bar"
+    assert min(tr.travel_offset[k0:k1]) < 0.0  # the surplus the backup left was learned
+
+
+@pytest.mark.parametrize(
+    ("pressure", "silent_from", "silent_to"),
+    [(12.0, 1.0, 1.6), (50.0, 1.0, 1.015), (100.0, 1.0, 1.03), (5.0, 1.0, 1.6)],
+)
+def test_handback_from_the_backup_is_bumpless(
+    plant_params: Any,
+    ctrl_params: Any,
+    mon_params: Any,
+    pressure: float,
+    silent_from: float,
+    silent_to: float,
+) -> None:
+    """Holding a target, the controller falls silent (restart after 0.6 s, or a 15-30 ms
+    gap of a starved process): hand-back within HANDBACK_TIME and HANDBACK_OVERSHOOT."""
+    tr = run_loop(
+        plant_params,
+        ctrl_params,
+        mon_params,
+        make_scenario(),
+        lambda t: 0.0 if t < 0.1 else pressure * BAR,
+        silent_to + 0.4,
+        controller_alive=lambda t: not silent_from <= t < silent_to,
+    )
+    assert any(tr.backup)
+    check_handback(tr, silent_to, silent_to + 0.4)
+    assert max(tr.level) == OK, tr.reasons
 
 
 # --- real processes: the pressure controller dies and comes back --------------------------------
@@ -231,9 +290,10 @@ acc: {enabled: false, set_speed: 0.0, time_gap: 1.8}
 def test_controller_death_trips_the_watchdog_backup_holds_and_restart_recovers(
     tmp_path: Path,
 ) -> None:
-    """Real processes in real time on two shared cores: the timing bounds below hold in about
-    7 runs of 8 here (one in 8 misses one by a scheduling hiccup of the test's own observer).
-    One retry, on a fresh graph, keeps that from failing the suite; two misses fail it."""
+    """Real processes in real time on two shared cores. Every bound is on sim time, from the
+    stamps of what the plant published (not the wall clock), and tolerates samples the test's
+    own observer missed under load; one retry on a fresh graph stays for a graph that does not
+    start or a run starved beyond the bounds (two misses fail the suite)."""
     try:
         _controller_death_once(tmp_path / "try1")
     except AssertionError as first:
@@ -249,10 +309,25 @@ def _controller_death_once(tmp_path: Path) -> None:
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rclpy.qos import QoSProfile
 
     from ebooster_common.node_tools import QOS_SENSOR
 
-    domain = random.randint(60, 100)  # not 42 (the project's default); other tests: 102-230
+    # The plant's samples are best effort at 1 kHz: a deep queue, so that a scheduling hiccup
+    # of this observer loses none of them (the bounds below still tolerate gaps).
+    qos_deep = QoSProfile(
+        history=QOS_SENSOR.history,
+        depth=5000,
+        reliability=QOS_SENSOR.reliability,
+        durability=QOS_SENSOR.durability,
+    )
+
+    # A domain of its own: the one exported for this run if it is not the project's default
+    # (42, a graph may be running there), else a random one (other tests: 102-230). Another
+    # graph on the same domain would answer for the killed controller.
+    domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
+    if domain == 42:
+        domain = random.randint(60, 100)
     run = tmp_path / "run"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), EBOOSTER_RUN_DIR=str(run))
     (tmp_path / "controller_loss.yaml").write_text(SCENARIO)
@@ -280,13 +355,15 @@ def _controller_death_once(tmp_path: Path) -> None:
             BoosterState,
             "/ebooster/state",
             lambda m: states.append((sim(m.header.stamp), m.drive_state, m.backup_active)),
-            QOS_SENSOR,
+            qos_deep,
         )
         n.create_subscription(
             PlantTruth,
             "/plant/truth",
-            lambda m: truth.append((sim(m.header.stamp), min(m.wheel_pressure))),
-            QOS_SENSOR,
+            lambda m: truth.append(
+                (sim(m.header.stamp), max(m.wheel_pressure), min(m.wheel_pressure))
+            ),
+            qos_deep,
         )
         n.create_subscription(
             PressureTarget,
@@ -350,38 +427,49 @@ def _controller_death_once(tmp_path: Path) -> None:
         assert p_before > 1 * BAR, f"not braking before the kill: {[q / BAR for q in recent]}"
         pid = int((run / "pressure_controller.pid").read_text())
         os.kill(pid, signal.SIGKILL)
-        t_kill = sim_now()
-        assert spin_for(lambda: sim_now() > t_kill + 3.0, 60.0)
+        # The kill in sim time: the last sample the controller answered (this observer may
+        # lag behind the graph under load; it drains its queues in order).
+        assert spin_for(lambda: sim_now() > max(answered) - t_begin + 3.0, 90.0)
+        spin_for(lambda: False, 1.0)  # drain what is still queued (answers among it)
+        t_last = max(answered) - t_begin
         # From the last answered sample on, the drive stays in its watchdog (10 ms) and the
         # HCU backup brakes, until the restart. (Under CPU starvation the watchdog also trips
         # now and then while the controller lives: answers later than 10 ms; counted by the
         # plant as drive_watchdog_trips, see docs/reliability.md.)
-        t_last = max(answered) - t_begin
-        # Bound: watchdog 10 ms from the last command APPLIED, which is the last answer's
-        # arrival (its latency, up to a few ms in real time) at the plant's next tick, plus one
-        # sample of sensor delay: 20 ms after the last answered sample.
-        after = [(t, d, bk) for t, d, bk in states if t - t_begin > t_last + 0.020]
+        # Bound: the drive applies an answer at most watchdog_time old (its rx-lag check), so the
+        # last one is applied at most 10 ms after the last answered sample, at the plant's next
+        # tick (1 ms); the watchdog trips 10 ms later; the sample saying so is one sample late
+        # (sensor delay): the drive is off at the latest 22 ms after the last answered sample.
+        bound = 0.022
+        window = [
+            (t - t_begin, d, bk) for t, d, bk in states if t_last < t - t_begin < t_last + 3.0
+        ]
+        # Best effort: under load the observer gets about half of them (measured 54 %); the
+        # checks below hold on every sample it got, so it needs enough of them to mean anything.
+        assert len(window) >= 0.3 * 3.0 / 1e-3, f"observer got {len(window)} samples of 3000"
+        after = [(t, d, bk) for t, d, bk in window if t > t_last + bound]
 
         def target_at(t: float) -> float:
             before = [q for s, q in targets if s <= t - 0.02]
             return before[-1] if before else 0.0
 
         assert after and all(d == BoosterState.DRIVE_WATCHDOG for _, d, _ in after)
-        assert all(bk for t, _, bk in after if target_at(t) > 1 * BAR)  # backup brakes it
-        t_wd = next(
-            t - t_begin
-            for t, d, _ in states
-            if t - t_begin > t_last and d == BoosterState.DRIVE_WATCHDOG
+        # The HCU backup brakes from the watchdog on (its 1 ms logic, one sample late), on
+        # every sample received (the first watchdog sample received may follow a gap: its
+        # time is reported, not bounded).
+        t_wd = next(t for t, d, _ in window if d == BoosterState.DRIVE_WATCHDOG)
+        ok_last = max((t for t, d, _ in window if d == BoosterState.DRIVE_OK), default=t_last)
+        assert all(
+            bk for t, _, bk in window if t > ok_last + 0.003 and target_at(t + t_begin) > BAR
         )
-        t_bk = next(t - t_begin for t, _, bk in states if t - t_begin > t_last and bk)
-        assert t_wd - t_last <= 0.020 and t_bk - t_last <= 0.020
-        alive = [d for t, d, _ in states if t_kill - 3.0 < t - t_begin < t_kill]
+        t_bk = next(t for t, _, bk in window if bk)
+        alive = [d for t, d, _ in states if t_last - 3.0 < t - t_begin < t_last]
         ok_share = sum(d == BoosterState.DRIVE_OK for d in alive) / max(len(alive), 1)
 
         # The backup brakes what is commanded: the wheels follow the pressure target.
         def error(t0: float, t1: float) -> tuple[float, float]:
             worst, n_cmp = 0.0, 0
-            for t, p in truth:
+            for t, _, p in truth:
                 if t0 < t - t_begin < t1:
                     before = [q for s, q in targets if s <= t - 0.05]  # the pump's lag
                     if before:
@@ -389,9 +477,9 @@ def _controller_death_once(tmp_path: Path) -> None:
                         n_cmp += 1
             return worst, n_cmp
 
-        worst, n_cmp = error(t_kill + 0.3, t_kill + 3.0)
+        worst, n_cmp = error(t_last + 0.3, t_last + 3.0)
         assert n_cmp > 100 and worst <= 3 * BAR, f"backup off the target by {worst / BAR} bar"
-        held = [p for t, p in truth if t_kill + 0.3 < t - t_begin < t_kill + 3.0]
+        held = [p for t, _, p in truth if t_last + 0.3 < t - t_begin < t_last + 3.0]
         assert any(lv == 2 and "watchdog" in msg for t, lv, msg in diags)  # graph reports it
         # Restart: the drive follows again, the backup lets go, the braking goes on.
         (run / "pressure_controller.pid").unlink()
@@ -402,24 +490,44 @@ def _controller_death_once(tmp_path: Path) -> None:
         ), "the restarted controller did not take over"
         t_ok = sim_now()
         assert spin_for(lambda: sim_now() > t_ok + 2.0, 60.0)
-        # Braking is not lost after the restart. (Its hand-back overshoots: a known limit, see
-        # docs/reliability.md; the figure is printed, not asserted.)
-        late = [
-            (p, [q for s, q in targets if s <= t - 0.05][-1])
-            for t, p in truth
-            if t_ok + 1.0 < t - t_begin < t_ok + 2.0
+        # Hand-back (the HCU holds the wheels until the booster's MC pressure has met them,
+        # the cascade re-learns its travel offset), up to the first watchdog trip after it:
+        # under CPU starvation the restarted process answers late now and then, the drive
+        # trips again and the backup takes over once more (docs/reliability.md, known limits).
+        retrip = next(
+            (t - t_begin for t, d, _ in states if t - t_begin > t_ok and d != 0), t_ok + 0.5
+        )
+
+        def target_before(t: float) -> float:
+            return [q for s, q in targets if s <= t - 0.05][-1]
+
+        handback = [
+            (hi - target_before(t), target_before(t) - lo)
+            for t, hi, lo in truth
+            if t_restart < t - t_begin < min(retrip, t_ok + 0.5)
         ]
-        # (On average: under CPU load the restarted loop chatters, see known limits.)
+        assert handback, "no sample of the hand-back"
+        over = max(o for o, _ in handback)
+        limit = HANDBACK_REAL_TIME_SHARE * p_before + HANDBACK_REAL_TIME_ALLOWANCE
+        assert over <= limit, f"hand-back overshoot {over / BAR} bar, limit {limit / BAR} bar"
+        # Braking is not lost after the restart (on average: the starved loop chatters).
+        late = [
+            (lo, target_before(t)) for t, _, lo in truth if t_restart < t - t_begin < t_ok + 2.0
+        ]
         mean_p = sum(p for p, _ in late) / max(len(late), 1)
         mean_q = sum(q for _, q in late) / max(len(late), 1)
-        assert len(late) > 100 and mean_p >= 0.5 * mean_q - 1 * BAR, (mean_p, mean_q)
-        worst_after = max(p - q for p, q in late)
+        assert len(late) > 1000 and mean_p >= 0.5 * mean_q - 1 * BAR, (mean_p, mean_q)
+        worst_after = max(
+            hi - target_before(t) for t, hi, _ in truth if t_restart < t - t_begin < t_ok + 2.0
+        )
         print(
             f"last answer at {t_last:.3f} s: watchdog +{(t_wd - t_last) * 1e3:.0f} ms, backup "
             f"+{(t_bk - t_last) * 1e3:.0f} ms, held {min(held) / BAR:.1f}-{max(held) / BAR:.1f} "
             f"bar (target {p_before / BAR:.1f}), off the target by <= 30 % + "
             f"{max(worst, 0.0) / BAR:.1f} bar; restart took over {t_ok - t_restart:.2f} s sim "
-            f"later, then at most {worst_after / BAR:+.1f} bar off the target; drive OK in "
+            f"later, hand-back overshoot {over / BAR:+.1f} bar (until the first trip after it, "
+            f"{(retrip - t_ok) * 1e3:.0f} ms), at most {worst_after / BAR:+.1f} bar over the "
+            f"target in the 2 s after; drive OK in "
             f"{ok_share:.0%} of the samples before the kill"
         )
         n.destroy_node()

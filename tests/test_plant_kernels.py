@@ -1,8 +1,11 @@
 """The compiled plant core (ebooster_plant/kernels.py, numba) reproduces the pure-Python plant.
 
-``tests/data/plant_reference.npz`` holds traces recorded through ``Plant.tick()`` with the
-pure-Python step code (HEAD 410a2e9, before the numba port), every truth field, a few sensor
-samples and the whole energy account, every 10th tick of three runs:
+``tests/data/plant_reference.npz`` holds traces recorded through ``Plant.tick()``, every truth
+field, a few sensor samples and the whole energy account, every 10th tick of three runs; the
+first two with the pure-Python step code (HEAD 410a2e9, before the numba port), ``backup``
+re-recorded with the compiled code when the closed USVs got their check valve (issue #7: the
+MC, at 30 bar when the booster dies there, now feeds the circuit through it; the other two
+runs were bit-identical before and after that change):
 
 * ``apply_release``: standstill, a pedal push on top, I* from the test-bench rig once per tick:
   80 bar, 20 bar, release onto the end stop;
@@ -10,9 +13,18 @@ samples and the whole energy account, every 10th tick of three runs:
 * ``backup``: booster dead at 50 ms, 40 bar requested: USVs closed and relieving, HSVs open,
   pumps sucking through the MC.
 
+In all three runs the sensor samples' noisy channels (``current_q``, ``rod_travel``,
+``mc_pressure``) were re-recorded when the booster sample moved into the kernel with a fixed
+five normal draws per sample (kernels.SAMPLE_NOISE; before, the pedal's draw came and went with
+the pedal); every other column of that recording was bit-identical to the one before.
+
+``abs_mu03`` was re-recorded with the pure-Python code (``NUMBA_DISABLE_JIT=1``) when the
+body step became implicit in v and took the tyre force the wheel's step used (the standstill
+ringing fix); the other two runs, at standstill, were bit-identical before and after.
+
 The port must change the arithmetic at most in the last bits: max |new - ref| per field, over
 the largest |ref| of that field, <= 1e-9. Regenerate (only with a plant whose physics you mean
-to be the reference) with ``python tests/test_plant_kernels.py --write``.
+to be the reference) with ``NUMBA_DISABLE_JIT=1 python tests/test_plant_kernels.py --write``.
 """
 
 from __future__ import annotations

@@ -40,6 +40,11 @@ class Run:
     abs_states: list[tuple[int, ...]] = field(default_factory=list)
 
 
+#: Stopped [m/s]: with the wheels held the regularised tyre (slip floor) takes the last mm/s
+#: off in ~0.5 ms time constants, so the speed decays toward 0 rather than crossing it.
+STOPPED = 1e-3
+
+
 def _rig_run(
     params: PlantParams,
     p_cmd: Callable[[float], float],
@@ -64,7 +69,7 @@ def _rig_run(
         run.p_w.append(tuple(hyd.p_w))
         run.slip.append(tuple(veh.slip))
         run.abs_states.append(tuple(plant.hcu.state))
-        if until_stop and veh.v <= 0.0:
+        if until_stop and veh.v <= STOPPED:
             break
     return run
 
@@ -144,7 +149,7 @@ def test_halving_the_step_changes_a_braking_run_below_half_a_percent(plant_param
         p_fl = [p[0] for p in r.p_w]
         plateau = sum(p_fl[500:1500]) / 1000
         figures.append((r.x[-1], max(p_fl), plateau))
-        assert r.v[-1] <= 0.0  # stopped
+        assert r.v[-1] <= STOPPED
     (d1, pk1, pl1), (d2, pk2, pl2) = figures
     assert d2 == pytest.approx(d1, rel=0.005)
     assert pk2 == pytest.approx(pk1, rel=0.005)
@@ -188,7 +193,7 @@ def test_dry_road_stop_at_08_g_without_wheel_lock(plant_params) -> None:  # type
     p_cmd = _command_for_08g(plant_params)
     assert 60e5 < p_cmd < 75e5  # ~67 bar on this car
     r = _rig_run(plant_params, lambda t: p_cmd, 6.0, until_stop=True, ego={"speed": v0})
-    assert r.v[-1] <= 0.0
+    assert r.v[-1] <= STOPPED
     # Mean deceleration while the speed falls from 90 % to 10 % (after the pressure build).
     dec = [-a for a, v in zip(r.a, r.v) if 0.1 * v0 < v < 0.9 * v0]
     mean_dec = sum(dec) / len(dec)
@@ -216,7 +221,7 @@ def test_low_mu_abs_keeps_wheels_unlocked_and_stops_plausibly(plant_params) -> N
         road={"mu": mu, "grade": 0.0},
     )
     plant = r.plant
-    assert r.v[-1] <= 0.0
+    assert r.v[-1] <= STOPPED
     assert any(st != (NORMAL,) * 4 for st in r.abs_states)  # ABS worked
     # No wheel past the tyre's peak into lock (slip > 0.3) for more than 150 ms above the
     # ABS cut-off speed.

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import os
 import random
-import subprocess
 import time
 from pathlib import Path
 
@@ -32,10 +31,10 @@ from acc_planner.planner import (
     Radar,
     envelope,
 )
-from conftest import CONFIG, ROOT, make_scenario
+from conftest import CONFIG, make_scenario, run_graph
 from ebooster_common import paramspec, scenario
 from ebooster_common.paramspec import ConfigError
-from ebooster_tools import acc_metrics, offline
+from ebooster_tools import acc_metrics, analyse, offline
 
 DT = 0.02  # the planner's 50 Hz
 
@@ -211,6 +210,36 @@ def test_dropouts_coast_and_a_lost_target_returns_to_cruise(acc_params: AccParam
     assert not out.target_valid and out.state == CRUISE
 
 
+def test_a_lost_lead_is_not_accelerated_into_then_cruise_resumes(acc_params: AccParams) -> None:
+    """Following at 20 m/s below a 27.78 m/s set speed, the radar loses the lead: the planner
+    coasts the track, then requests no acceleration for lost_hold_time (the lead may still be
+    there), and no braking either; after that it speeds up towards the set speed. A lead that
+    reappears within the time is followed again at its gap."""
+    lost = acc_params.tracker.coast_time + acc_params.lost_hold_time
+    pl = AccPlanner(acc_params)
+    pm = PointMass(pl, 20.0, 3.5 + 1.8 * 20.0, 20.0)
+    pm.run(5.0)
+    assert pl.state == FOLLOW
+    n0 = len(pm.log)
+    pm.visible = False
+    pm.run(lost - 0.1)
+    blind = pm.log[n0:]
+    assert all(o.accel_command <= 0.02 for *_, o in blind)  # type: ignore[attr-defined]
+    assert all(o.deceleration < 0.1 for *_, o in blind)  # type: ignore[attr-defined]
+    assert not blind[-1][-1].target_valid  # type: ignore[attr-defined]
+    pm.visible = True  # it was there all along, at the same gap
+    pm.run(5.0)
+    assert pl.state == FOLLOW
+    assert min(g for _, _, g, _, _ in pm.log) > 3.5 + 1.8 * 20.0 - 0.5
+    # Lost for good: cruise resumes after coast_time + lost_hold_time, not before.
+    n1 = len(pm.log)
+    pm.visible = False
+    pm.run(lost + 2.0)
+    t_gone = pm.log[n1][0]
+    accel = [t for t, _, _, a, _ in pm.log[n1:] if a > 0.05]
+    assert accel and accel[0] == pytest.approx(t_gone + lost, abs=0.1)
+
+
 def test_lead_faster_than_set_speed_is_cruise(acc_params: AccParams) -> None:
     pl = AccPlanner(paramspec.replace_flat(acc_params, {"set_speed": 20.0}))
     for k in range(5):
@@ -305,6 +334,31 @@ def test_scenario_format_errors_are_clear() -> None:
         make_scenario(vehicles=[{"gap": 5, "speed": [[0, -1]]}])
     with pytest.raises(scenario.ScenarioError, match="decelerations"):
         make_scenario(commands=[[0, 1], [1, 20]])
+    with pytest.raises(scenario.ScenarioError, match=r"vehicles\[0\]: unknown key"):
+        make_scenario(vehicles=[{"gap": 5, "speed": [[0, 1]], "radar_hiden": [[1, 2]]}])
+    with pytest.raises(scenario.ScenarioError, match="radar_hidden: t_from"):
+        make_scenario(vehicles=[{"gap": 5, "speed": [[0, 1]], "radar_hidden": [[2, 1]]}])
+
+
+def test_radar_does_not_see_a_hidden_lead_the_truth_does() -> None:
+    from ebooster_plant.params import PlantParams
+    from ebooster_plant.plant import Plant
+
+    pp = paramspec.load(PlantParams, CONFIG / "plant.yaml", "plant")
+    pp = paramspec.replace_flat(pp, {"sensors.radar_dropout": 0.0})
+    sc = make_scenario(
+        duration=2.0,
+        ego={"speed": 10.0},
+        vehicles=[{"gap": 30, "speed": [[0, 10.0]], "radar_hidden": [[0.5, 1.0]]}],
+    )
+    plant = Plant(pp, sc)
+    seen: list[tuple[float, bool, float]] = []
+    while plant.t < 1.5:
+        out = plant.tick()
+        if out.radar is not None:
+            seen.append((out.t, out.radar.valid, out.truth.gap))
+    assert all(valid == (not 0.5 <= t < 1.0) for t, valid, _ in seen)
+    assert all(gap == pytest.approx(30.0, abs=0.5) for *_, gap in seen)
 
 
 def test_generated_command_shapes() -> None:
@@ -388,6 +442,45 @@ def test_metrics_collision_and_missing_figures() -> None:
     assert g[1] == math.inf and g[2] == -0.5
 
 
+def test_bag_figures_take_the_offline_inputs_from_the_series() -> None:
+    """bag_figures on hand-made series: the emergency source's requests only (not the ACC's) as
+    the emergency input, the EXTERNAL commands as the open-loop profile of a run without ACC,
+    "no lead" markers, the ACC's settings and d_0 for the steady-following errors."""
+    t = np.arange(0.0, 20.0, 0.001)
+    v = np.full_like(t, 20.0)
+    truth = {
+        "t": t,
+        "vehicle_speed": v,
+        "vehicle_acceleration": np.zeros_like(t),
+        "gap": np.full_like(t, 3.5 + 1.8 * 20.0 + 0.4),
+        "lead_speed": v.copy(),
+        "wheel_pressure": np.zeros((len(t), 4)),
+    }
+    tc = np.arange(0.0, 20.0, 0.02)
+    # EMERGENCY brakes for 2 s, then releases with 0.2 s of zeros, among the ACC's commands
+    src = np.where((tc >= 5.0) & (tc < 7.2), 2, 1)
+    dc = {"t": tc, "deceleration": np.where((src == 2) & (tc < 7.0), 6.0, 0.5), "source": src}
+    dc["deceleration"][(src == 2) & (tc >= 7.0)] = 0.0
+    status = {
+        "t": tc,
+        "takeover_request": (tc >= 4.0) & (tc < 5.0),
+        "set_speed": np.full_like(tc, 27.78),
+        "time_gap": np.full_like(tc, 1.8),
+    }
+    series = {"/plant/truth": truth, "/ebooster/decel_cmd": dc, "/acc/status": status}
+    f = acc_metrics.bag_figures(series, standstill_distance=3.5)
+    assert f["emergency_time"] == pytest.approx(2.0, abs=0.03)
+    assert f["takeover_time"] == pytest.approx(1.0, abs=0.03)
+    assert f["gap_error"] == pytest.approx(0.4, abs=1e-6)
+    assert f["speed_tracking_error"] is None  # ACC commands are no open-loop profile
+    # No ACC, no lead: the EXTERNAL commands are the profile; the -1.0 marker is no lead.
+    truth["gap"] = np.full_like(t, -1.0)
+    dc["source"] = np.zeros_like(src)
+    f = acc_metrics.bag_figures({"/plant/truth": truth, "/ebooster/decel_cmd": dc})
+    assert f["collision"] is None and f["gap"] is None
+    assert f["speed_tracking_error"] is not None and f["takeover_time"] is None
+
+
 # --- the scenario library through the ROS-free closed loop ---------------------------------
 
 SCENARIOS = scenario.names(CONFIG)
@@ -399,6 +492,7 @@ def test_library_has_the_issue_scenarios() -> None:
         "stop_and_go",
         "cut_in",
         "lead_accelerates_away",
+        "lead_lost",
         "approach_slow_lead",
         "low_mu",
         "downhill_stop_hold",
@@ -451,62 +545,24 @@ def test_cut_out_collides_without_the_emergency_brake() -> None:
 
 
 @pytest.mark.graph
-def test_graph_emergency_scenario(tmp_path: Path) -> None:
-    """cut_out_stopped_car on the real processes (acc_planner + emergency_brake + the rest):
-    the ACC asks for a takeover, the emergency source brakes, the car stops short of the car."""
-    from rosbags.highlevel import AnyReader
-
-    env = dict(os.environ)
-    # A domain of its own (EBOOSTER_GRAPH_DOMAIN picks one), so parallel runs do not cross.
-    env["ROS_DOMAIN_ID"] = os.environ.get("EBOOSTER_GRAPH_DOMAIN", str(random.randint(120, 140)))
-    env["EBOOSTER_RUN_DIR"] = str(tmp_path / "run")
+def test_graph_emergency_scenario_meets_its_limits(tmp_path: Path) -> None:
+    """cut_out_stopped_car on the real processes in lockstep (acc_planner + emergency_brake +
+    the rest), recorded: the figures from its bag (as ``benchmarks/scenario_table.py --graph``
+    computes them) meet the scenario's limits: the ACC asks for a takeover, the emergency
+    source brakes, the car stops short of the stopped car."""
+    sc = scenario.load(scenario.find("cut_out_stopped_car", CONFIG))
     bag = tmp_path / "bag"
-    subprocess.run(
-        [str(ROOT / "scripts/start_graph.sh"), "cut_out_stopped_car", str(bag)],
-        check=True,
-        env=env,
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
+    domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN", "0"))
+    run_graph(sc.name, bag, tmp_path / "run", 240.0, "--lockstep", domain=domain)
+    d_0 = paramspec.load(AccParams, CONFIG / "acc_planner.yaml", "acc_planner")
+    figs = acc_metrics.bag_figures(
+        analyse.load(bag, progress=False).series, standstill_distance=d_0.standstill_distance
     )
-    try:
-        pid = int((tmp_path / "run" / "plant.pid").read_text())
-        deadline = time.monotonic() + 150.0
-        while time.monotonic() < deadline:
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                break
-            time.sleep(0.5)
-        else:
-            pytest.fail("the plant did not finish the 12 s scenario within 150 s")
-    finally:
-        subprocess.run(
-            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
-        )
-    t_tr, v_tr, gap_tr = [], [], []
-    sources: set[int] = set()
-    takeover = False
-    topics = ("/plant/truth", "/ebooster/decel_cmd", "/acc/status")
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic in topics]
-        for conn, ts, raw in reader.messages(connections=conns):
-            if conn.topic == "/plant/truth":
-                m = reader.deserialize(raw, conn.msgtype)
-                t_tr.append(ts * 1e-9)
-                v_tr.append(m.vehicle_speed)
-                gap_tr.append(m.gap)
-            elif conn.topic == "/ebooster/decel_cmd":
-                m = reader.deserialize(raw, conn.msgtype)
-                if m.deceleration > 0.0:
-                    sources.add(m.source)
-            elif conn.topic == "/acc/status":
-                takeover |= bool(reader.deserialize(raw, conn.msgtype).takeover_request)
-    gap = acc_metrics.gap_from_truth(np.asarray(gap_tr))
-    figs = acc_metrics.figures(np.asarray(t_tr), np.asarray(v_tr), gap=gap)
-    assert figs["collision"] is False
-    assert takeover
-    assert 2 in sources  # SOURCE_EMERGENCY braked
-    assert v_tr[-1] < 0.1
+    verdicts = acc_metrics.check(figs, sc.limits, bool(sc.vehicles))
+    broken = [f"{v.key}: {v.value} vs {v.sense} {v.bound}" for v in verdicts if not v.ok]
+    assert not broken, "; ".join(broken)
+    assert {"min_takeover_time", "min_emergency_time"} <= set(sc.limits)
+    assert figs["end_speed"] == pytest.approx(0.0, abs=0.05)
 
 
 # --- the two nodes in-process ----------------------------------------------------------------

@@ -48,6 +48,13 @@ lead drove away by ``resume_gap`` beyond d_0 faster than ``resume_speed``; ends 
 ``resume_exit_speed``). A target lost while holding keeps the car held: driving off towards a
 target the radar cannot see is the one thing a stop-and-go ACC must not do.
 
+Lost lead: the tracker coasts a target through dropouts (``coast_time``); a target that is still
+lost after that is gone for the planner (CRUISE), but a lead it was following may well still be
+there (out of the radar's field of view on a curve, a persistent dropout). For
+``lost_hold_time`` after such a loss the planner does not accelerate (it holds its speed, and
+still slows down to a lower set speed); then it resumes set-speed control. It does not brake
+for the lost target either: the coasted track is acted on only while it is coasted.
+
 Envelope (ISO 15622 / ISO 22179 as widely quoted): deceleration no more than D(v) and jerk no
 more than J(v), linear between 5 m/s (5 m/s^2, 5 m/s^3) and 20 m/s (3.5 m/s^2, 2.5 m/s^3). The
 command is clipped instantaneously to D(v), which is stricter than the standard's 2 s average.
@@ -106,6 +113,7 @@ class AccParams:
     resume_exit_speed: float = param("m/s", "RESUME ends above this ego speed", 0.5, 10)
     takeover_margin: float = param("m", "gap left when ACC brakes at its limit", 0.0, 10.0)
     takeover_hold_time: float = param("s", "keep a takeover request this long", 0.0, 10.0)
+    lost_hold_time: float = param("s", "no acceleration this long after losing the lead", 0, 10)
     mass: float = param("kg", "nominal mass for the drive torque", 500, 5000)
     wheel_radius: float = param("m", "nominal wheel radius", 0.2, 0.5)
     rolling_resistance: float = param("-", "nominal rolling resistance", 0, 0.05)
@@ -190,6 +198,8 @@ class AccPlanner:
         self._prev_rate = math.nan
         self._prev_id = -1
         self._takeover_until = -math.inf
+        self._following = False  # the last step acted on a target (FOLLOW, STOPPING, RESUME)
+        self._no_accel_until = -math.inf
         self._last: AccOutput | None = None
 
     def configure(self, p: AccParams) -> None:
@@ -221,6 +231,8 @@ class AccPlanner:
         p = self.p
         v = max(ego.speed, 0.0) if math.isfinite(ego.speed) else 0.0
         tgt = self.tracker.target(now)
+        if tgt is None and self._following:
+            self._no_accel_until = now + p.lost_hold_time
         a_lead = self._lead_accel(dt, ego, tgt)
         d0 = p.standstill_distance
         d_des = d0 + p.time_gap * v
@@ -274,8 +286,11 @@ class AccPlanner:
             need_d0 = required_deceleration(v, rng, tgt.range_rate, a_lead, d0)
             a_safe = -need_d0 if need_d0 > p.safe_decel_min else math.inf
             a_req = min(a_cruise, a_follow, a_safe)
+        elif now < self._no_accel_until:
+            a_req = min(a_cruise, 0.0)  # the lost lead may still be there: hold the speed
         else:
             a_req = a_cruise
+        self._following = tgt is not None and st in (FOLLOW, STOPPING, RESUME)
         # Envelope: acceleration, deceleration and jerk limits.
         d_max = envelope(v, p.decel_low_speed, p.decel_high_speed)
         j_max = envelope(v, p.jerk_low_speed, p.jerk_high_speed)

@@ -9,7 +9,11 @@ parts are built. Keys (SI units; anything else is an error, so a typo cannot pas
     ego: {speed: initial speed [m/s]}
     vehicles: list of {id, gap: initial gap to the ego front [m],
                        speed: [[t, v], ...] piecewise-linear [s, m/s], v >= 0,
-                       in_lane: [t_from, t_until] [s] (optional; default whole run)}
+                       in_lane: [t_from, t_until] [s] (optional; default whole run),
+                       radar_hidden: [[t_from, t_until], ...] [s] (optional): windows in
+                           which the radar does not see this vehicle while it stays in the
+                           lane (it leaves the field of view on a curve, or a dropout
+                           persists); the truth (gap, collision) still counts it}
     acc: {enabled: bool, set_speed: [m/s], time_gap: [s]}     (optional; default off)
     emergency: {enabled: bool}   start the emergency brake (AEB) source (optional; off)
     commands: open-loop ADAS deceleration profile [s, m/s^2] (optional), either points
@@ -80,6 +84,8 @@ _TOP_KEYS = {
     "limits",
 }
 
+_VEHICLE_KEYS = {"id", "gap", "speed", "in_lane", "radar_hidden"}
+
 
 @dataclass(frozen=True)
 class VehicleSpec:
@@ -87,6 +93,7 @@ class VehicleSpec:
     gap: float
     speed: Points
     in_lane: tuple[float, float]
+    radar_hidden: Points = ()
 
 
 @dataclass(frozen=True)
@@ -209,6 +216,9 @@ def parse(data: dict[str, Any], name: str = "") -> Scenario:
         what = f"vehicles[{i}]"
         if not isinstance(v, dict):
             raise ScenarioError(f"{what} must be a mapping")
+        extra = sorted(set(v) - _VEHICLE_KEYS)
+        if extra:
+            raise ScenarioError(f"{what}: unknown key(s) {extra}; known: {sorted(_VEHICLE_KEYS)}")
         lane = v.get("in_lane", [0.0, duration + 1.0])
         try:
             in_lane = (float(lane[0]), float(lane[1]))
@@ -216,6 +226,9 @@ def parse(data: dict[str, Any], name: str = "") -> Scenario:
             raise ScenarioError(f"{what}.in_lane: expected [t_from, t_until]") from exc
         if not in_lane[0] <= in_lane[1]:
             raise ScenarioError(f"{what}.in_lane: t_from must not exceed t_until")
+        hidden = _points(v.get("radar_hidden"), f"{what}.radar_hidden")
+        if any(b < a for a, b in hidden):
+            raise ScenarioError(f"{what}.radar_hidden: t_from must not exceed t_until")
         speed = _points(v.get("speed"), f"{what}.speed")
         if not speed:
             raise ScenarioError(f"{what}.speed is missing")
@@ -227,6 +240,7 @@ def parse(data: dict[str, Any], name: str = "") -> Scenario:
                 gap=_num(v, "gap", what, -50, 1000),
                 speed=speed,
                 in_lane=in_lane,
+                radar_hidden=hidden,
             )
         )
     ids = [v.id for v in vehicles]

@@ -4,7 +4,8 @@ Stepped at the /ebooster/state rate (1 kHz) with the sensor sample; returns a fr
 
     p_ref  = rate-limited target (ADAS request, driver's boost demand, hold), max of them
     y_ff   = PV_nom^-1(p_ref)                                   nominal PV curve, feed-forward
-    y_ref  = y_ff + PID_inc(p_ref - p_meas) * C(p_ref)          eq. (1), scheduled by C = dy/dp
+    y_ref  = y_ff + PID_inc(p_ref - p_meas; gain kp C(p_ref))    eq. (1), scheduled by C = dy/dp
+             (while the rod lags: I only, on the PV error at the measured travel)
     w_ref  = N [ k_y(p) (y_ref - y) + dy_ff/dt ]                 position P loop (+ speed ff)
     i_qref = PI_w(p)(w_ref - w)                                  speed PI loop, scheduled
     i_qc1  = J_nom dw_ff/dt / K_t                                inertia compensation
@@ -93,6 +94,13 @@ class Gains:
     pressure_deadband: float = param(
         "Pa", "pressure error the PID ignores (sensor noise and quantisation)", 0, 1e5
     )
+    pv_adaptation: float = param(
+        "-",
+        "integral gain on the PV model's error at the measured travel while the rod lags "
+        "(per unit of the PID's integral gain)",
+        0,
+        10,
+    )
     max_compliance: float = param(
         "m/Pa", "cap of the scheduled compliance dy/dp (soft low-pressure end)", 1e-12, 1e-6
     )
@@ -129,6 +137,9 @@ class Limits:
     rest_travel: float = param("m", "travel below which the released rod is at rest", 0, 0.005)
     friction_speed: float = param("rad/s", "speed scale of the friction-comp sign", 0.1, 100)
     reference_time_constant: float = param("s", "low-pass of the pressure request", 1e-4, 1.0)
+    target_hold_max: float = param(
+        "s", "longest hold of the request that is extrapolated (stream period; 0: off)", 0, 0.1
+    )
 
 
 @dataclass(frozen=True)
@@ -196,12 +207,20 @@ class PressureController:
         self.configure(p)
         self.p_ref = 0.0
         self._p_filt = 0.0
+        # The request stream's last value [Pa], its last change [Pa], the time since then [s],
+        # and the extrapolation (rate [Pa/s], horizon [s]) of ``_extrapolate``.
+        self._req, self._req_inc, self._req_age = 0.0, 0.0, 0.0
+        self._req_rate, self._req_horizon = 0.0, 0.0
         self._y_ff_prev = 0.0
         self._v_ff = 0.0  # rod speed of the feed-forward trajectory [m/s]
         self._w_ff = 0.0
         self._alpha_ff = 0.0
         self._y_hold: float | None = None
         self._last: ControllerOutput | None = None
+        # Travel offset of the PV curve [m], <= 0: the fluid an HCU backup phase left in the
+        # circuit (the plausibility monitor learns it after the take-over, monitor.py).
+        self.travel_offset = 0.0
+        self._takeover = False  # from take_over() until the travel offset is learned
 
     def configure(self, p: ControllerParams) -> None:
         """Swap in a (validated) parameter set; loop states are kept."""
@@ -248,6 +267,35 @@ class PressureController:
         rel = pedal_travel - rod_travel - pas.relative_travel_target
         return max(0.0, p_meas + pas.relative_travel_gain * rel)
 
+    def _extrapolate(self, dt: float, p: float) -> float:
+        """The ADAS request [Pa] between the samples of its stream (100 Hz from the inverse
+        model, held here for 10 ms): a staircase would make the feed-forward trajectory
+        start and stop every sample (I* chatter) and lags by half a period. When the request
+        changes after a hold of at most ``target_hold_max`` and by at most twice its previous
+        change in the same direction (a ramp or a sine, not a step), it is continued at the
+        rate of that change for as long as the hold was (one first-order-hold extrapolation);
+        when no change follows within 1.5 holds, the stream has stopped and the request is
+        taken as it is again. Steps, the first change and slow streams pass unchanged."""
+        self._req_age += dt
+        if p != self._req:
+            inc = p - self._req
+            ramp = (
+                self._req_age <= self.p.limits.target_hold_max
+                and inc * self._req_inc > 0.0
+                and abs(inc) <= 2.0 * abs(self._req_inc)
+            )
+            self._req_rate = inc / self._req_age if ramp else 0.0
+            self._req_horizon = self._req_age
+            self._req, self._req_inc, self._req_age = p, inc, 0.0
+        if self._req_age > 1.5 * self._req_horizon:
+            return p
+        return max(0.0, p + self._req_rate * min(self._req_age, self._req_horizon))
+
+    def _outside_deadband(self, e: float) -> float:
+        """The pressure error beyond +-``pressure_deadband``, counted from its edge [Pa]."""
+        band = self.p.gains.pressure_deadband
+        return e - min(max(e, -band), band)
+
     def _schedule(self, pressure: float) -> tuple[float, float]:
         g = self.p.gains
         if not self.p.features.gain_scheduling:
@@ -288,7 +336,7 @@ class PressureController:
         p_drv = min(
             self.driver_demand(u.pedal_travel, u.rod_travel, u.mc_pressure), lim.pressure_max
         )
-        p_target = max(p_adas, p_drv, 0.0)
+        p_target = max(self._extrapolate(dt, p_adas), p_drv, 0.0)
         if p_drv > 0.0 and p_adas > 0.0:
             mode = MODE_BLENDED
         elif p_drv > 0.0:
@@ -323,7 +371,13 @@ class PressureController:
         if feat.feedforward:
             v_ff = 0.9 * lim.speed / self.n
             # No request: retract to the rest stop (the ports open, the wheels release).
-            y_goal = self.travel_for(p_ref) if p_ref > 0.0 else 0.0
+            # With fluid left by the HCU backup (travel_offset < 0) the same pressure needs
+            # less travel; never behind the ports while braking (they would vent the wheels).
+            y_goal = (
+                max(self.travel_for(p_ref) + self.travel_offset, self._pv_y[0])
+                if p_ref > 0.0
+                else 0.0
+            )
             # Through the compensation ports slowly: a fast approach traps extra fluid in the
             # circuits (the ports throttle it), which then shows as overshoot.
             if self._y_ff_prev < lim.port_travel and y_goal > self._y_ff_prev:
@@ -334,7 +388,7 @@ class PressureController:
             # The pressure the nominal model expects at the feed-forward travel: comparing the
             # sensor with it (not with the step) makes the PID see model error, not lag.
             if abs(y_goal - y_ff) > 1e-9:
-                p_ref = self.pressure_for(y_ff)
+                p_ref = self.pressure_for(y_ff - self.travel_offset)
         c_pt = p_ref if feat.gain_scheduling else g.baseline_compliance_pressure
         comp = self.compliance(c_pt)
         if u.abs_active:
@@ -346,14 +400,34 @@ class PressureController:
             y_ff = min(y_ff, self._y_hold)
         else:
             self._y_hold = None
-            # Conditional integration: no trimming while the rod lags its reference (the
-            # pressure error then says nothing about the model).
-            lagging = feat.feedforward and abs(y_ff + self.pid.output - y) > 3e-4
-            e_p = p_ref - p_meas
-            e_p -= min(max(e_p, -g.pressure_deadband), g.pressure_deadband)
-            trim = self.pid.step(dt, e_p * min(comp, g.max_compliance), hold=lagging)
+            # Conditional integration: while the rod lags its reference the pressure error
+            # says nothing about the model, so the PID's P term is held. While the rod is
+            # behind a reference it moves to (a build), the integral learns the PV curve's
+            # offset where the rod really is instead: the pressure the trimmed nominal curve
+            # gives at the measured travel minus the measured one (a softer or stiffer plant
+            # is corrected during the build, not after it). Past its reference (overshoot,
+            # release) nothing is learned.
+            lag = y_ff + self.pid.output - y
+            lagging = feat.feedforward and abs(lag) > 3e-4
+            if self._takeover:  # the feed-forward alone places the rod (take_over)
+                self.pid.output = 0.0
+                lagging = True
+            e_p = self._outside_deadband(p_ref - p_meas)
+            e_y = 0.0
+            if lagging and lag > 0.0:
+                e_y = self._outside_deadband(
+                    self.pressure_for(y - self.pid.output - self.travel_offset) - p_meas
+                )
+            # The compliance schedules the gain, not the error: in the velocity form a
+            # scaled error would kick the output by (C(n) - C(n-1)) e each time the
+            # operating point crosses a PV segment (a step of C, up to +0.8 mm).
+            trim = self.pid.step(
+                dt, e_p, min(comp, g.max_compliance), lagging, g.pv_adaptation * e_y
+            )
             y_ref = y_ff + trim
-        y_ref = min(max(y_ref, 0.0), nom.pv_travel[-1])
+        # With backup fluid in the circuit the ports vent it: not behind them while braking.
+        y_min = self._pv_y[0] if self.travel_offset < 0.0 and self.p_ref > 0.0 else 0.0
+        y_ref = min(max(y_ref, y_min), nom.pv_travel[-1])
         # Position -> speed (P with speed feed-forward from the feed-forward travel).
         ky_scale, kw_scale = self._schedule(p_ref)
         w_ff_new = self.n * (y_ff - self._y_ff_prev) / dt if feat.feedforward else 0.0
@@ -399,6 +473,31 @@ class PressureController:
             self.speed_pi.saturated,
             "",
         )
+
+    def take_over(self, pressure: float) -> None:
+        """Bumpless take-over from the HCU backup, which brakes the pressure target while the
+        drive is off: the reference starts where the backup holds the wheels, ``pressure``
+        [Pa], instead of rising from zero (the rod would then meet wheels already at the
+        target and feed-forward past it). Until the travel offset is learned
+        (``set_travel_offset``) the feed-forward alone places the rod: the trim is held at
+        zero (what it would learn on the way, through the ports, does not hold against wheels
+        the backup filled)."""
+        self.p_ref = self._p_filt = min(max(pressure, 0.0), self.p.limits.pressure_max)
+        self._takeover = True
+
+    def set_travel_offset(self, offset: float, learning: bool) -> None:
+        """The PV curve's travel offset [m] (``travel_offset``); ``learning``: the take-over
+        is still learning it. It grows after a take-over once the rod has met the wheels the
+        backup filled (more fluid in the circuit than the PV curve has at that travel); a
+        feed-forward trajectory then past the new goal stops at it (braking down at the
+        trajectory's acceleration limit would push the pressure past the target)."""
+        grew = offset < self.travel_offset
+        self.travel_offset = offset
+        self._takeover = self._takeover and learning
+        if grew and self.p_ref > 0.0:
+            goal = max(self.travel_for(self.p_ref) + offset, self._pv_y[0])
+            if self._y_ff_prev > goal:
+                self._y_ff_prev, self._v_ff = goal, min(self._v_ff, 0.0)
 
     def _fault(self, why: str) -> ControllerOutput:
         self.pid.reset()

@@ -39,6 +39,21 @@ Degraded modes (latched until the node restarts, as an ECU latches until the nex
     /ebooster/pressure_target.
 The HCU's return pump is not observable here (it runs only in ABS and backup); its own motor
 current monitoring in the ESC has to detect a pump failure.
+
+Take-over after an HCU backup phase: the backup's pump fills the wheels with fluid drawn from
+the reservoir, so when the drive is back the circuit holds more fluid than the PV curve at the
+rod's travel: the same pressure needs less travel, by the surplus volume over the piston area.
+While the drive is off and braking is asked for, the monitor arms a take-over (and the
+cascade's reference starts at the target, ``PressureController.take_over``); once the drive is
+back, it learns the surplus as the travel offset ``s`` = min(s, y - PV_nom^-1(p) - trim) over the
+samples with p above the nominal curve's first point (the HCU keeps the USVs closed until the
+booster's MC pressure has come up to the wheels', hcu.py, so the MC reaches the circuit
+pressure at the travel the surplus leaves), until p is within ``takeover_tolerance`` of the
+target. The cascade adds ``s`` to its feed-forward travel; every check above reads the travel
+as y - s. ``s`` goes back towards zero only where fluid can leave, the rod behind the ports
+(y < the nominal curve's zero-pressure travel): it follows the residual up as the ports vent
+the surplus, and is zero once the pressure is released there. Learned only while the pressure
+sensor is trusted.
 """
 
 from __future__ import annotations
@@ -52,6 +67,7 @@ from ebooster_common.paramspec import ConfigError, param
 from ebooster_control.cascade import (
     DRIVE_FAULT,
     DRIVE_OK,
+    TARGET_RELEASE,
     ControllerInput,
     ControllerOutput,
     NominalModel,
@@ -96,6 +112,12 @@ class MonitorParams:
     pv_learn_fast: float = param("s", "time constant of the fast learning", 1e-3, 10.0)
     pv_learn_slow: float = param("s", "time constant of the slow learning", 1.0, 1e4)
     pv_offset_max: float = param("m", "largest plausible PV offset", 1e-4, 0.01)
+    takeover_tolerance: float = param(
+        "Pa",
+        "take-over after a backup: offset learned until p is this close to the target",
+        0,
+        1e6,
+    )
 
     def validate(self) -> None:
         if self.pv_learn_slow <= self.pv_learn_fast:
@@ -118,6 +140,8 @@ class MonitorResult:
     pv_residual: float  # r - r_0 [m]
     pv_offset: float  # learned r_0 [m]
     pv_learned: bool
+    travel_offset: float  # surplus travel offset s after an HCU backup phase [m], <= 0
+    takeover: bool  # take-over armed (drive off while braking is asked for) or learning
 
 
 class _Debounce:
@@ -147,6 +171,8 @@ class PlausibilityMonitor:
         self._frozen = 0
         self._y_frozen = 0.0
         self._abs_quiet = ABS_SETTLE
+        self.surplus = 0.0
+        self._takeover = False
         self._last: MonitorResult | None = None
 
     @property
@@ -181,11 +207,15 @@ class PlausibilityMonitor:
         while self._cmds[0][0] < t - self.p.current_window:
             self._cmds.popleft()
 
-    def step(self, dt: float, u: ControllerInput, current_q: float, t: float) -> MonitorResult:
-        """Check one sample stamped ``t`` [s] (the plant's time) with its measured i_q [A]."""
+    def step(
+        self, dt: float, u: ControllerInput, current_q: float, t: float, trim: float = 0.0
+    ) -> MonitorResult:
+        """Check one sample stamped ``t`` [s] (the plant's time) with its measured i_q [A];
+        ``trim`` [m] is the cascade's travel correction on top of its feed-forward."""
         p = self.p
         if dt < 0.0:
             raise ValueError(f"dt must be >= 0, got {dt}")
+        self._learn_takeover(u, trim)
         if not p.enabled:
             return self._result(False, u.mc_pressure, 0.0)
         new = False
@@ -211,10 +241,41 @@ class PlausibilityMonitor:
             residual, tripped = self._check_pressure(dt, u, static)
             new |= tripped
         if self.level >= PRESSURE_OFF and math.isfinite(y):
-            p_est = self.pressure_for(y - self.offset)
+            p_est = self.pressure_for(y - self.surplus - self.offset)
         else:
             p_est = u.mc_pressure
         return self._result(new, p_est, residual)
+
+    def _learn_takeover(self, u: ControllerInput, trim: float) -> None:
+        """Arm the take-over while the HCU backup brakes; learn the surplus travel offset
+        after it (module docstring), beside the cascade's ``trim``: its feed-forward plus trim
+        then puts the rod where the MC pressure is the target."""
+        p = self.p
+        y, pm, w = u.rod_travel, u.mc_pressure, u.motor_speed
+        braking = u.target_mode != TARGET_RELEASE and u.target_pressure > 0.0
+        if u.drive_state != DRIVE_OK:
+            self._takeover = self._takeover or braking
+            return
+        if self.level != OK:
+            self._takeover = False  # the reading is not trusted: keep what was learned
+            return
+        if u.abs_active or not (math.isfinite(y) and math.isfinite(pm) and math.isfinite(w)):
+            return
+        first, ports = self.nominal.pv_pressure[1], self.nominal.pv_travel[0]
+        r = y - self.travel_for(pm) - trim
+        if self._takeover:
+            if not braking or self._abs_quiet >= ABS_SETTLE:
+                self._takeover = False  # at the latest when the pressure checks resume
+            elif y >= ports and pm > first:
+                # Approach (the ports shut, the MC meets the wheels): the offset only grows,
+                # so the feed-forward never pushes the rod past where the MC met them.
+                self.surplus = min(self.surplus, r)
+                if abs(w) < p.static_speed and pm >= u.target_pressure - p.takeover_tolerance:
+                    self.surplus = min(0.0, r)  # settled at the target: the static residual
+                    self._takeover = False
+        elif y < ports:
+            # Behind the ports: the surplus vents to the reservoir.
+            self.surplus = 0.0 if pm < first else min(0.0, max(self.surplus, r))
 
     def _check_drive(
         self, dt: float, u: ControllerInput, i_q: float, t: float, static: bool
@@ -259,9 +320,10 @@ class PlausibilityMonitor:
     def _check_pressure(self, dt: float, u: ControllerInput, static: bool) -> tuple[float, bool]:
         p = self.p
         y, pm = u.rod_travel, u.mc_pressure
+        y_pv = y - self.surplus  # the travel without the fluid a backup phase left
         new = False
         # Dropout: the sensor reads (about) nothing while the travel says there is pressure.
-        p_travel = self.pressure_for(y - self.offset)
+        p_travel = self.pressure_for(y_pv - self.offset)
         dropout = pm < p.dropout_pressure and p_travel > p.dropout_travel_pressure
         if self._db["dropout"].update(dropout, dt, p.dropout_debounce):
             new |= self._trip(
@@ -288,7 +350,7 @@ class PlausibilityMonitor:
         # wheels and the static PV curve does not hold).
         residual = 0.0
         if static and pm > p.pv_min_pressure and self.level == OK:
-            r = y - self.travel_for(pm)
+            r = y_pv - self.travel_for(pm)
             residual = r - self.offset
             if not self.learned:
                 tc = p.pv_learn_fast
@@ -326,7 +388,15 @@ class PlausibilityMonitor:
 
     def _result(self, new: bool, p_est: float, residual: float) -> MonitorResult:
         out = MonitorResult(
-            self.level, self.reason, new, p_est, residual, self.offset, self.learned
+            self.level,
+            self.reason,
+            new,
+            p_est,
+            residual,
+            self.offset,
+            self.learned,
+            self.surplus,
+            self._takeover,
         )
         self._last = out
         return out
@@ -344,9 +414,14 @@ def supervised_step(
 
     In BOOSTER_OFF the cascade sees a faulted drive and answers MODE_FAULT with zero current;
     the plant does not count a MODE_FAULT command as a watchdog refresh, so the drive's
-    watchdog trips and the HCU backup brakes.
+    watchdog trips and the HCU backup brakes. Take-over after a backup phase (module
+    docstring): while the drive is off and braking is asked for, the cascade's reference
+    starts at the target; the monitor's surplus travel offset goes into its feed-forward.
     """
-    r = mon.step(dt, u, current_q, t)
+    r = mon.step(dt, u, current_q, t, ctrl.pid.output)
+    if r.takeover and u.drive_state != DRIVE_OK and r.level < BOOSTER_OFF:
+        ctrl.take_over(u.target_pressure)
+    ctrl.set_travel_offset(r.travel_offset, r.takeover)
     out = ctrl.step(dt, mon.degrade(u, r))
     mon.record_command(t, out.current_ref)
     return out, r

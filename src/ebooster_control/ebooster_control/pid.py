@@ -74,13 +74,24 @@ class IncrementalPid:
     e1: float = 0.0
     e2: float = 0.0
 
-    def step(self, dt: float, error: float, gain_scale: float = 1.0, hold: bool = False) -> float:
-        """One sample; ``hold`` freezes the output (conditional integration) but tracks e."""
-        _check(dt, error, gain_scale)
+    def step(
+        self,
+        dt: float,
+        error: float,
+        gain_scale: float = 1.0,
+        hold: bool = False,
+        hold_error: float = 0.0,
+    ) -> float:
+        """One sample; ``hold`` freezes the P and D terms (conditional integration; e is
+        tracked, so there is no kick on release) and integrates ``hold_error`` instead of e
+        (0: the output is frozen)."""
+        _check(dt, error, gain_scale, hold_error)
         if dt == 0.0:
             return self.output
         if hold:
             self.e2, self.e1 = self.e1, error
+            du = self.kp * gain_scale * dt / self.ti * hold_error
+            self.output = min(max(self.output + du, self.lo), self.hi)
             return self.output
         kp = self.kp * gain_scale
         du = kp * (error - self.e1) + kp * dt / self.ti * error

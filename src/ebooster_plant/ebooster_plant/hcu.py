@@ -21,6 +21,19 @@ brake request is present, the ESC closes both USVs (this also traps the pressure
 wheels), opens the HSVs and runs the pump; the closed USV relieves into the MC above the
 requested pressure, so the wheels settle at the request. ESP-class pumps deliver 8-14 cm^3/s per
 circuit, so backup builds pressure several times slower than the booster.
+
+Hand-back, when the booster's drive is back while a request is present: the pump drew the
+wheels' fluid from the reservoir, so the circuit holds more fluid than the PV curve at the rod's
+travel, and the MC (rod at rest, compensation ports open) is at zero. Opening the USVs then
+would vent the wheels through the ports, or, once the rod has advanced, add its displacement to
+the pumped fluid (overshoot). So the pump stops, the HSVs close and each USV stays closed,
+holding its circuit, until the booster's MC pressure has come up to within
+``handback_tolerance`` of the circuit pressure; then it opens. Meanwhile the booster can raise
+the wheels through the USV's check valve, and the closed USV relieves the circuit into the MC
+above the request (limit request - p_mc), so a falling request is followed down. The circuit
+pressure is an ESC's model estimate in a real unit (its MC pressure sensor and valve model);
+here the hydraulic state. The booster's controller re-learns its travel offset meanwhile
+(ebooster_control/cascade.py, take-over).
 """
 
 from __future__ import annotations
@@ -44,6 +57,7 @@ class Hcu:
     v_ref = kn.FloatSlot("s", kn.C_VREF, "ABS reference speed [m/s]")
     _pump_timer = kn.FloatSlot("s", kn.C_PUMP_TIMER, "pump run-on left [s]")
     backup = kn.FlagSlot("s", kn.C_BACKUP, "backup pressure build active")
+    handback = kn.FlagSlot("s", kn.C_HANDBACK, "hand-back: USVs hold until the MC catches up")
     backup_request = kn.FloatSlot("s", kn.C_BACKUP_REQ, "brake request for the backup [Pa]")
     state = kn.view("_state", "ABS state per wheel (NORMAL, HOLD, DUMP, REAPPLY)")
 
@@ -57,7 +71,7 @@ class Hcu:
         cp[kn.CP_DECEL_HOLD] = p.wheel_decel_hold
         cp[kn.CP_OPEN_TIME], cp[kn.CP_CLOSED_TIME] = p.reapply_open_time, p.reapply_closed_time
         cp[kn.CP_PULSES], cp[kn.CP_RUN_ON] = p.reapply_pulses, p.pump_run_on
-        cp[kn.CP_RADIUS] = wheel_radius
+        cp[kn.CP_RADIUS], cp[kn.CP_HANDBACK_TOL] = wheel_radius, p.handback_tolerance
         self.s = np.zeros(kn.C_N)
         self.si = np.zeros(kn.CI_N, dtype=np.int64)
         self._state = self.si[kn.CI_STATE : kn.CI_STATE + 4]

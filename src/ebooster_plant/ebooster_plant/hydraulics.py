@@ -20,8 +20,9 @@ Network (gauge pressures, reservoir = 0 Pa), per circuit k (0: FL+RR, 1: FR+RL, 
   (ABS return to the MC side) or, with the HSV open, from the MC (backup pressure build); in
   the latter their delivery falls as the suction drops below atmospheric, to zero where the
   fluid cavitates (``SUCTION_CAVITATION``), so the MC cannot be pulled below it.
-* In backup the USV is closed and acts as the ESC's pressure-limiting valve: it relieves the
-  circuit into the MC above ``usv_limit``.
+* In backup and hand-back the USV is closed and acts as the ESC's pressure-limiting valve: it
+  relieves the circuit into the MC above ``usv_limit``; its check valve (``check_area``, as a
+  real USV has in parallel) lets the MC feed the circuit whenever the MC is above it.
 
 Integration: each step solves the network with linearised backward Euler (orifice conductances
 frozen at the previous pressures, pump flows explicit). The network is a tree, so the solve is a

@@ -5,9 +5,11 @@ This module IS the physics of motor.py, booster.py, hydraulics.py, vehicle.py an
 docstrings explain the model and the discretisation); those classes keep their state in the
 numpy arrays below, expose it under the old attribute names, and call these kernels.
 ``plant_run`` runs all the inner steps between two events and then the vehicle step and the ESC
-logic when due, so Python is entered once per 1 ms tick. The arithmetic is written in the same
-order as the pure-Python code it replaced (numba does not reassociate floating point without
-``fastmath``, which is off), so results agree bit for bit (tests/test_plant_kernels.py).
+logic when due; ``plant_tick`` a whole sensor period (those runs, then the booster's sensor
+sample, ``booster_sense``), so Python is entered once per 1 ms tick. The arithmetic is written
+in the same order as the pure-Python code it replaced (numba does not reassociate floating
+point without ``fastmath``, which is off), so results agree bit for bit
+(tests/test_plant_kernels.py).
 
 Compiled with ``cache=True``: the first call in a fresh checkout compiles (~9 s CPU) and writes
 the machine code to ``__pycache__`` next to this file; later processes load it (~0.5 s). The
@@ -16,7 +18,8 @@ kernels do not bounds-check: the Python wrappers check the shapes of what caller
 Array layouts (indices are the constants below; every array is owned by one Python object):
 motor ``ms``/``mp`` (MotorDrive.s/.mp), booster ``bs``/``bp`` (Booster.s/.bp), hydraulics
 ``hs``/``hf``/``hp``/``hw`` (Hydraulics.s/.f/.hp/.work: state, valve and pump flags, parameters,
-scratch), vehicle ``vs``/``vp`` (Vehicle.s/.vp), ESC ``cs``/``ci``/``cp`` (Hcu.s/.si/.cp).
+scratch), vehicle ``vs``/``vp`` (Vehicle.s/.vp), ESC ``cs``/``ci``/``cp`` (Hcu.s/.si/.cp),
+sensors ``ss``/``sp``/``so`` (Plant: state, parameters, the last booster sample).
 """
 
 from __future__ import annotations
@@ -79,7 +82,7 @@ HP_DEAD_TRAVEL, HP_PORT_CLOSE, HP_MC_COMPLIANCE, HP_LINE_COMPLIANCE = range(7, 1
 HP_PUMP_FLOW, HP_PUMP_STALL, HP_ACC_CAPACITY, HP_ACC_PRESSURE = range(11, 15)
 HP_PV = 15  # 4 wheels x (v_soft, p_soft, k_stiff)
 HP_N = 27
-HW_N = 42
+HW_N = 44
 #: Gauge pressure at which brake fluid outgasses in a pump's suction (hydraulics.py) [Pa].
 SUCTION_CAVITATION = -0.8e5
 
@@ -275,7 +278,8 @@ def hyd_step(
 ) -> None:
     """Hydraulics.step: the network by linearised backward Euler, wheels -> circuits -> MC."""
     # scratch: alpha 0-1, beta 2-3, g_usv 4-5, q_pump 6-7, p_lpa 8-9, wheel e 10-13, f 14-17,
-    # g_in 18-21, g_out 22-25, pc' 26-27, pw' 28-31, q_in 32-35, q_out 36-39, q_usv 40-41
+    # g_in 18-21, g_out 22-25, pc' 26-27, pw' 28-31, q_in 32-35, q_out 36-39, q_usv 40-41,
+    # USV offset 42-43 (q_usv = g_usv (p_c - p_m - offset): the relief limit, or 0)
     pm0 = hs[H_PMC]
     g_lam = hp[HP_LAMINAR]
     open_frac = (hp[HP_DEAD_TRAVEL] - rod_travel) / hp[HP_PORT_CLOSE]
@@ -301,12 +305,18 @@ def hyd_step(
         rhs_c = a_c * pc0 + hw[6 + k]
         if hf[F_USV_CLOSED + k]:
             excess = pc0 - pm0 - hs[H_USV_LIMIT + k]
+            hw[42 + k] = hs[H_USV_LIMIT + k]
             gu = _g(hp[HP_G_USV], excess, g_lam) if excess > 0.0 else 0.0
+            if excess <= 0.0 and pm0 > pc0:
+                # The closed USV's check valve: the MC can always feed the circuit.
+                gu = _g(hp[HP_G_CHK], pc0 - pm0, g_lam)
+                hw[42 + k] = 0.0
             hw[4 + k] = gu
-            rhs_c += gu * hs[H_USV_LIMIT + k]
+            rhs_c += gu * hw[42 + k]
         else:
             gu = _g(hp[HP_G_USV], pc0 - pm0, g_lam)
             hw[4 + k] = gu
+            hw[42 + k] = 0.0
         lhs_c += hw[4 + k]
         for jj in range(2):
             j = (0, 3)[jj] if k == 0 else (1, 2)[jj]
@@ -336,7 +346,7 @@ def hyd_step(
     if hf[F_USV_CLOSED] or hf[F_USV_CLOSED + 1]:
         for k in range(2):
             if hf[F_USV_CLOSED + k]:
-                rhs_m -= hw[4 + k] * hs[H_USV_LIMIT + k]
+                rhs_m -= hw[4 + k] * hw[42 + k]
     pm = rhs_m / lhs_m
     for k in range(2):
         hw[26 + k] = hw[k] + hw[2 + k] * pm
@@ -352,8 +362,7 @@ def hyd_step(
         pv = HP_PV + 3 * j
         hw[28 + j] = pv_pressure(hp[pv], hp[pv + 1], hp[pv + 2], hs[H_VW + j], pw)
     for k in range(2):
-        limit = hs[H_USV_LIMIT + k] if hf[F_USV_CLOSED + k] else 0.0
-        hw[40 + k] = hw[4 + k] * (hw[26 + k] - pm - limit)
+        hw[40 + k] = hw[4 + k] * (hw[26 + k] - pm - hw[42 + k])
         if hw[6 + k] > 0.0 and not hf[F_HSV_OPEN + k]:
             hs[H_VLPA + k] = max(0.0, hs[H_VLPA + k] - hw[6 + k] * dt)
     q_port = g_port * pm
@@ -417,6 +426,7 @@ def vehicle_step(vs: Arr, vp: Arr, dt: float, wheel_pressure: Arr) -> None:
     bb, cc, ee = vp[VP_TYRE_B], vp[VP_TYRE_C], vp[VP_TYRE_E]
     mu = vs[V_MU]
     fx_sum = 0.0
+    jv = 0.0  # -d(sum fx)/dv at fixed wheel speeds [N s/m]
     for i in range(4):
         fz = fz_f if i < 2 else fz_r
         w = vs[V_W + i]
@@ -450,9 +460,16 @@ def vehicle_step(vs: Arr, vp: Arr, dt: float, wheel_pressure: Arr) -> None:
         vs[V_W + i] = w_new
         vs[V_FX + i] = fx
         vs[V_SLIP + i] = -k
-        fx_sum += fx
+        # On the body: the force the wheel's implicit step used (fx at its new speed), so that
+        # wheel and body see the same tyre force; d fx / dv at that speed for the body's step.
+        fx_sum += min(max(fx + dfx_dw * (w_new - w), -fmax), fmax)
+        jv += max(dfx_dk, 0.0) / den
     aero = 0.5 * vp[VP_AIR_DENSITY] * vp[VP_DRAG_AREA] * v * abs(v)
-    acc = (fx_sum - aero - m * g * sin_t) / m
+    # Linearised implicit body step, like the wheels': near standstill the tyre is stiff
+    # (dt * jv / m ~ 1.9 at 1 ms below v_floor) and the explicit step, on the force of the
+    # slip before the wheels' step, rang from sample to sample (+-9 m/s^2 of body
+    # acceleration while stopping and driving off); at speed the factor is ~1.
+    acc = (fx_sum - aero - m * g * sin_t) / m / (1.0 + dt * jv / m)
     vs[V_V] = v + dt * acc
     vs[V_X] += dt * vs[V_V]
     vs[V_A] = acc
@@ -462,12 +479,14 @@ def vehicle_step(vs: Arr, vp: Arr, dt: float, wheel_pressure: Arr) -> None:
 NORMAL, HOLD, DUMP, REAPPLY = 0, 1, 2, 3
 C_VREF, C_PUMP_TIMER, C_BACKUP, C_BACKUP_REQ = range(4)
 C_PULSE_T, C_W_PREV = 4, 8  # 4 wheels each
-C_N = 12
+C_HANDBACK = 12
+C_N = 13
 CI_STATE, CI_PULSES = 0, 4  # 4 wheels each
 CI_N = 8
 CP_MIN_SPEED, CP_SLIP_HOLD, CP_SLIP_DUMP, CP_SLIP_REAPPLY, CP_DECEL_HOLD = range(5)
 CP_OPEN_TIME, CP_CLOSED_TIME, CP_PULSES, CP_RUN_ON, CP_RADIUS = range(5, 10)
-CP_N = 10
+CP_HANDBACK_TOL = 10
+CP_N = 11
 
 
 @_njit
@@ -514,7 +533,7 @@ def hcu_update(
     booster_ok: bool,
     accel: float,
 ) -> None:
-    """Hcu.update: ABS per wheel, the booster backup and the pump (hcu.py)."""
+    """Hcu.update: ABS per wheel, the booster backup and its hand-back, the pump (hcu.py)."""
     r = cp[CP_RADIUS]
     vmax = wheel_speeds[0]
     for i in range(1, 4):
@@ -546,10 +565,27 @@ def hcu_update(
     request = cs[C_BACKUP_REQ]
     backup = (not booster_ok) and request > 0.0
     cs[C_BACKUP] = 1.0 if backup else 0.0
+    handback = False
     for k in range(2):
-        hf[F_USV_CLOSED + k] = backup
-        hf[F_HSV_OPEN + k] = backup and hs[H_PC + k] < request
-        hs[H_USV_LIMIT + k] = request if backup else 0.0
+        if backup:
+            hf[F_USV_CLOSED + k] = True
+            hf[F_HSV_OPEN + k] = hs[H_PC + k] < request
+            hs[H_USV_LIMIT + k] = request
+        elif (
+            hf[F_USV_CLOSED + k]
+            and request > 0.0
+            and hs[H_PMC] < hs[H_PC + k] - cp[CP_HANDBACK_TOL]
+        ):
+            # Hand-back: the USV holds the wheels until the booster's MC pressure has come up
+            # to the circuit's; it relieves the circuit into the MC above the request.
+            hf[F_HSV_OPEN + k] = False
+            hs[H_USV_LIMIT + k] = max(0.0, request - hs[H_PMC])
+            handback = True
+        else:
+            hf[F_USV_CLOSED + k] = False
+            hf[F_HSV_OPEN + k] = False
+            hs[H_USV_LIMIT + k] = 0.0
+    cs[C_HANDBACK] = 1.0 if handback else 0.0
     active = False
     for i in range(4):
         if ci[CI_STATE + i] != NORMAL:
@@ -614,6 +650,216 @@ def plant_run(
     if abs_dt > 0.0:
         hcu_update(cs, ci, cp, hs, hf, abs_dt, vs[V_W : V_W + 4], ok, vs[V_A])
     return ok
+
+
+@_njit
+def plant_advance(
+    n: int,
+    steps: int,
+    current_ref: float,
+    last_cmd_t: float,
+    pedal: Arr,
+    dt: float,
+    watchdog: float,
+    veh_every: int,
+    abs_every: int,
+    abs_period: float,
+    acc: Arr,
+    ms: Arr,
+    mp: Arr,
+    bs: Arr,
+    bp: Arr,
+    hs: Arr,
+    hf: Flags,
+    hp: Arr,
+    hw: Arr,
+    vs: Arr,
+    vp: Arr,
+    cs: Arr,
+    ci: Ints,
+    cp: Arr,
+) -> None:
+    """``n`` plant steps from step count ``steps`` (Plant.step and Plant.tick): the inner steps
+    between two events in one ``plant_run`` each, the vehicle (every ``veh_every`` steps) and
+    the ESC logic (every ``abs_every``, period ``abs_period``) after the step they are due at.
+    ``pedal``: the input-rod force of each of the ``n`` steps [N] (empty: none). The arguments
+    after ``pedal`` are the same at every call (Plant passes them as one tuple)."""
+    done = 0
+    vdt = dt * veh_every
+    while done < n:
+        s0 = steps + done
+        m = min(n - done, veh_every - s0 % veh_every, abs_every - s0 % abs_every)
+        f_in = pedal[done : done + m] if pedal.size > 0 else pedal
+        veh_due = (s0 + m) % veh_every == 0
+        abs_due = (s0 + m) % abs_every == 0
+        plant_run(
+            m,
+            s0,
+            dt,
+            current_ref,
+            last_cmd_t,
+            watchdog,
+            f_in,
+            acc,
+            ms,
+            mp,
+            bs,
+            bp,
+            hs,
+            hf,
+            hp,
+            hw,
+            vdt if veh_due else 0.0,
+            vs,
+            vp,
+            abs_period if abs_due else 0.0,
+            cs,
+            ci,
+            cp,
+        )
+        done += m
+
+
+# --- sensors: state ss, parameters sp, the sample out so ------------------------------------
+#: Sensor faults (plant.FAULTS codes the sample reacts to).
+FAULT_PRESSURE_STUCK, FAULT_PRESSURE_DROPOUT, FAULT_PRESSURE_DRIFT, FAULT_ANGLE = 2, 3, 4, 5
+SS_ANGLE_PREV, SS_SPEED_FILT, SS_P_HOLD, SS_P_DRIFT, SS_ANGLE_HOLD, SS_FAULT = range(6)
+SS_N = 6
+SP_ANGLE_STEP, SP_PERIOD, SP_P_NOISE, SP_P_RES, SP_I_NOISE, SP_I_RES, SP_TRAVEL_NOISE = range(7)
+SP_N = 7
+SO_ANGLE, SO_SPEED, SO_IQ, SO_ID, SO_ROD, SO_P, SO_DRIVE_STATE, SO_ABS, SO_BACKUP = range(9)
+SO_N = 9
+DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2  # BoosterSample.drive_state
+#: Normal draws per booster sample, in this order: MC pressure, i_q, i_d, rod travel, pedal
+#: travel (drawn whether used or not: every channel's noise is the same whatever the others do).
+SAMPLE_NOISE = 5
+
+
+@_njit
+def quantise(value: float, step: float) -> float:
+    """``value`` rounded to a multiple of ``step`` (half to even, as Python's ``round``)."""
+    return float(np.rint(value / step) * step) if step > 0.0 else value
+
+
+@_njit
+def booster_sense(
+    ss: Arr,
+    sp: Arr,
+    noise: Arr,
+    i: int,
+    t: float,
+    last_cmd_t: float,
+    watchdog: float,
+    ms: Arr,
+    bs: Arr,
+    bp: Arr,
+    hs: Arr,
+    cs: Arr,
+    ci: Ints,
+    so: Arr,
+) -> None:
+    """The booster's sensors now (Plant's booster sample but the pedal travel) into ``so``, with
+    the normal draws ``noise[i : i + SAMPLE_NOISE]``; the drive state at time ``t``."""
+    angle = quantise(bp[BP_N_RATIO] * bs[B_Y], sp[SP_ANGLE_STEP])
+    fault = ss[SS_FAULT]
+    if fault == FAULT_ANGLE:
+        angle = ss[SS_ANGLE_HOLD]
+    period = sp[SP_PERIOD]
+    raw_speed = (angle - ss[SS_ANGLE_PREV]) / period
+    ss[SS_ANGLE_PREV] = angle
+    ss[SS_SPEED_FILT] += 0.5 * (raw_speed - ss[SS_SPEED_FILT])
+    p = hs[H_PMC] + sp[SP_P_NOISE] * noise[i]
+    if fault == FAULT_PRESSURE_STUCK:
+        p = ss[SS_P_HOLD]
+    elif fault == FAULT_PRESSURE_DROPOUT:
+        p = 0.0
+    elif fault == FAULT_PRESSURE_DRIFT:
+        ss[SS_P_DRIFT] += 20e5 * period
+        p += ss[SS_P_DRIFT]
+    so[SO_ANGLE] = angle
+    so[SO_SPEED] = ss[SS_SPEED_FILT]
+    so[SO_P] = min(max(quantise(p, sp[SP_P_RES]), -1e5), 250e5)
+    i_noise, i_res = sp[SP_I_NOISE], sp[SP_I_RES]
+    so[SO_IQ] = quantise(ms[M_IQ] + i_noise * noise[i + 1], i_res)
+    so[SO_ID] = quantise(ms[M_ID] + i_noise * noise[i + 2], i_res)
+    so[SO_ROD] = bs[B_Y] + sp[SP_TRAVEL_NOISE] * noise[i + 3]
+    state = DRIVE_OK
+    if ms[M_ENABLED] == 0.0:
+        state = DRIVE_FAULT
+    elif t - last_cmd_t > watchdog:
+        state = DRIVE_WATCHDOG
+    so[SO_DRIVE_STATE] = state
+    active = False
+    for w in range(4):
+        if ci[CI_STATE + w] != NORMAL:
+            active = True
+    so[SO_ABS] = 1.0 if active else 0.0
+    so[SO_BACKUP] = cs[C_BACKUP]
+
+
+@_njit
+def plant_tick(
+    n: int,
+    steps: int,
+    current_ref: float,
+    last_cmd_t: float,
+    pedal: Arr,
+    noise: Arr,
+    i: int,
+    dt: float,
+    watchdog: float,
+    veh_every: int,
+    abs_every: int,
+    abs_period: float,
+    acc: Arr,
+    ms: Arr,
+    mp: Arr,
+    bs: Arr,
+    bp: Arr,
+    hs: Arr,
+    hf: Flags,
+    hp: Arr,
+    hw: Arr,
+    vs: Arr,
+    vp: Arr,
+    cs: Arr,
+    ci: Ints,
+    cp: Arr,
+    ss: Arr,
+    sp: Arr,
+    so: Arr,
+) -> None:
+    """One sensor period in one call (Plant.tick): ``plant_advance`` by ``n`` steps, then
+    ``booster_sense`` at the period's end with the draws ``noise[i : i + SAMPLE_NOISE]``."""
+    plant_advance(
+        n,
+        steps,
+        current_ref,
+        last_cmd_t,
+        pedal,
+        dt,
+        watchdog,
+        veh_every,
+        abs_every,
+        abs_period,
+        acc,
+        ms,
+        mp,
+        bs,
+        bp,
+        hs,
+        hf,
+        hp,
+        hw,
+        vs,
+        vp,
+        cs,
+        ci,
+        cp,
+    )
+    booster_sense(
+        ss, sp, noise, i, (steps + n) * dt, last_cmd_t, watchdog, ms, bs, bp, hs, cs, ci, so
+    )
 
 
 # --- attribute views for the Python classes -------------------------------------------------

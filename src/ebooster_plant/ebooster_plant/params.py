@@ -88,7 +88,7 @@ class HydraulicParams:
     usv_area: float = param("m^2", "change-over valve (USV) flow area", 1e-8, 1e-5)
     inlet_area: float = param("m^2", "inlet valve flow area", 1e-8, 1e-5)
     outlet_area: float = param("m^2", "outlet valve flow area", 1e-8, 1e-5)
-    check_area: float = param("m^2", "inlet-valve check valve flow area", 1e-9, 1e-5)
+    check_area: float = param("m^2", "check valve flow area (inlet valves, USVs)", 1e-9, 1e-5)
     pump_flow: float = param("m^3/s", "return-pump free delivery per circuit", 1e-7, 1e-4)
     pump_stall_pressure: float = param("Pa", "pump delivery reaches zero at", 1e6, 4e7)
     accumulator_pressure: float = param("Pa", "low-pressure accumulator spring pressure", 0, 1e6)
@@ -166,6 +166,9 @@ class AbsParams:
     reapply_closed_time: float = param("s", "inlet-closed time per re-apply pulse", 1e-3, 0.1)
     reapply_pulses: int = param("-", "re-apply pulses before normal braking resumes", 1, 100)
     pump_run_on: float = param("s", "pump keeps running after ABS ends", 0, 5)
+    handback_tolerance: float = param(
+        "Pa", "hand-back: a USV opens once the MC is this close to its circuit", 0, 1e6
+    )
 
     def validate(self) -> None:
         if not self.slip_reapply < self.slip_hold < self.slip_dump:

@@ -18,6 +18,7 @@ from dataclasses import dataclass, fields
 from typing import Any, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ebooster_common.scenario import Scenario
 from ebooster_plant import kernels as kn
@@ -26,22 +27,22 @@ from ebooster_plant.hcu import Hcu
 from ebooster_plant.hydraulics import Hydraulics
 from ebooster_plant.motor import MotorDrive
 from ebooster_plant.params import PlantParams
-from ebooster_plant.sensors import Delay, NoiseSource, quantise
+from ebooster_plant.sensors import Delay, NoiseSource
 from ebooster_plant.vehicle import Vehicle
 from ebooster_plant.world import OtherVehicle, Profile, RadarSample, World
 
-DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
 _R = TypeVar("_R")
 
 
-def _record(cls: type[_R], **values: Any) -> _R:
-    """``cls(**values)`` for the frozen per-tick records, without the frozen ``__init__``'s
-    per-field ``object.__setattr__`` (a third of a tick's Python time for ``Truth``). Every field
-    must be given, in field order (checked once per class)."""
+def record(cls: type[_R], **values: Any) -> _R:
+    """``cls(**values)`` for frozen per-tick records (dataclasses without ``__post_init__``),
+    without the frozen ``__init__``'s per-field ``object.__setattr__`` (a third of a tick's
+    Python time for ``Truth``). Every field must be given, in field order (checked once per
+    class)."""
     if cls not in _CHECKED:
         names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
-        if list(values) != names:
-            raise TypeError(f"{cls.__name__}: fields {names}, got {list(values)}")
+        if list(values) != names or hasattr(cls, "__post_init__"):
+            raise TypeError(f"{cls.__name__}: fields {names}, got {list(values)}; no post-init")
         _CHECKED.add(cls)
     obj: _R = object.__new__(cls)  # type: ignore[call-overload]
     obj.__dict__.update(values)
@@ -54,10 +55,10 @@ _CHECKED: set[type] = set()
 FAULTS = {
     "none": 0,
     "booster_failed": 1,  # motor drive dead: no boost, the HCU backup must brake
-    "pressure_sensor_stuck": 2,  # MC pressure sensor frozen at its last value
-    "pressure_sensor_dropout": 3,  # MC pressure sensor reads 0
-    "pressure_sensor_drift": 4,  # MC pressure sensor drifts +20 bar/s
-    "angle_sensor": 5,  # rotor angle sensor frozen
+    "pressure_sensor_stuck": kn.FAULT_PRESSURE_STUCK,  # MC pressure sensor frozen at last value
+    "pressure_sensor_dropout": kn.FAULT_PRESSURE_DROPOUT,  # MC pressure sensor reads 0
+    "pressure_sensor_drift": kn.FAULT_PRESSURE_DRIFT,  # MC pressure sensor drifts +20 bar/s
+    "angle_sensor": kn.FAULT_ANGLE,  # rotor angle sensor frozen
     "phase_loss": 6,  # one motor phase open: about half the torque
     "inlet_valve_stuck": 7,  # FL inlet valve stuck closed
     "pump_failed": 8,  # HCU return pump dead
@@ -175,12 +176,20 @@ class EnergyAccount:
 
 
 @dataclass(frozen=True)
-class TickOutput:
+class Samples:
+    """What the sensors report at the end of a tick (``Plant.tick_samples``)."""
+
     t: float
     booster: BoosterSample
-    truth: Truth
     vehicle: VehicleSample | None
     radar: RadarSample | None
+
+
+@dataclass(frozen=True)
+class TickOutput(Samples):
+    """The samples and the truth at the end of a tick (``Plant.tick``)."""
+
+    truth: Truth
 
 
 class Plant:
@@ -202,7 +211,7 @@ class Plant:
         self.vehicle.grade = scenario.road_grade
         self.hcu = Hcu(params.abs, self.hyd, params.vehicle.wheel_radius)
         others = [
-            OtherVehicle(v.id, v.gap, Profile(v.speed), v.in_lane[0], v.in_lane[1])
+            OtherVehicle(v.id, v.gap, Profile(v.speed), v.in_lane[0], v.in_lane[1], v.radar_hidden)
             for v in scenario.vehicles
         ]
         self.world = World(others, params.sensors)
@@ -218,11 +227,27 @@ class Plant:
         self._no_pedal = np.zeros(0)
         self._noise = NoiseSource(params.sensors.seed)
         self._delay = Delay(params.sensors.delay_samples)
-        self._angle_prev = 0.0
-        self._speed_filt = 0.0
-        self._p_sensor_hold = 0.0
-        self._p_drift = 0.0
-        self._angle_hold = 0.0
+        s = params.sensors
+        self._ss = np.zeros(kn.SS_N)  # sensor states (kernels.booster_sense)
+        sp = self._sp = np.zeros(kn.SP_N)
+        sp[kn.SP_ANGLE_STEP] = 2.0 * math.pi / s.angle_counts_per_rev
+        sp[kn.SP_PERIOD] = sim.state_period
+        sp[kn.SP_P_NOISE], sp[kn.SP_P_RES] = s.pressure_noise, s.pressure_resolution
+        sp[kn.SP_I_NOISE], sp[kn.SP_I_RES] = s.current_noise, s.current_resolution
+        sp[kn.SP_TRAVEL_NOISE] = s.travel_noise
+        self._so = np.zeros(kn.SO_N)  # the booster sample of the last tick
+        # The kernels' arguments that are the same at every call (kernels.plant_advance).
+        d, b, h, v, c = self.drive, self.booster, self.hyd, self.vehicle, self.hcu
+        self._kernel_args = (
+            self.dt,
+            params.motor.watchdog_time,
+            self._veh_every,
+            self._abs_every,
+            params.abs.period,
+            self._acc,
+            *(d.s, d.mp, b.s, b.bp, h.s, h.f, h.hp, h.work, v.s, v.vp, c.s, c.si, c.cp),
+        )
+        self._sense_args = (self._ss, self._sp, self._so)
 
     # --- inputs -------------------------------------------------------------------------------
     def command_current(self, i_ref: float) -> None:
@@ -248,18 +273,12 @@ class Plant:
         self.drive.phase_loss = self.fault == FAULTS["phase_loss"]
         self.hyd.pump_failed = self.fault == FAULTS["pump_failed"]
         self.hyd.valve_stuck_closed[0] = self.fault == FAULTS["inlet_valve_stuck"]
-        self._p_sensor_hold = self.hyd.p_mc
-        self._angle_hold = self.booster.motor_angle
+        ss = self._ss
+        ss[kn.SS_FAULT] = self.fault
+        ss[kn.SS_P_HOLD] = self.hyd.p_mc
+        ss[kn.SS_ANGLE_HOLD] = self.booster.motor_angle
 
     # --- dynamics -----------------------------------------------------------------------------
-    @property
-    def drive_state(self) -> int:
-        if not self.drive.enabled:
-            return DRIVE_FAULT
-        if self.t - self._last_cmd_t > self.params.motor.watchdog_time:
-            return DRIVE_WATCHDOG
-        return DRIVE_OK
-
     def pedal_force(self, t: float) -> float:
         return max(0.0, self.pedal(t)) if self.pedal is not None else 0.0
 
@@ -270,76 +289,61 @@ class Plant:
 
     def step(self) -> None:
         """Advance one plant step (``sim.step``), with the 1 kHz events if they are due."""
-        self._advance(1)
+        self._advance(1, None)
 
-    def _advance(self, n: int) -> None:
-        """Advance ``n`` plant steps. The inner steps between two events (vehicle, ESC logic)
-        run in one compiled call (kernels.plant_run: drive, rod, hydraulics, the watchdog),
-        followed by the events due after the last of them (vehicle, ESC logic; the other
-        cars here)."""
-        dt = self.dt
-        drive, booster, hyd, veh, hcu = self.drive, self.booster, self.hyd, self.vehicle, self.hcu
-        watchdog, abs_period = self.params.motor.watchdog_time, self.params.abs.period
-        while n > 0:
-            s0 = self._steps
-            m = min(
-                n, self._veh_every - s0 % self._veh_every, self._abs_every - s0 % self._abs_every
+    def _advance(self, n: int, noise: tuple[NDArray[np.float64], int] | None) -> None:
+        """Advance ``n`` plant steps in one compiled call (kernels.plant_advance: drive, rod,
+        hydraulics, the watchdog, the vehicle and the ESC logic when due), then the other cars
+        after each vehicle step. With ``noise`` (normal draws: the array and where to start)
+        the same call takes the booster sample at the end (kernels.plant_tick)."""
+        dt, s0 = self.dt, self._steps
+        pedal = self._no_pedal
+        if self.pedal is not None:
+            ratio = self.params.pedal.pedal_ratio
+            pedal = np.array([self.pedal_force((s0 + k) * dt) * ratio for k in range(n)])
+        i_ref, cmd_t = float(self.current_ref), float(self._last_cmd_t)
+        if noise is None:
+            kn.plant_advance(n, s0, i_ref, cmd_t, pedal, *self._kernel_args)
+        else:
+            block, i = noise
+            kn.plant_tick(
+                n, s0, i_ref, cmd_t, pedal, block, i, *self._kernel_args, *self._sense_args
             )
-            pedal = self._no_pedal
-            if self.pedal is not None:
-                ratio = self.params.pedal.pedal_ratio
-                pedal = np.array([self.pedal_force((s0 + k) * dt) * ratio for k in range(m)])
-            veh_due = (s0 + m) % self._veh_every == 0
-            abs_due = (s0 + m) % self._abs_every == 0
-            vdt = dt * self._veh_every
-            kn.plant_run(
-                m,
-                s0,
-                dt,
-                float(self.current_ref),
-                float(self._last_cmd_t),
-                watchdog,
-                pedal,
-                self._acc,
-                drive.s,
-                drive.mp,
-                booster.s,
-                booster.bp,
-                hyd.s,
-                hyd.f,
-                hyd.hp,
-                hyd.work,
-                vdt if veh_due else 0.0,
-                veh.s,
-                veh.vp,
-                abs_period if abs_due else 0.0,
-                hcu.s,
-                hcu.si,
-                hcu.cp,
-            )
-            n -= m
-            self._steps = s0 + m
-            if veh_due:
-                # The car and tyres are slow against the drive and hydraulics: a whole multiple
-                # of the step (implicit wheels keep it stable), with the newest wheel pressures;
-                # plant_run stepped the car after the last step (then the ESC logic, if due,
-                # on the drive state of that step); here the other cars follow.
-                t_last = (self._steps - 1) * dt  # the time at the start of the last step
-                self.world.step(vdt, t_last - vdt + dt)
-            self.t = self._steps * dt
+        self._steps = s0 + n
+        self.t = self._steps * dt
+        # The car and tyres are slow against the drive and hydraulics: a whole multiple of the
+        # step (implicit wheels keep it stable), with the newest wheel pressures; the kernel
+        # stepped the car after the step it was due at; here the other cars follow.
+        every = self._veh_every
+        vdt = dt * every
+        for due in range((s0 // every + 1) * every, self._steps + 1, every):
+            t_last = (due - 1) * dt  # the time at the start of the vehicle's last step
+            self.world.step(vdt, t_last - vdt + dt)
 
     def tick(self) -> TickOutput:
         """Advance one sensor period; return the sensor samples due and the truth."""
+        t, booster, vehicle, radar = self._tick()
+        return record(
+            TickOutput, t=t, booster=booster, vehicle=vehicle, radar=radar, truth=self.truth()
+        )
+
+    def tick_samples(self) -> Samples:
+        """``tick`` without the truth record (for a caller that reads only the samples)."""
+        t, booster, vehicle, radar = self._tick()
+        return record(Samples, t=t, booster=booster, vehicle=vehicle, radar=radar)
+
+    def _tick(self) -> tuple[float, BoosterSample, VehicleSample | None, RadarSample | None]:
         while self._faults and self._faults[0][0] <= self.t:
             self.inject_fault(self._faults.pop(0)[1])
-        self._advance(self.steps_per_tick)
+        noise = self._noise.draw(kn.SAMPLE_NOISE)
+        self._advance(self.steps_per_tick, noise)
         self.ticks += 1
-        booster = self._booster_sample()
+        booster = self._booster_sample(noise)
         vehicle = self._vehicle_sample() if self.ticks % self._vehicle_every == 0 else None
         radar = None
         if self.ticks % self._radar_every == 0:
             radar = self.world.radar(self.t, self.vehicle.x, self.vehicle.v)
-        return TickOutput(self.t, booster, self.truth(), vehicle, radar)
+        return self.t, booster, vehicle, radar
 
     def energy_account(self) -> EnergyAccount:
         """Every energy term of the actuator since the start [J] (see EnergyAccount)."""
@@ -362,65 +366,53 @@ class Plant:
         )
 
     # --- sensors ------------------------------------------------------------------------------
-    def _booster_sample(self) -> BoosterSample:
-        s = self.params.sensors
-        n = self._noise.normal
-        b, hyd, drv = self.booster, self.hyd, self.drive
-        y, p_mc = b.s.item(kn.B_Y), hyd.s.item(kn.H_PMC)
-        step = 2.0 * math.pi / s.angle_counts_per_rev
-        angle = quantise(b.n * y, step)  # the motor angle
-        if self.fault == FAULTS["angle_sensor"]:
-            angle = self._angle_hold
-        period = self.params.sim.state_period
-        raw_speed = (angle - self._angle_prev) / period
-        self._angle_prev = angle
-        self._speed_filt += 0.5 * (raw_speed - self._speed_filt)
-        p = p_mc + s.pressure_noise * n()
-        if self.fault == FAULTS["pressure_sensor_stuck"]:
-            p = self._p_sensor_hold
-        elif self.fault == FAULTS["pressure_sensor_dropout"]:
-            p = 0.0
-        elif self.fault == FAULTS["pressure_sensor_drift"]:
-            self._p_drift += 20e5 * period
-            p += self._p_drift
-        p = min(max(quantise(p, s.pressure_resolution), -1e5), 250e5)
-        f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
-        pedal = b.input_rod_travel(f_in, p_mc * hyd.area)
-        if pedal > 0.0:
-            pedal += s.travel_noise * n()
-        sample = _record(
+    def _booster_sample(self, noise: tuple[NDArray[np.float64], int]) -> BoosterSample:
+        """The booster sample the kernel took (``_so``, with the draws ``noise``) with the
+        pedal travel, through the sensors' delay."""
+        so = self._so.tolist()
+        pedal = 0.0
+        if self.pedal is not None:
+            b, p_mc = self.booster, self.hyd.p_mc
+            f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
+            pedal = b.input_rod_travel(f_in, p_mc * self.hyd.area)
+            if pedal > 0.0:
+                draw = noise[0].item(noise[1] + kn.SAMPLE_NOISE - 1)
+                pedal += self.params.sensors.travel_noise * draw
+        sample = record(
             BoosterSample,
             seq=self.ticks,
-            motor_angle=angle,
-            motor_speed=self._speed_filt,
-            current_q=quantise(drv.s.item(kn.M_IQ) + s.current_noise * n(), s.current_resolution),
-            current_d=quantise(drv.s.item(kn.M_ID) + s.current_noise * n(), s.current_resolution),
-            rod_travel=y + s.travel_noise * n(),
+            motor_angle=so[kn.SO_ANGLE],
+            motor_speed=so[kn.SO_SPEED],
+            current_q=so[kn.SO_IQ],
+            current_d=so[kn.SO_ID],
+            rod_travel=so[kn.SO_ROD],
             pedal_travel=pedal,
-            mc_pressure=p,
+            mc_pressure=so[kn.SO_P],
             bus_voltage=self.params.motor.bus_voltage,
-            drive_state=self.drive_state,
-            abs_active=self.hcu.abs_active,
-            backup_active=self.hcu.backup,
+            drive_state=int(so[kn.SO_DRIVE_STATE]),
+            abs_active=so[kn.SO_ABS] != 0.0,
+            backup_active=so[kn.SO_BACKUP] != 0.0,
         )
         return self._delay.push(sample)  # type: ignore[return-value]
 
     def _vehicle_sample(self) -> VehicleSample:
         s = self.params.sensors
-        n = self._noise.normal
+        block, i = self._noise.draw(5)  # 4 wheels, the accelerometer
+        noise = block[i : i + 5].tolist()
         veh = self.vehicle
         ws = tuple(
-            max(0.0, w + s.wheel_speed_noise * n()) if w > 0.05 else max(w, 0.0)
-            for w in veh.w.tolist()
+            max(0.0, w + s.wheel_speed_noise * e) if w > 0.05 else max(w, 0.0)
+            for w, e in zip(veh.w.tolist(), noise)
         )
         r = self.params.vehicle.wheel_radius
         speed = sum(ws) / 4.0 * r
-        acc = veh.a + 9.80665 * math.sin(veh.grade) + s.accel_noise * n()
-        return VehicleSample(
+        acc = veh.a + 9.80665 * math.sin(veh.grade) + s.accel_noise * noise[4]
+        return record(
+            VehicleSample,
             speed=speed,
             acceleration=acc,
             grade=veh.grade,
-            wheel_speed=ws,  # type: ignore[arg-type]
+            wheel_speed=ws,
             drive_torque=veh.drive,
             standstill=all(w == 0.0 for w in ws),
         )
@@ -432,7 +424,7 @@ class Plant:
         hs, hf, bs, ms = hyd.s.tolist(), hyd.f.tolist(), b.s.tolist(), drv.s.tolist()
         vs = veh.s.tolist()
         p_mc, i_q, v = hs[kn.H_PMC], ms[kn.M_IQ], bs[kn.B_V]
-        return _record(
+        return record(
             Truth,
             wheel_pressure=tuple(hs[kn.H_PW : kn.H_PW + 4]),
             mc_pressure=p_mc,

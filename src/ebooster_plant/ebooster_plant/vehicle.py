@@ -8,9 +8,9 @@ Tyre force: magic formula F_x = mu_road F_z sin(C atan(B k - E (B k - atan(B k))
 k = (w r - v) / max(|v|, v_floor); normal loads with the static axle split and the load
 transfer of the previous step's acceleration. Rolling resistance acts at each wheel,
 f_r F_z r tanh(w r / 0.05 m/s). The brake is a dry-friction torque: it can hold a stopped wheel
-up to T_brake (standstill hold on a grade). Each wheel is integrated with a linearised implicit
-step (the tyre is stiff at low speed), the body explicitly. Front-wheel drive with a first-order
-torque lag.
+up to T_brake (standstill hold on a grade). The wheels and the body are integrated with
+linearised implicit steps (the tyre is stiff at low speed: d F_x / d v ~ B C mu F_z / v_floor).
+Front-wheel drive with a first-order torque lag.
 """
 
 from __future__ import annotations

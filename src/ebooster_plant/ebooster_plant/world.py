@@ -45,9 +45,13 @@ class OtherVehicle:
     speed: Profile
     in_lane_from: float
     in_lane_until: float
+    radar_hidden: tuple[tuple[float, float], ...] = ()  # [(t_from, t_until)]: radar blind to it
 
     def in_lane(self, t: float) -> bool:
         return self.in_lane_from <= t < self.in_lane_until
+
+    def hidden(self, t: float) -> bool:
+        return any(a <= t < b for a, b in self.radar_hidden)
 
 
 @dataclass(frozen=True)
@@ -80,7 +84,7 @@ class World:
 
     def radar(self, t: float, ego_front: float, ego_speed: float) -> RadarSample:
         lead = self.lead(t, ego_front)
-        if lead is None:
+        if lead is None or lead.hidden(t):
             return RadarSample(False, 0, 0.0, 0.0)
         rng_true = lead.position - ego_front
         if rng_true > self.s.radar_max_range or rng_true < 0.0:
@@ -96,6 +100,7 @@ class World:
             rr + self.s.radar_rate_noise * float(noise[1]),
         )
 
-    def gap(self, t: float, ego_front: float) -> float:
+    def lead_gap(self, t: float, ego_front: float) -> tuple[float, float]:
+        """(gap to the lead vehicle [m], inf without one; its speed [m/s], 0 without one)."""
         lead = self.lead(t, ego_front)
-        return math.inf if lead is None else lead.position - ego_front
+        return (math.inf, 0.0) if lead is None else (lead.position - ego_front, lead.speed(t))

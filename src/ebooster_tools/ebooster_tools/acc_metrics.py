@@ -7,6 +7,11 @@ and by the bag analysis alike):
     verdicts = check(figs, scenario.limits, collision_matters=bool(scenario.vehicles))
     passed = all(v.ok for v in verdicts)
 
+    figs = bag_figures(ebooster_tools.analyse.load(bag).series, standstill_distance=d_0)
+
+:func:`bag_figures` takes a recorded run's series (topic -> field -> array) and passes
+:func:`figures` the same inputs as an offline run (``ebooster_tools.offline.figures``).
+
 Inputs of :func:`figures` (all but ``t`` and ``speed`` optional; a figure whose inputs are
 missing is ``None``, "not measured", and a limit on it fails):
 
@@ -53,6 +58,7 @@ Definitions (``FIGURES`` in ebooster_common.scenario lists the names a limit can
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -60,6 +66,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ebooster_common.scenario import FIGURES, limit_figure
+from ebooster_control.inverse_model import SOURCE_EMERGENCY, SOURCE_EXTERNAL
 
 Array = NDArray[np.float64]
 #: Steady-state errors are taken over the last STEADY_TAIL seconds of a phase [s].
@@ -104,6 +111,56 @@ def gap_from_truth(gap: Array) -> Array:
     g = np.asarray(gap, dtype=float).copy()
     g[g == -1.0] = np.inf
     return g
+
+
+def _hold(t_src: Array, v: Array, t: Array) -> Array:
+    """Zero-order hold of (t_src, v) at times t; 0 before the first sample."""
+    i = np.searchsorted(t_src, t, side="right") - 1
+    return np.where(i >= 0, np.asarray(v, dtype=float)[np.clip(i, 0, None)], 0.0)
+
+
+def bag_figures(
+    series: Mapping[str, Mapping[str, Array]], standstill_distance: float = math.nan
+) -> dict[str, Figure]:
+    """:func:`figures` of a recorded run, with the inputs an offline run gets.
+
+    ``series``: topic -> field -> array, each topic with its own time ``t`` [s] (as
+    ``ebooster_tools.analyse.load(bag).series``). From ``/plant/truth``: speed, acceleration,
+    position, and gap and lead speed unless there was no lead at all (every gap the -1.0
+    marker); from ``/ebooster/decel_cmd``: the emergency source's requests and, in a run
+    without ACC, the EXTERNAL source's deceleration as the open-loop command; from
+    ``/acc/status``: the takeover flag, set speed and time gap; the pressure target and the
+    front-left wheel pressure. ``standstill_distance``: the ACC's d_0 (not in the bag).
+    """
+    tr = series["/plant/truth"]
+    t = np.asarray(tr["t"], dtype=float)
+    kw: dict[str, Any] = {"accel": tr.get("vehicle_acceleration")}
+    if "vehicle_position" in tr:
+        kw["position"] = tr["vehicle_position"]
+    if "gap" in tr and np.any(np.asarray(tr["gap"]) != -1.0):
+        kw["gap"] = gap_from_truth(tr["gap"])
+        kw["lead_speed"] = tr.get("lead_speed")
+    st = series.get("/acc/status")
+    acc = st is not None and len(st["t"]) > 0
+    dc = series.get("/ebooster/decel_cmd")
+    if dc is not None and "source" in dc:
+        src = np.asarray(dc["source"])
+        emg = src == SOURCE_EMERGENCY
+        if emg.any():
+            kw["emergency"] = _hold(dc["t"][emg], dc["deceleration"][emg], t)
+        ext = src == SOURCE_EXTERNAL
+        if not acc and ext.any():
+            kw["decel_cmd"] = _hold(dc["t"][ext], dc["deceleration"][ext], t)
+    if st is not None and acc:
+        kw["takeover"] = _hold(st["t"], st["takeover_request"], t) > 0
+        kw["set_speed"] = float(np.median(st["set_speed"]))
+        kw["time_gap"] = float(np.median(st["time_gap"]))
+        kw["standstill_distance"] = standstill_distance
+    tg = series.get("/ebooster/pressure_target")
+    if tg is not None and "wheel_pressure" in tr:
+        kw["p_target"] = _hold(tg["t"], tg["pressure"], t)
+        kw["p_wheel"] = np.asarray(tr["wheel_pressure"])[:, 0]
+    return figures(t, tr["vehicle_speed"], **{k: v for k, v in kw.items() if v is not None})
 
 
 def _moving_average(x: Array, n: int) -> Array:

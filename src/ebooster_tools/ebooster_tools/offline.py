@@ -15,8 +15,12 @@ from __future__ import annotations
 
 import argparse
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from acc_planner.emergency import EmergencyBrake, EmergencyParams
 from acc_planner.planner import AccParams, AccPlanner, Ego, Radar
@@ -30,43 +34,55 @@ from ebooster_control.inverse_model import (
     BrakeRequestManager,
     InverseModelParams,
 )
+from ebooster_plant import kernels as kn
 from ebooster_plant.params import PlantParams
-from ebooster_plant.plant import BoosterSample, Plant
+from ebooster_plant.plant import BoosterSample, Plant, record
 from ebooster_plant.world import Profile
 from ebooster_tools import acc_metrics
 
+Array = NDArray[np.float64]
 
-@dataclass
+
+@dataclass(frozen=True)
 class Trace:
-    t: list[float] = field(default_factory=list)
-    speed: list[float] = field(default_factory=list)
-    accel: list[float] = field(default_factory=list)
-    gap: list[float] = field(default_factory=list)
-    lead_speed: list[float] = field(default_factory=list)
-    p_target: list[float] = field(default_factory=list)
-    p_wheel: list[float] = field(default_factory=list)
-    decel_cmd: list[float] = field(default_factory=list)  # the ACC's or the scenario's [m/s^2]
-    current: list[float] = field(default_factory=list)
-    position: list[float] = field(default_factory=list)  # ego position [m]
-    acc_state: list[int] = field(default_factory=list)  # AccStatus STATE_* (-1: no ACC)
-    takeover: list[bool] = field(default_factory=list)  # ACC takeover request
-    decel_emergency: list[float] = field(default_factory=list)  # emergency request [m/s^2]
-    source: list[int] = field(default_factory=list)  # inverse model's winning source
+    """What ``figures`` and the plots need, one value per 1 ms tick."""
+
+    t: Array
+    speed: Array
+    accel: Array
+    gap: Array  # inf: no lead
+    lead_speed: Array
+    p_target: Array
+    p_wheel: Array  # front left
+    decel_cmd: Array  # the ACC's or the scenario's [m/s^2]
+    position: Array  # ego position [m]
+    takeover: NDArray[np.bool_]  # ACC takeover request
+    decel_emergency: Array  # emergency request [m/s^2]
+
+    @classmethod
+    def from_rows(cls, rows: list[tuple[float, ...]]) -> Trace:
+        """From one tuple per tick, its values in field order."""
+        names = [f.name for f in fields(cls)]
+        table = np.array(rows, dtype=np.float64).reshape(len(rows), len(names))
+        cols: dict[str, Any] = dict(zip(names, np.ascontiguousarray(table.T)))
+        cols["takeover"] = cols["takeover"] != 0.0
+        return cls(**cols)
 
 
 def controller_input(target: float, mode: int, b: BoosterSample) -> ControllerInput:
     """The pressure controller's input from a booster sample, as its node builds it from
     /ebooster/state: target pressure [Pa] and mode, and the sensors."""
-    return ControllerInput(
-        target,
-        mode,
-        b.mc_pressure,
-        b.motor_angle,
-        b.motor_speed,
-        b.pedal_travel,
-        b.rod_travel,
-        b.abs_active,
-        b.drive_state,
+    return record(
+        ControllerInput,
+        target_pressure=target,
+        target_mode=mode,
+        mc_pressure=b.mc_pressure,
+        motor_angle=b.motor_angle,
+        motor_speed=b.motor_speed,
+        pedal_travel=b.pedal_travel,
+        rod_travel=b.rod_travel,
+        abs_active=b.abs_active,
+        drive_state=b.drive_state,
     )
 
 
@@ -106,13 +122,14 @@ def run(
     acc_every = round(1.0 / ap.rate / period)
     aeb_every = round(1.0 / ep.rate / period)
     cmd_every = round(0.02 / period)
-    decel = decel_aeb = 0.0
-    acc_state, takeover = -1, False
+    decel = decel_aeb = p_target = 0.0
+    takeover = False
     n = round(sc.duration / period)
-    tr = Trace()
+    rows: list[tuple[float, ...]] = [()] * n  # the trace, one tuple per tick
     target = None
     ego: Ego | None = None
-    out = plant.tick()
+    veh_s, hyd_s, world = plant.vehicle.s, plant.hyd.s, plant.world
+    out = plant.tick_samples()
     pending = 0.0
     for k in range(1, n + 1):
         t = out.t
@@ -131,7 +148,7 @@ def run(
             a = acc.step(t, 1.0 / ap.rate, ego)
             inv.submit(t, t, a.deceleration, SOURCE_ACC, "acc", None)
             plant.command_drive(a.drive_torque)
-            decel, acc_state, takeover = a.deceleration, a.state, a.takeover_request
+            decel, takeover = a.deceleration, a.takeover_request
         if aeb is not None and ego is not None and k % aeb_every == 0:
             e = aeb.step(t, 1.0 / ep.rate, ego.speed)
             decel_aeb = e.deceleration
@@ -146,30 +163,30 @@ def run(
                 decel = d_ext
         if k % inv_every == 0:
             target = inv.step(t, 0.01)
-            plant.request_pressure(target.pressure if target.mode else 0.0)
-        b = out.booster
+            p_target = target.pressure
+            plant.request_pressure(p_target if target.mode else 0.0)
         o = ctrl.step(
-            period,
-            controller_input(target.pressure if target else 0.0, target.mode if target else 0, b),
+            period, controller_input(p_target, target.mode if target else 0, out.booster)
         )
         pending = o.current_ref
-        out = plant.tick()
-        tru = out.truth
-        tr.t.append(out.t)
-        tr.speed.append(tru.vehicle_speed)
-        tr.accel.append(tru.vehicle_acceleration)
-        tr.gap.append(tru.gap)
-        tr.lead_speed.append(tru.lead_speed)
-        tr.p_target.append(target.pressure if target else 0.0)
-        tr.p_wheel.append(tru.wheel_pressure[0])
-        tr.decel_cmd.append(decel)
-        tr.current.append(o.current_ref)
-        tr.position.append(tru.vehicle_position)
-        tr.acc_state.append(acc_state)
-        tr.takeover.append(takeover)
-        tr.decel_emergency.append(decel_aeb)
-        tr.source.append(target.source if target and target.mode else -1)
-    return tr
+        out = plant.tick_samples()
+        t = out.t
+        x = veh_s.item(kn.V_X)
+        gap, lead_speed = world.lead_gap(t, x)
+        rows[k - 1] = (
+            t,
+            veh_s.item(kn.V_V),
+            veh_s.item(kn.V_A),
+            gap,
+            lead_speed,
+            p_target,
+            hyd_s.item(kn.H_PW),
+            decel,
+            x,
+            takeover,
+            decel_aeb,
+        )
+    return Trace.from_rows(rows)
 
 
 def figures(sc: scenario_mod.Scenario, tr: Trace, config: Path) -> dict[str, acc_metrics.Figure]:
