@@ -27,13 +27,13 @@ import argparse
 import math
 import os
 import shutil
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+import graph_run  # benchmarks/graph_run.py, next to this script
 import numpy as np
 
 from acc_planner.planner import AccParams
@@ -74,34 +74,17 @@ class Result:
 
 
 def record(name: str, bag: Path, timeout: float) -> list[str]:
-    """Run scenario ``name`` on the node graph in lockstep, recorded to ``bag`` (replaced).
-    Returns the plant's reports of lockstep peers it dropped (a peer that stopped answering:
-    the run went on without it; harmless only when the peer had nothing left to send)."""
+    """Run scenario ``name`` on the node graph in lockstep (``graph_run.run_graph``, in the
+    caller's ROS domain), recorded to ``bag`` (replaced). Returns the plant's reports of
+    lockstep peers it dropped (a peer that stopped answering: the run went on without it;
+    harmless only when the peer had nothing left to send)."""
     run_dir = ROOT / ".run" / "scenario_table" / name
-    env = dict(os.environ, EBOOSTER_RUN_DIR=str(run_dir))
     shutil.rmtree(bag, ignore_errors=True)
     for f in run_dir.glob("logs/*.log"):
         f.unlink()
     bag.parent.mkdir(parents=True, exist_ok=True)
-    start = [str(ROOT / "scripts/start_graph.sh"), name, str(bag), "--lockstep"]
-    subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
-    try:
-        pid = int((run_dir / "plant.pid").read_text())
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                break
-            time.sleep(1.0)
-        else:
-            raise RuntimeError(f"{name}: the plant did not finish within {timeout:.0f} s")
-    finally:
-        stop = [str(ROOT / "scripts/stop_graph.sh")]
-        subprocess.run(stop, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
+    graph_run.run_graph(name, bag, run_dir, timeout, "--lockstep", env=dict(os.environ))
     log = (run_dir / "logs" / "plant.log").read_text()
-    if "scenario done" not in log:
-        raise RuntimeError(f"{name}: the plant did not finish (see {run_dir / 'logs'})")
     return [ln.split("]: ", 1)[-1] for ln in log.splitlines() if "lockstep peer(s) lost" in ln]
 
 

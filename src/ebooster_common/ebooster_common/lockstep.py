@@ -30,6 +30,7 @@ from typing import Any
 import rclpy
 from ebooster_msgs.msg import LockstepAck
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.executors import ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -37,8 +38,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ebooster_common.node_tools import lean_publisher, lean_subscription, ns_to_stamp, stamp_to_ns
 
 ACK_TOPIC = "/lockstep/ack"
-#: ``next_due`` of a node that has left the run (year 2200).
-NEVER_NS = 7_258_118_400 * 1_000_000_000
+#: ``next_due`` of a node that has left the run: the largest stamp a message carries
+#: (builtin_interfaces/Time.sec is int32: 2038-01-19; a later value wrapped to a negative
+#: time, and the plant waited ``lockstep_timeout`` for every node that had left).
+NEVER_NS = (2**31 - 1) * 1_000_000_000
 #: Answers must all arrive: reliable, deep enough for every peer's answers of many ticks.
 QOS_ACK = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -181,6 +184,10 @@ class LockstepPeer:
             m.node = self.node.get_name()
             m.next_due = ns_to_stamp(NEVER_NS)
             self._pub.publish(m)
+            # A node that leaves exits next: without waiting for the plant to acknowledge the
+            # answer (reliable), it could go down with the process and the plant would wait
+            # ``lockstep_timeout`` for a peer that is gone.
+            self._pub.wait_for_all_acked(Duration(seconds=2.0))
 
     def spin(
         self,

@@ -24,6 +24,7 @@ import argparse
 import importlib
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -32,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from ebooster_tools.bag import BagReader
 
@@ -374,7 +376,7 @@ def reference_speed(
     return ref
 
 
-def metrics(run: Run) -> dict[str, Any]:
+def metrics(run: Run, standstill_distance: float = math.nan) -> dict[str, Any]:
     s, ex, info = run.series, run.exact, run.info
     m: dict[str, Any] = {
         "duration_s": round(info["duration"], 3),
@@ -456,7 +458,7 @@ def metrics(run: Run) -> dict[str, Any]:
         m["abs_active_s"] = float(np.sum(bs["abs_active"] > 0) * dt_s)
         m["backup_active_s"] = float(np.sum(bs["backup_active"] > 0) * dt_s)
         m["drive_not_ok_s"] = float(np.sum(bs["drive_state"] > 0) * dt_s)
-    m.update(_acc_metrics(run))
+    m.update(_acc_metrics(run, standstill_distance))
     return m
 
 
@@ -469,40 +471,20 @@ def _shares(mode: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:
     }
 
 
-def _acc_metrics(run: Run) -> dict[str, Any]:
-    """The ACC figures of ``ebooster_tools.acc_metrics`` (the ACC engineer's functions on numpy
-    arrays) on the truth series, prefixed ``acc_``; skipped when that module is absent."""
+def _acc_metrics(run: Run, standstill_distance: float) -> dict[str, Any]:
+    """The ACC figures of ``ebooster_tools.acc_metrics.bag_figures`` (the inputs an offline run
+    gets: emergency requests, the open-loop command only without ACC, ...), prefixed ``acc_``;
+    skipped when that module is absent. ``standstill_distance``: the ACC's d_0 [m] (not in
+    the bag; NaN leaves out the figures that need it)."""
     try:
         mod = importlib.import_module("ebooster_tools.acc_metrics")
     except ImportError:
         return {}
     if not run.has("/plant/truth", "vehicle_speed") or len(run.series["/plant/truth"]["t"]) < 2:
         return {}
-    s = run.series
-    tr = s["/plant/truth"]
-    t = tr["t"]
-    kw: dict[str, Any] = {"accel": tr.get("vehicle_acceleration"), "lead_speed": None}
-    if "gap" in tr:
-        kw["gap"] = mod.gap_from_truth(tr["gap"])
-        kw["lead_speed"] = tr.get("lead_speed")
-    if run.has("/ebooster/decel_cmd", "deceleration"):
-        dc = s["/ebooster/decel_cmd"]
-        kw["decel_cmd"] = _hold(dc["t"], dc["deceleration"], t)
-    if run.has("/ebooster/pressure_target", "pressure") and "wheel_pressure" in tr:
-        tg = s["/ebooster/pressure_target"]
-        kw["p_target"] = _hold(tg["t"], tg["pressure"], t)
-        kw["p_wheel"] = tr["wheel_pressure"][:, 0]
-    if run.has("/acc/status", "takeover_request"):
-        st = s["/acc/status"]
-        kw["takeover"] = _hold(st["t"], st["takeover_request"], t) > 0
-        for f in ("set_speed", "time_gap"):
-            if f in st:
-                kw[f] = float(np.median(st[f]))
     try:
-        figs = mod.figures(
-            t, tr["vehicle_speed"], **{k: v for k, v in kw.items() if v is not None}
-        )
-    except (TypeError, ValueError) as exc:  # an input the module refuses must not stop the report
+        figs = mod.bag_figures(run.series, standstill_distance=standstill_distance)
+    except (TypeError, ValueError, KeyError) as exc:  # a refused input must not stop the report
         return {"acc_metrics_error": str(exc)}
     out: dict[str, Any] = {}
     for k, v in figs.items():
@@ -730,9 +712,11 @@ def write_report(out: Path, title: str, m: dict[str, Any], pngs: list[Path]) -> 
     return path
 
 
-def analyse(bag: Path, out: Path, progress: bool = True) -> dict[str, Any]:
+def analyse(
+    bag: Path, out: Path, progress: bool = True, standstill_distance: float = math.nan
+) -> dict[str, Any]:
     run = load(bag, progress)
-    m = metrics(run)
+    m = metrics(run, standstill_distance)
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True))
     pngs = figures(run, out)
@@ -751,11 +735,28 @@ def check_bag(bag: Path) -> str:
     return ""
 
 
+def _standstill_distance(given: float | None) -> float:
+    """d_0 [m]: as given, else the ACC's configuration (``$EBOOSTER_CONFIG`` or ``config/``)."""
+    if given is not None:
+        return given
+    cfg = Path(os.environ.get("EBOOSTER_CONFIG", "config")) / "acc_planner.yaml"
+    try:
+        params = yaml.safe_load(cfg.read_text())["acc_planner"]["ros__parameters"]
+        return float(params["standstill_distance"])
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return math.nan
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Analyse an ebooster bag")
     ap.add_argument("bag", type=Path)
     ap.add_argument("--out", type=Path)
     ap.add_argument("--quiet", action="store_true", help="no progress line")
+    ap.add_argument(
+        "--standstill-distance",
+        type=float,
+        help="the ACC's d_0 [m] for the gap figures (default: config/acc_planner.yaml's)",
+    )
     ns = ap.parse_args(argv)
     why = check_bag(ns.bag)
     if why:
@@ -763,7 +764,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = ns.out or Path("reports") / ns.bag.name
     try:
-        m = analyse(ns.bag, out, not ns.quiet)
+        m = analyse(ns.bag, out, not ns.quiet, _standstill_distance(ns.standstill_distance))
     except (OSError, ValueError) as exc:
         print(f"analyse: {ns.bag}: {exc}", file=sys.stderr)
         return 2
