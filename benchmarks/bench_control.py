@@ -30,16 +30,15 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-import os
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import graph_run  # benchmarks/graph_run.py (this script's folder is on the path)
 import numpy as np
 import yaml
 
@@ -452,6 +451,14 @@ def physical_limit(pp: PlantParams, p_target: float) -> tuple[float, float] | No
     return float(lim.t_10_90), float(lim.t_to_target)
 
 
+def physical_times(pp: PlantParams, p_target: float) -> tuple[float, float] | None:
+    """The plant's physical times from a step 0 -> ``p_target`` to 10 % and to 90 % [s] (the
+    benchmark's t10 / t90 definitions): the fastest step stopped at 10 % / 90 % of the target
+    (full current up to there, so the same run as the whole step's)."""
+    lo, hi = physical_limit(pp, 0.1 * p_target), physical_limit(pp, 0.9 * p_target)
+    return None if lo is None or hi is None else (lo[1], hi[1])
+
+
 def physical_rise_limit(pp: PlantParams, p_target: float) -> float | None:
     """The plant's physical 10-90 % rise limit [s] of a step from 0 (None: not available)."""
     lim = physical_limit(pp, p_target)
@@ -535,6 +542,8 @@ def run_all(corners: Sequence[Spread], log: Callable[[str], None] = print) -> Re
         if st.p_start == 0.0 and (both := physical_limit(pp, st.p_end)) is not None:
             lim = both[0]
             res.figures[st.name]["limit"] = {"rise": lim, "t_to_target": both[1]}
+            if (t1090 := physical_times(pp, st.p_end)) is not None:
+                res.figures[st.name]["limit"].update(t10=t1090[0], t90=t1090[1])
             for who in ("this", "baseline"):
                 res.figures[st.name][who]["rise_ratio"] = res.figures[st.name][who]["rise"] / lim
     return res
@@ -600,28 +609,6 @@ def target_node(test_name: str) -> int:
     return 0
 
 
-def _wait_plant(run_dir: Path, timeout: float) -> None:
-    pid = int((run_dir / "plant.pid").read_text())
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return
-        time.sleep(0.2)
-    raise TimeoutError(f"the plant did not finish within {timeout:.0f} s")
-
-
-def _graph_env(run_dir: Path) -> dict[str, str]:
-    return {**os.environ, "ROS_DOMAIN_ID": str(GRAPH_DOMAIN), "EBOOSTER_RUN_DIR": str(run_dir)}
-
-
-def _stop_graph(env: dict[str, str]) -> None:
-    subprocess.run(
-        [str(ROOT / "scripts/stop_graph.sh")], env=env, check=False, stdout=subprocess.DEVNULL
-    )
-
-
 def _read_bag(bag: Path, fields: dict[str, list[str]]) -> dict[str, dict[str, np.ndarray]]:
     """Topic -> columns with ``t``: the messages' stamps [s of sim time since the epoch]."""
     from ebooster_tools.bag import BagReader
@@ -633,6 +620,23 @@ def _read_bag(bag: Path, fields: dict[str, list[str]]) -> dict[str, dict[str, np
         st = c.pop(STAMP[0]).astype(np.int64) * 1_000_000_000 + c.pop(STAMP[1])
         out[topic] = {**c, "t": (st - round(LOCKSTEP_EPOCH * 1e9)) * 1e-9}
     return out
+
+
+def source_start(
+    stamps: np.ndarray, pressure: np.ndarray, prof: Callable[[float], float]
+) -> float:
+    """The target source's first tick [s of sim time]: the first recorded target's stamp,
+    unless the recorder matched the source late (DDS discovery under load) and missed its first
+    messages. The start is then ``k`` periods earlier, ``k`` the one whose profile fits the
+    recorded targets (a step edge or a sine fixes it); among equal fits the earliest start
+    (the source is a lockstep peer: it ticks from the sim's start on, ~0.01 s)."""
+    best_k, best_err = 0, math.inf
+    for k in range(int((stamps[0] - 0.5 * TARGET_PERIOD) / TARGET_PERIOD) + 1):
+        start = stamps[0] - k * TARGET_PERIOD
+        err = float(np.max(np.abs(pressure - np.array([prof(t - start) for t in stamps]))))
+        if err <= best_err + 1.0:  # [Pa]: equal fits -> the earliest start
+            best_k, best_err = k, min(err, best_err)
+    return float(stamps[0] - best_k * TARGET_PERIOD)
 
 
 def graph_pressure_run(test: StepTest | SineTest, work: Path) -> PressureRun:
@@ -653,7 +657,7 @@ def graph_pressure_run(test: StepTest | SineTest, work: Path) -> PressureRun:
             }
         )
     )
-    env = _graph_env(run_dir)
+    env = graph_run.graph_env(run_dir, GRAPH_DOMAIN)
     node_sh = str(ROOT / "scripts/start_node.sh")
     topics = "['/plant/truth','/ebooster/pressure_target','/ebooster/motor_cmd']"
 
@@ -691,9 +695,11 @@ def graph_pressure_run(test: StepTest | SineTest, work: Path) -> PressureRun:
             "-p",
             f"plant:epoch:={LOCKSTEP_EPOCH}",
         )
-        _wait_plant(run_dir, 120.0 + 20.0 * test.duration)
+        pid = int((run_dir / "plant.pid").read_text())
+        if not graph_run.wait_for_exit(pid, 120.0 + 20.0 * test.duration):
+            raise TimeoutError(f"{test.name}: the plant did not finish")
     finally:
-        _stop_graph(env)
+        subprocess.run([str(ROOT / "scripts/stop_graph.sh")], env=env, stdout=subprocess.DEVNULL)
         if src is not None and src.poll() is None:
             src.terminate()
             src.wait(10)
@@ -706,7 +712,7 @@ def graph_pressure_run(test: StepTest | SineTest, work: Path) -> PressureRun:
         },
     )
     tr, tg, mc = d["/plant/truth"], d["/ebooster/pressure_target"], d["/ebooster/motor_cmd"]
-    t0 = tg["t"][0]
+    t0 = source_start(tg["t"], tg["pressure"], test.profile())
     t = tr["t"] - t0
     keep = (t >= 0.0) & (t <= test.duration)  # the plant runs 0.1 s longer than the source
     held = np.searchsorted(tg["t"] - t0, t[keep], side="right") - 1
@@ -721,17 +727,9 @@ def graph_fig10_run(sc: scenario_mod.Scenario, work: Path) -> Fig10Run:
     command_player -> inverse_model -> pressure_controller -> plant, recorded)."""
     run_dir, bag = work / "run", work / "bag"
     run_dir.mkdir(parents=True)
-    env = _graph_env(run_dir)
-    try:
-        subprocess.run(
-            [str(ROOT / "scripts/start_graph.sh"), sc.name, str(bag), "--lockstep"],
-            env=env,
-            check=True,
-            stdout=subprocess.DEVNULL,
-        )
-        _wait_plant(run_dir, 120.0 + 20.0 * sc.duration)
-    finally:
-        _stop_graph(env)
+    graph_run.run_graph(
+        sc.name, bag, run_dir, 120.0 + 20.0 * sc.duration, "--lockstep", domain=GRAPH_DOMAIN
+    )
     d = _read_bag(
         bag,
         {
@@ -866,9 +864,13 @@ def table_rows(
             if st.p_start == 0.0:
                 add(st.name, "rise_ratio", "rise / the plant's physical limit", "-", "-", "")
             add(st.name, "overshoot", "overshoot", "-", "-", "bar")
-        add(st.name, "t10", "step to 10 % (dead time)", "-", "-", "s")
-        tt = g(st.name, "limit", "t_to_target")
-        info = f"(plant's limit to target: {tt:.3g} s)" if tt is not None else "-"
+        t10_lim = g(st.name, "limit", "t10")
+        info10 = f"(plant's limit: {t10_lim:.3g} s)" if t10_lim is not None else "-"
+        add(st.name, "t10", "step to 10 % (dead time)", "-", info10, "s")
+        tt, t90_lim = g(st.name, "limit", "t_to_target"), g(st.name, "limit", "t90")
+        info = "-"
+        if tt is not None and t90_lim is not None:
+            info = f"(plant's limit: {t90_lim:.3g} s; to target {tt:.3g} s)"
         add(st.name, "t90", "step to 90 %", "-", info, "s")
         add(st.name, "settle", "settling (+-1 bar)", "-", "-", "s")
         add(st.name, "steady", "steady error", "-", "-", "bar")

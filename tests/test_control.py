@@ -125,6 +125,10 @@ def test_profile_step_by_hand() -> None:
     assert profile_step(3.0, 1.0, 10.0, 2.0, 1.0, 0.0) == (3.0, 1.0)
     with pytest.raises(ValueError, match="dt"):
         profile_step(0.0, 0.0, 1.0, 1.0, 1.0, -1.0)
+    # a_up: speeding up in the positive direction at 2 per step, braking still at a_max 1.
+    assert profile_step(0.0, 0.0, 10.0, 4.0, 1.0, 1.0, a_up=2.0) == (2.0, 2.0)
+    assert profile_step(0.0, 0.0, -10.0, 4.0, 1.0, 1.0, a_up=2.0) == (-1.0, -1.0)
+    assert profile_step(8.0, 3.0, 10.0, 4.0, 1.0, 1.0, a_up=2.0) == (10.0, 2.0)
 
 
 # --- the cascade -----------------------------------------------------------------------------
@@ -346,6 +350,25 @@ def test_step_0_80_rise_and_overshoot(params) -> None:  # type: ignore[no-untype
     assert f["rise"] <= 1.25 * (lim if lim is not None else 0.06)
     assert f["overshoot"] <= 1.0
     assert f["steady"] <= 0.2
+
+
+def test_step_0_80_time_to_90_against_the_physical_limit(params) -> None:  # type: ignore[no-untyped-def]
+    """The time from the step to 90 % (what a brake engineer sees, dead time included, not only
+    the 10-90 % rise) within 1.55 x the plant's own (the fastest step at full current: 0.135 s).
+    Measured 0.202 s (1.50 x): the build speeds up at ``build_acceleration`` and crosses the
+    wide-open ports fast (``port_open_travel``); 0.218 s (1.61 x) with the old tuning (the whole
+    trajectory at 6000 rad/s^2, 0..1.9 mm at ``port_speed``)."""
+    pp, cp = params
+    st = bench.STEPS[2]
+    f = bench.step_figures(
+        bench.pressure_loop(pp, cp, st.profile(), st.duration, bench.PRESSURE_TEST_PERIOD), st
+    )
+    lim = bench.physical_times(pp, st.p_end)
+    assert lim is not None
+    t10_lim, t90_lim = lim
+    assert 0.1 < t90_lim < 0.2 and t10_lim < t90_lim  # the rig's limit itself is sane
+    assert f["t90"] <= 1.55 * t90_lim
+    assert f["overshoot"] <= 1.0
 
 
 def test_sine_1hz(params) -> None:  # type: ignore[no-untyped-def]

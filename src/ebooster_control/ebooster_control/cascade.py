@@ -130,6 +130,12 @@ class Limits:
     )
     port_travel: float = param("m", "travel until the MC compensation ports are shut", 0, 0.005)
     port_speed: float = param("rad/s", "feed-forward speed limit until port_travel", 1, 2000)
+    build_acceleration: float = param(
+        "rad/s^2", "feed-forward trajectory speeding up to a higher pressure", 100, 1e6
+    )
+    port_open_travel: float = param(
+        "m", "travel the ports are wide open to (fast before it, port_speed from it on)", 0, 0.005
+    )
     pressure_max: float = param("Pa", "largest pressure the controller will target", 1e5, 3e7)
     pressure_rate_up: float = param("Pa/s", "pressure reference rise rate limit", 1e5, 1e9)
     pressure_rate_down: float = param("Pa/s", "pressure reference fall rate limit", 1e5, 1e9)
@@ -380,10 +386,26 @@ class PressureController:
             )
             # Through the compensation ports slowly: a fast approach traps extra fluid in the
             # circuits (the ports throttle it), which then shows as overshoot.
+            # Wide open (up to port_open_travel) they vent the fluid at any speed, and it flows
+            # back out of the wheels once the rod slows: fast there, braking so that it is at
+            # port_speed by port_open_travel.
+            # Not after a take-over from the HCU backup (wheels it filled, fluid it left in the
+            # circuit): the rod meets them on the way, slow (hand-back overshoot).
+            fast = not self._takeover and self.travel_offset >= 0.0
             if self._y_ff_prev < lim.port_travel and y_goal > self._y_ff_prev:
-                v_ff = min(v_ff, lim.port_speed / self.n)
+                v_port = lim.port_speed / self.n
+                to_window = max(lim.port_open_travel - self._y_ff_prev, 0.0) if fast else 0.0
+                v_ff = min(
+                    v_ff, math.sqrt(v_port**2 + 2.0 * lim.acceleration / self.n * to_window)
+                )
             y_ff, v_new = profile_step(
-                self._y_ff_prev, self._v_ff, y_goal, v_ff, lim.acceleration / self.n, dt
+                self._y_ff_prev,
+                self._v_ff,
+                y_goal,
+                v_ff,
+                lim.acceleration / self.n,
+                dt,
+                (lim.build_acceleration if fast else lim.acceleration) / self.n,
             )
             # The pressure the nominal model expects at the feed-forward travel: comparing the
             # sensor with it (not with the step) makes the PID see model error, not lag.

@@ -113,20 +113,28 @@ def rate_limit(current: float, target: float, up: float, down: float, dt: float)
 
 
 def profile_step(
-    y: float, v: float, goal: float, v_max: float, a_max: float, dt: float
+    y: float,
+    v: float,
+    goal: float,
+    v_max: float,
+    a_max: float,
+    dt: float,
+    a_up: float | None = None,
 ) -> tuple[float, float]:
     """One step of a speed- and acceleration-limited trajectory towards ``goal``.
 
     The speed asked for is the largest that still stops at the goal with ``a_max``
     (``sqrt(2 a_max |e|)``), at most ``v_max`` and at most ``|e| / dt`` (lands exactly); the speed
-    then changes by at most ``a_max dt``. Returns the new (position, speed). Units are the
+    then changes by at most ``a_max dt``, or, speeding up in the positive direction, by at most
+    ``a_up dt`` (``a_up`` None: ``a_max``). Returns the new (position, speed). Units are the
     caller's (e.g. m, m/s, m/s^2, s)."""
-    _check(dt, y, v, goal, v_max, a_max)
+    a_hi = a_max if a_up is None else a_up
+    _check(dt, y, v, goal, v_max, a_max, a_hi)
     if dt == 0.0:
         return y, v
     e = goal - y
     v_des = math.copysign(min(v_max, math.sqrt(2.0 * a_max * abs(e)), abs(e) / dt), e)
-    v_new = min(max(v_des, v - a_max * dt), v + a_max * dt)
+    v_new = min(max(v_des, v - a_max * dt), v + (a_hi if v >= 0.0 else a_max) * dt)
     y_new = y + v_new * dt
     if (goal - y_new) * e < 0.0:  # would cross the goal: land on it
         return goal, (goal - y) / dt
