@@ -69,7 +69,9 @@ def test_pressure_controller_node_answers_each_state_sample() -> None:
         seq = 0
         while time.monotonic() < deadline and len(got) < 20:
             pub_t.publish(PressureTarget(pressure=30e5, mode=PressureTarget.MODE_ACTIVE))
-            st = BoosterState(seq=seq)
+            # A drive that delivers the commanded current (a state with 0 A under a rising
+            # command is a phase loss to the plausibility monitor: MODE_FAULT after ~15 ms).
+            st = BoosterState(seq=seq, current_q=got[-1].current_ref if got else 0.0)
             st.header.stamp.sec, st.header.stamp.nanosec = 100, seq * 1_000_000
             pub_s.publish(st)
             seq += 1
