@@ -262,6 +262,8 @@ class PlausibilityMonitor:
         if u.abs_active or not (math.isfinite(y) and math.isfinite(pm) and math.isfinite(w)):
             return
         first, ports = self.nominal.pv_pressure[1], self.nominal.pv_travel[0]
+        if not self._takeover and y >= ports:
+            return  # nothing to learn or to vent: the common case of every sample
         r = y - self.travel_for(pm) - trim
         if self._takeover:
             if not braking or self._abs_quiet >= ABS_SETTLE:
