@@ -38,9 +38,23 @@ acc_planner:
     takeover_hold_time: 1.0     # [s]
     lost_hold_time: 3.0         # [s] after losing a followed lead: hold the speed, then cruise
     tracker:
-      alpha: 0.5                # [-]
-      beta: 0.1                 # [-]
-      rate_blend: 0.5           # [-] the radar measures range rate (Doppler): trust it half
+      # Gains of the steady-state Kalman filter of [range, range rate] (constant-velocity model,
+      # white relative acceleration sigma_a = 3 m/s^2: a lead's braking onset, Bar-Shalom, Li,
+      # Kirubarajan 2001, ch. 6) measured by both radar channels of config/plant.yaml's sensors
+      # (range 0.10 m, range rate 0.05 m/s 1-sigma, T = 0.05 s): K = [[0.0245, 0.0266],
+      # [0.0066 1/s, 0.908]] (scipy.linalg.solve_discrete_are). The Doppler rate is 30x better
+      # than a differenced range (0.1 m x sqrt(2) / 0.05 s = 2.8 m/s), so the rate comes from
+      # it and the range is mostly the integrated rate. In this tracker's form (range gain
+      # alpha, rate gain beta / T on the range residual, then rate_blend on the measured rate):
+      # alpha = K_rr, rate_blend = K_vv, beta = K_vr T / (1 - K_vv); K_rv (~0.03) has no place.
+      # Measured (tests/test_tracker_tuning.py; before: alpha-beta 0.5 / 0.1 / 0.5): on a steady
+      # target rate noise 0.046 m/s (0.113), range 0.017 m (0.060); a lead braking at 5 m/s^2:
+      # the rate's mean error over the first second 0.02 m/s (0.18), the range's largest 0.24 m
+      # (0.13). full_speed_acc's ACC command, 2 Hz high-pass while braking (13-20 s): std 0.032
+      # m/s^2 (0.063), peak-to-peak 0.17 m/s^2 (0.35).
+      alpha: 0.0245             # [-]
+      beta: 0.0036              # [-]
+      rate_blend: 0.91          # [-]
       coast_time: 0.5           # [s] 10 radar samples
       confirm_samples: 2        # [-] 0.1 s at 20 Hz
       cut_in_margin: 5.0        # [m]

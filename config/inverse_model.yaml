@@ -1,6 +1,9 @@
 # Inverse brake model (ebooster_control): the NOMINAL vehicle it inverts eq. (8)-(12) with, and
 # the arbitration of braking requests. Nominal values are what a calibration engineer would
 # enter: curb-weight-plus-driver mass (the plant carries 1800 kg), pad mu from the data sheet.
+# The estimation section learns what these miss (mass and pad mu together) while braking.
+# Sources: [B] Breuer & Bill, Brake Technology Handbook (SAE, 2008); [L] Ljung & Soederstroem,
+# Theory and Practice of Recursive Identification (MIT Press, 1983), RLS with forgetting.
 inverse_model:
   ros__parameters:
     default_grade: 0.0          # [rad] until /vehicle/state arrives
@@ -13,6 +16,19 @@ inverse_model:
       reference_lag: 0.03       # [s] residual lag of the nominal brake (tuned offline)
       slip_freeze: 0.08         # [-] tyres peak near 0.1-0.15 slip; ABS acts from ~0.1
       full_correction_deceleration: 2.0  # [m/s^2] lighter requests get d/2.0 of the correction
+      dead_band: 0.02           # [m/s^2] soft: errors below it integrate at |e|/(|e|+0.02) of k_I
+    estimation:                 # brake effectiveness theta (decel per bar / nominal), inverse_model.py
+      enabled: true
+      prior_std: 0.3            # [-] payload +40 % and pad mu +-20 % [B]: theta 0.57-1.2
+      measurement_std: 0.05     # [m/s^2] accelerometer ~0.02 (sensor class) + road-load and lag model error
+      lag_uncertainty: 0.03     # [s] the 30 ms lag is right to about its own size (60 ms on spread plants)
+      forgetting_time: 30.0     # [s] [L] of valid braking: mass is constant while driving, pad mu fades over stops
+      min_brake_deceleration: 0.5  # [m/s^2] below, the road-load error (~0.04) would weigh > 10 %
+      min_speed: 2.0            # [m/s] the stop itself (tyres unwinding, pads static) is not learned
+      onset_time: 0.25          # [s] the first build lags the model by ~0.1 s (measured); drive torque decays (0.25 s)
+      min_effectiveness: 0.4    # [-] +60 % load with pad mu -30 % (fade) is 0.44; lower is a fault, not a car
+      max_effectiveness: 1.6    # [-]
+      standstill_relearn_time: 30.0  # [s] a stop that long may have changed the load: variance back to the prior
     vehicle:
       mass: 1720.0              # [kg]
       rotating_mass_factor: 1.03  # [-]

@@ -17,9 +17,45 @@ defines one, else the source's default). When the last source times out while br
 deceleration is held for ``fallback_hold_time`` and then ramped out at ``fallback_jerk``; at
 standstill the brakes stay held (the car must not roll away).
 
-Deceleration feedback (the nominal mass, pad mu and road load are never exact, +-40 % payload
-spread is normal): the target pressure is computed for d_ref + c, with the correction
-    dc/dt = k_I (d_ref - d_meas),   |c| <= c_max,
+Brake effectiveness estimate (``EffectivenessEstimator``; the nominal mass and pad mu are never
+exact: +40 % payload and +-20 % pad mu are normal, together 0.57-1.2 x the nominal deceleration
+per bar). Below the adhesion limit a wheel's brake force is its torque over the rolling radius
+whatever its load, so load transfer moves the axles' adhesion, not the brake force; what the
+pressure buys is
+    d_brake = theta sum_i K_b,i (P_wheel - p_0) / (r m_eff),
+    theta = (sum K_b,i,true / sum K_b,i,nominal) (m_eff,nominal / m_eff,true)    [-]
+(K_b = 2 mu_pad r_b A_piston, eq. 10-11; m_eff = m + sum J_wheel / r^2), one number for mass
+and pad mu together: the brake alone cannot tell them apart, and the inverse model needs only
+their ratio. It is identified by recursive least squares with forgetting on
+    y = d_meas - (F_roll + F_aero + m g sin(grade)) / m_eff   (nominal road load)  [m/s^2]
+    x = d_brake,nominal(P_model)                                                   [m/s^2]
+P_model the published target through the brake's residual lag (``reference_lag``: the pressure
+loop tracks a ramp ~30 ms late, measured; the decel follows the wheel pressure within a few ms)
+and both through the same low-pass (``measurement_time_constant``). The inverse model never sees
+the wheel pressure, so the lag model is the gap between target and wheels; its uncertainty
+(``lag_uncertainty``) weighs samples taken while the pressure moves fast down. Samples are used
+only while braking (ACTIVE or the FALLBACK ramp) at least ``onset_time`` after the application
+began (the first build through the caliper clearance and soft PV range lags the model by ~0.1 s,
+and a powertrain torque, 0.25 s time constant, may still be decaying), above ``min_speed``, with
+a new accelerometer sample, below the adhesion limit, no wheel slipping more than
+``slip_freeze`` (ABS: the road limits the deceleration, not the brake) and x above
+``min_brake_deceleration`` (at lower x the road-load error, ~0.04 m/s^2 between the nominal and
+a loaded car at 25 m/s, would weigh > 10 %). Otherwise the estimate holds. The prior is the
+nominal model (theta = 1, variance ``prior_std``^2): the estimate moves away from it only as fast
+as valid samples bring information, which is the fall-back while excitation is poor; theta is
+clamped to [``min_effectiveness``, ``max_effectiveness``]; after a standstill longer than
+``standstill_relearn_time`` (the load may have changed) its variance goes back to the prior,
+``reset_feedback`` (a new driver, ignition) returns to the nominal model. The pressure for a
+request is the eq. (12) pressure with sum K_b,i scaled by theta.
+
+Deceleration feedback (kept with the estimate: the estimate removes the gain error, the
+feedback what a gain cannot: the late first build of each application, the road-load error and
+what the estimate still lags): the target pressure is computed for d_ref + c, with the
+correction
+    dc/dt = k_I e |e| / (|e| + e_0),   e = d_ref - d_meas,   |c| <= c_max,
+e_0 = ``dead_band`` (a soft dead band: errors well above e_0 integrate at the full k_I, the
+ride's noise of ~0.01 m/s^2 at a fraction, so the target does not wander on a plateau, where a
+booster with high friction would have to break away for each reversal),
 d_ref the jerk-limited request passed through a first-order reference model of the brake's
 own build-up lag (``reference_lag``, so the nominal lag is not "corrected") and the same
 low-pass as the measurement (like is compared with like), d_meas the measured kinematic
@@ -103,6 +139,40 @@ class DecelFeedback:
     full_correction_deceleration: float = param(
         "m/s^2", "requests below this get the correction in proportion (d / d_full) c", 0.01, 10
     )
+    dead_band: float = param(
+        "m/s^2", "soft dead band e_0: an error e integrates at |e| / (|e| + e_0) of k_I", 0, 1
+    )
+
+
+@dataclass(frozen=True)
+class EffectivenessEstimation:
+    """Online estimate of the brake effectiveness theta (see ``EffectivenessEstimator``)."""
+
+    enabled: bool = param("-", "estimate theta online (false: theta = 1, the nominal model)")
+    prior_std: float = param(
+        "-", "1-sigma of theta before any braking (the reset variance)", 0.01, 1
+    )
+    measurement_std: float = param(
+        "m/s^2", "1-sigma of one residual sample (noise and model error)", 1e-3, 2
+    )
+    lag_uncertainty: float = param(
+        "s", "uncertainty of the brake lag model: a sample's error grows with tau |dx/dt|", 0, 0.5
+    )
+    forgetting_time: float = param(
+        "s", "memory of the estimate, in seconds of valid braking", 1, 1e4
+    )
+    min_brake_deceleration: float = param(
+        "m/s^2", "learn only when the modelled brake decel exceeds this (excitation)", 0.05, 5
+    )
+    min_speed: float = param("m/s", "learn only above this speed", 0, 30)
+    onset_time: float = param(
+        "s", "learn only this long after a brake application began (clearance, soft PV)", 0, 2
+    )
+    min_effectiveness: float = param("-", "lower bound of theta", 0.1, 1)
+    max_effectiveness: float = param("-", "upper bound of theta", 1, 5)
+    standstill_relearn_time: float = param(
+        "s", "after standing this long the variance returns to the prior (load may change)", 1, 1e5
+    )
 
 
 @dataclass(frozen=True)
@@ -110,20 +180,39 @@ class InverseModelParams:
     vehicle: VehicleModel
     arbitration: Arbitration
     feedback: DecelFeedback
+    estimation: EffectivenessEstimation
     default_grade: float = param("rad", "grade used until a vehicle state arrives", -0.3, 0.3)
     use_measured_grade: bool = param("-", "take the grade from /vehicle/state")
 
 
-def pressure_for_deceleration(
-    v: VehicleModel, decel: float, speed: float, grade: float
-) -> tuple[float, float, bool]:
-    """Eq. (12) inverted. Returns (pressure [Pa], achievable decel [m/s^2], adhesion-limited)."""
+def road_load(v: VehicleModel, speed: float, grade: float) -> float:
+    """The resistances that help braking, F_roll + F_aero + m g sin(grade) [N] (eq. 12)."""
     m = v.mass
     f_roll = v.rolling_resistance * m * G * math.cos(grade) if speed > 0.0 else 0.0
     f_aero = 0.5 * v.air_density * v.drag_area * speed * speed
-    f_grade = m * G * math.sin(grade)
-    f_need = v.mass * v.rotating_mass_factor * decel - f_roll - f_aero - f_grade
+    return f_roll + f_aero + m * G * math.sin(grade)
+
+
+def brake_deceleration(v: VehicleModel, pressure: float) -> float:
+    """The nominal model's deceleration from the brakes alone at a wheel pressure [Pa]:
+    sum_i K_b,i max(0, P - p_0) / (r m_eff) [m/s^2] (eq. 10-12)."""
     kb_sum = 2.0 * (v.front_brake_factor + v.rear_brake_factor)
+    f_b = kb_sum * max(0.0, pressure - v.pushout_pressure) / v.wheel_radius
+    return f_b / (v.mass * v.rotating_mass_factor)
+
+
+def pressure_for_deceleration(
+    v: VehicleModel, decel: float, speed: float, grade: float, effectiveness: float = 1.0
+) -> tuple[float, float, bool]:
+    """Eq. (12) inverted. Returns (pressure [Pa], achievable decel [m/s^2], adhesion-limited).
+
+    ``effectiveness`` theta scales the nominal deceleration per unit pressure (the estimate of
+    ``EffectivenessEstimator``): the brake force the request needs is the nominal one, the
+    pressure that gives it is 1/theta of the nominal."""
+    m = v.mass
+    f_res = road_load(v, speed, grade)
+    f_need = v.mass * v.rotating_mass_factor * decel - f_res
+    kb_sum = 2.0 * (v.front_brake_factor + v.rear_brake_factor) * effectiveness
     phi_f = v.front_brake_factor / (v.front_brake_factor + v.rear_brake_factor)
     L, h, mu = v.wheelbase, v.cg_height, v.road_mu
     lf = v.cg_to_front
@@ -134,9 +223,68 @@ def pressure_for_deceleration(
     f_max = min(lim_f, lim_r)
     limited = f_need > f_max
     f_b = min(max(f_need, 0.0), f_max)
-    achieved = (f_b + f_roll + f_aero + f_grade) / (m * v.rotating_mass_factor)
+    achieved = (f_b + f_res) / (m * v.rotating_mass_factor)
     p = v.pushout_pressure + f_b * v.wheel_radius / kb_sum if f_b > 0.0 else 0.0
     return p, achieved, limited
+
+
+class EffectivenessEstimator:
+    """Scalar recursive least squares with exponential forgetting for theta in y = theta x.
+
+    x [m/s^2] is the nominal model's brake deceleration at the wheel pressure the brakes are
+    believed to have (``brake_deceleration``), y [m/s^2] the measured deceleration minus the
+    nominal road load; theta [-] is the true deceleration per unit pressure over the nominal
+    one. Per sample (Ljung & Soederstroem 1983, ch. 2; a Kalman filter of a constant whose
+    covariance is divided by lambda each sample):
+        K = S x / (R + x^2 S),  theta += K (y - theta x),  S = (1 - K x) S / lambda,
+    R = ``measurement_std``^2, lambda = 1 - dt / ``forgetting_time``. The prior is theta = 1
+    (the nominal model) with variance S_0 = ``prior_std``^2: the estimate leaves the nominal
+    model only as fast as valid samples bring information (x^2 / R per sample against 1 / S_0),
+    which is the fall-back when excitation is poor. The caller offers only valid samples, so
+    the covariance never winds up without data; it is also capped at S_0 and theta clamped to
+    [``min_effectiveness``, ``max_effectiveness``].
+    """
+
+    def __init__(self, p: EffectivenessEstimation) -> None:
+        self.p = p
+        self.theta = 1.0
+        self.variance = p.prior_std**2
+        self.samples = 0  # valid samples since the last reset [-]
+
+    def reset(self) -> None:
+        """Back to the nominal model (theta = 1, the prior variance)."""
+        self.theta = 1.0
+        self.variance = self.p.prior_std**2
+        self.samples = 0
+
+    def relearn(self) -> None:
+        """Keep theta but trust it no more than the prior: the next brake applications
+        re-learn it quickly (e.g. after a stop long enough to load or unload the car)."""
+        self.variance = self.p.prior_std**2
+
+    def update(self, x: float, y: float, dt: float, x_rate: float = 0.0) -> bool:
+        """One sample taken under valid conditions: x, y [m/s^2], dt [s], x_rate dx/dt
+        [m/s^3]. False (and nothing learned) when it carries too little excitation (x below
+        ``min_brake_deceleration``) or is not finite.
+
+        The sample's variance is R = ``measurement_std``^2 + (``lag_uncertainty`` dx/dt)^2: an
+        error of tau in the modelled lag between pressure and deceleration misplaces x by
+        tau dx/dt, so samples taken while the pressure changes fast weigh less than those of
+        a steady brake application."""
+        p = self.p
+        if not all(math.isfinite(a) for a in (x, y, dt, x_rate)):
+            return False
+        if x < p.min_brake_deceleration or dt <= 0.0:
+            return False
+        lam = max(0.5, 1.0 - dt / p.forgetting_time)
+        r = p.measurement_std**2 + (p.lag_uncertainty * x_rate) ** 2
+        s = self.variance
+        k = s * x / (r + x * x * s)
+        theta = self.theta + k * (y - self.theta * x)
+        self.theta = min(max(theta, p.min_effectiveness), p.max_effectiveness)
+        self.variance = min((1.0 - k * x) * s / lam, p.prior_std**2)
+        self.samples += 1
+        return True
 
 
 @dataclass
@@ -155,6 +303,7 @@ class TargetOutput:
     source: int
     adhesion_limited: bool
     correction: float = 0.0  # deceleration feedback c [m/s^2] included in ``pressure``
+    effectiveness: float = 1.0  # brake effectiveness theta [-] used for ``pressure``
 
 
 class BrakeRequestManager:
@@ -174,7 +323,12 @@ class BrakeRequestManager:
         self._d_model_f = 0.0  # ... and through the measurement's low-pass [m/s^2]
         self._d_meas = math.nan
         self._slip = 0.0  # largest wheel slip seen in the vehicle state [-]
-        self._t_meas = -math.inf
+        self._fresh = False  # an accelerometer sample arrived since the last step
+        self.estimator = EffectivenessEstimator(p.estimation)
+        self._p_model = 0.0  # target pressure through the brake's nominal lag [Pa]
+        self._x_f = 0.0  # ... as nominal brake deceleration, through the low-pass [m/s^2]
+        self._stopped_since = math.inf  # sim time the car came to a stop [s]
+        self._applied_since = math.inf  # sim time the target rose above the push-out [s]
 
     def allowed(self, source_id: str) -> bool:
         allow = [s.strip() for s in self.p.arbitration.allowed_sources.split(",") if s.strip()]
@@ -243,9 +397,17 @@ class BrakeRequestManager:
                 self._d_meas = d
             tc = self.p.feedback.measurement_time_constant
             self._d_meas += min(1.0, dt / tc) * (d - self._d_meas)
+            self._fresh = True
+
+    @property
+    def effectiveness(self) -> float:
+        """The theta the pressure is computed with [-] (1: the nominal model)."""
+        return self.estimator.theta if self.p.estimation.enabled else 1.0
 
     def reset_feedback(self) -> None:
+        """Forget what was learned: correction and effectiveness back to the nominal model."""
         self.correction = 0.0
+        self.estimator.reset()
 
     def step(self, now: float, dt: float) -> TargetOutput:
         a = self.p.arbitration
@@ -282,7 +444,55 @@ class BrakeRequestManager:
             p = max(p, a.hold_pressure)
         if self.decel <= 0.0 and mode != MODE_HOLD:
             mode = MODE_RELEASE if mode != MODE_FALLBACK else mode
-        return TargetOutput(p, achieved, target, mode, self._winner, limited, self.correction)
+        theta = self.effectiveness
+        self._learn(now, dt, p, mode, stopped, limited)
+        return TargetOutput(
+            p, achieved, target, mode, self._winner, limited, self.correction, theta
+        )
+
+    def _learn(
+        self, now: float, dt: float, p: float, mode: int, stopped: bool, limited: bool
+    ) -> None:
+        """Offer the effectiveness estimator this step's sample when it is valid.
+
+        x: the published target through the brake's residual lag (``reference_lag``: the
+        pressure loop and the tyre force build-up) as the nominal brake deceleration, through
+        the accelerometer's low-pass (like with like); y: the low-passed measured deceleration
+        minus the nominal road load at this speed and grade. Valid: braking (ACTIVE or the
+        FALLBACK ramp, not the standstill HOLD), above ``min_speed``, a new accelerometer
+        sample, not adhesion-limited, no wheel slipping more than ``slip_freeze`` (ABS: the
+        road limits the deceleration, not the brake), x above the excitation threshold."""
+        fb, est, v = self.p.feedback, self.p.estimation, self.p.vehicle
+        k = min(1.0, dt / fb.reference_lag) if fb.reference_lag > 0.0 else 1.0
+        self._p_model += k * (p - self._p_model)
+        x = brake_deceleration(v, self._p_model)
+        x_old = self._x_f
+        self._x_f += min(1.0, dt / fb.measurement_time_constant) * (x - self._x_f)
+        fresh, self._fresh = self._fresh, False
+        if p <= v.pushout_pressure:
+            self._applied_since = math.inf
+        elif now < self._applied_since:
+            self._applied_since = now
+        if not stopped:
+            self._stopped_since = math.inf
+        elif now < self._stopped_since:
+            self._stopped_since = now
+        elif now - self._stopped_since >= est.standstill_relearn_time:
+            self.estimator.relearn()
+        valid = (
+            est.enabled
+            and fresh
+            and mode in (MODE_ACTIVE, MODE_FALLBACK)
+            and not stopped
+            and not limited
+            and self.speed >= est.min_speed
+            and now - self._applied_since >= est.onset_time
+            and self._slip < fb.slip_freeze
+            and math.isfinite(self._d_meas)
+        )
+        if valid:
+            d_road = road_load(v, self.speed, self.grade) / (v.mass * v.rotating_mass_factor)
+            self.estimator.update(self._x_f, self._d_meas - d_road, dt, (self._x_f - x_old) / dt)
 
     def _pressure(self, mode: int, stopped: bool, dt: float) -> tuple[float, float, bool]:
         """Eq. (12) inverted for the request plus the feedback correction."""
@@ -292,7 +502,7 @@ class BrakeRequestManager:
         # brake at 1.5 m/s^2 because the last stop learned +1.4 m/s^2).
         c = self.correction * min(1.0, max(self.decel, 0.0) / fb.full_correction_deceleration)
         p, achieved, limited = pressure_for_deceleration(
-            self.p.vehicle, max(self.decel + c, 0.0), self.speed, self.grade
+            self.p.vehicle, max(self.decel + c, 0.0), self.speed, self.grade, self.effectiveness
         )
         k = min(1.0, dt / fb.reference_lag) if fb.reference_lag > 0.0 else 1.0
         self._d_model += k * (self.decel - self._d_model)
@@ -308,7 +518,8 @@ class BrakeRequestManager:
             and self._slip < fb.slip_freeze
         )
         if integrate:
-            err = self._d_model_f - self._d_meas
+            e = self._d_model_f - self._d_meas
+            err = e * abs(e) / (abs(e) + fb.dead_band) if fb.dead_band > 0.0 else e
             if not ((p <= 0.0 and err < 0.0) or (limited and err > 0.0)):
                 cm = fb.max_correction
                 self.correction = min(max(self.correction + fb.integral_gain * err * dt, -cm), cm)
