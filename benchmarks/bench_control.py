@@ -28,6 +28,7 @@ tests plant, pressure_controller, recorder and this file as a 100 Hz pressure-ta
 from __future__ import annotations
 
 import argparse
+import bisect
 import itertools
 import math
 import subprocess
@@ -44,8 +45,14 @@ import yaml
 
 from ebooster_common import paramspec
 from ebooster_common import scenario as scenario_mod
-from ebooster_control.cascade import ControllerParams, PressureController
+from ebooster_control.cascade import DRIVE_OK, ControllerParams, PressureController
 from ebooster_control.inverse_model import G, InverseModelParams
+from ebooster_control.monitor import (
+    MonitorConfig,
+    MonitorParams,
+    PlausibilityMonitor,
+    supervised_step,
+)
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant
 from ebooster_tools import offline
@@ -74,6 +81,12 @@ def load_params(config: Path = CONFIG) -> tuple[PlantParams, ControllerParams]:
         ControllerParams, config / "pressure_controller.yaml", "pressure_controller"
     )
     return pp, cp
+
+
+def load_monitor(config: Path = CONFIG) -> MonitorParams:
+    """The plausibility monitor's parameters (with the PV model's adaptation)."""
+    path = config / "pressure_controller.yaml"
+    return paramspec.load(MonitorConfig, path, "pressure_controller").monitor
 
 
 #: The baseline's own pressure-PID gains: with this controller's (kp 1.0, Ti 15 ms) the plain
@@ -149,6 +162,7 @@ class PressureRun:
     wheel: np.ndarray  # [Pa] true FL wheel pressure
     current: np.ndarray  # [A] I*
     parts: dict[str, np.ndarray] = field(default_factory=dict)
+    model: tuple[float, float] = (1.0, 0.0)  # the PV model's (scale, offset [m]) at the end
 
 
 def scenario_at_rest(duration: float) -> scenario_mod.Scenario:
@@ -169,28 +183,33 @@ def pressure_loop(
     target: Callable[[float], float],
     duration: float,
     target_period: float = TARGET_PERIOD,
+    mp: MonitorParams | None = None,
 ) -> PressureRun:
     """Closed loop on a pressure-target profile [s -> Pa] with the graph's timing; the target
-    is sampled every ``target_period`` [s] and held."""
+    is sampled every ``target_period`` [s] and held. The controller runs as in its node, the
+    plausibility monitor and the PV model's adaptation in front (``mp``; None: the shipped
+    configuration)."""
     plant = Plant(pp, scenario_at_rest(duration))
     ctrl = PressureController(cp)
+    mon = PlausibilityMonitor(mp or load_monitor(), cp.nominal)
     period = pp.sim.state_period
     every = max(1, round(target_period / period))
     n = round(duration / period)
     ts, tgt, pw, cur = (np.empty(n) for _ in range(4))
-    parts = {k: np.empty(n) for k in ("inertia", "feedback", "friction", "load")}
+    parts = {k: np.empty(n) for k in ("inertia", "feedback", "friction", "load", "trim")}
     out = plant.tick()
     pending = 0.0
     p_t = 0.0
     for k in range(n):
         plant.command_current(pending)
         if k % every == 0:
-            p_t = target(out.t)
+            # The target source starts once the controller drives the booster (its first
+            # answers; as in the graph): a target while the drive still waits for its first
+            # command would arm the monitor's take-over from an HCU backup that never braked.
+            p_t = target(out.t) if out.booster.drive_state == DRIVE_OK else 0.0
         b = out.booster
-        o = ctrl.step(
-            period,
-            offline.controller_input(p_t, 1 if p_t > 0.0 else 0, b),
-        )
+        u = offline.controller_input(p_t, 1 if p_t > 0.0 else 0, b)
+        o, _ = supervised_step(ctrl, mon, period, u, b.current_q, out.t)
         pending = o.current_ref
         out = plant.tick()
         ts[k] = out.t
@@ -201,7 +220,8 @@ def pressure_loop(
         parts["feedback"][k] = o.current_feedback
         parts["friction"][k] = o.current_friction
         parts["load"][k] = o.current_load
-    return PressureRun(ts, tgt, pw, cur, parts)
+        parts["trim"][k] = o.position_ref - o.position_ff  # [m] the PID's travel correction
+    return PressureRun(ts, tgt, pw, cur, parts, (mon.adaptation.scale, mon.adaptation.offset))
 
 
 # --- the tests and their figures -----------------------------------------------------------
@@ -470,6 +490,9 @@ def physical_rise_limit(pp: PlantParams, p_target: float) -> float | None:
 class Results:
     figures: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
     runs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    floors: dict[str, float] = field(default_factory=dict)  # ``noise_floors``
+    learned: dict[str, float] = field(default_factory=dict)  # plant -> learned PV scale
+    model: tuple[float, float] = (1.0, 0.0)  # the PV model learned on the nominal plant
 
     def put(self, test: str, who: str, figs: dict[str, float], run: Any = None) -> None:
         self.figures.setdefault(test, {})[who] = figs
@@ -493,40 +516,110 @@ def worst(old: dict[str, float] | None, new: dict[str, float]) -> dict[str, floa
     return out
 
 
+#: The brake the car made before a test, which the PV model's adaptation learns from (what the
+#: ECU then stores and reads at the next start): (time [s], pressure [Pa]) points, linear
+#: between them: 40 bar held, up to 70 bar and down to 15 bar at 40 bar/s, released. It
+#: starts in the middle (the plausibility monitor learns its offset there first: from an
+#: adaptation reset its check reads the nominal curve's shape, and on a circuit 15 % stiffer
+#: a level change of more than ~4 mm of travel from where it learned trips it falsely).
+LEARNING_BRAKE = (
+    (0.2, 0.0),
+    (0.2, 40 * BAR),
+    (0.7, 40 * BAR),
+    (1.45, 70 * BAR),
+    (1.75, 70 * BAR),
+    (3.1, 15 * BAR),
+    (3.4, 15 * BAR),
+    (3.4, 0.0),
+    (3.8, 0.0),
+)
+
+
+def learning_brake(t: float) -> float:
+    ts, ps = zip(*LEARNING_BRAKE)
+    i = bisect.bisect_right(ts, t)
+    if i == 0 or i == len(ts):
+        return 0.0
+    (t0, p0), (t1, p1) = LEARNING_BRAKE[i - 1], LEARNING_BRAKE[i]
+    return p0 + (p1 - p0) * (t - t0) / (t1 - t0)
+
+
+def learned(pp: PlantParams, cp: ControllerParams, mp: MonitorParams) -> MonitorParams:
+    """``mp`` starting with the PV model that the adaptation learned on plant ``pp`` in one
+    learning brake (``LEARNING_BRAKE``)."""
+    r = pressure_loop(pp, cp, learning_brake, LEARNING_BRAKE[-1][0], PRESSURE_TEST_PERIOD, mp)
+    scale, offset = r.model
+    return paramspec.replace_flat(
+        mp, {"adaptation.initial_scale": scale, "adaptation.initial_offset": offset}
+    )
+
+
 def run_all(corners: Sequence[Spread], log: Callable[[str], None] = print) -> Results:
+    """Every test: this controller after a learning brake (``this``; ``spread``: the worst of
+    the spread plants, each after its own) and in the first brake after an adaptation reset
+    (``first``, ``spread_first``), and the baseline (adaptation off: the plain cascade)."""
     pp, cp = load_params()
+    mp = load_monitor()
     cb = baseline(cp)
+    mb = paramspec.replace_flat(mp, {"adaptation.enabled": False})
     res = Results()
+    res.floors = noise_floors(pp)
     plants = [(s, spread_plant(pp, s)) for s in corners]
+    # Pad mu and mass do not act on the booster at rest: the pressure tests run on the
+    # stiffness and friction corners only.
+    booster = [
+        (s, ps) for s, ps in plants if (s.pad_mu, s.mass) == (corners[0].pad_mu, corners[0].mass)
+    ]
+    mp_this = learned(pp, cp, mp)
+    mp_spread = [learned(ps, cp, mp) for _, ps in booster]
+    res.learned = {"nominal": mp_this.adaptation.initial_scale}
+    res.model = (mp_this.adaptation.initial_scale, mp_this.adaptation.initial_offset)
+    res.learned.update(
+        {
+            f"k{s.stiffness - 1:+.0%} f{s.friction - 1:+.0%}": m.adaptation.initial_scale
+            for (s, _), m in zip(booster, mp_spread)
+        }
+    )
+    log(f"  learned PV scales: {res.learned}")
+    own = {"this": (cp, mp_this), "first": (cp, mp), "baseline": (cb, mb)}
+    spread = {"spread": mp_spread, "spread_first": [mp] * len(booster)}
+
+    def pressure_test(
+        name: str,
+        figures: Callable[[PressureRun, PlantParams], dict[str, float]],
+        prof: Callable[[float], float],
+        duration: float,
+    ) -> None:
+        for who, (c, m) in own.items():
+            r = pressure_loop(pp, c, prof, duration, PRESSURE_TEST_PERIOD, m)
+            res.put(name, who, figures(r, pp), r)
+        for who, mps in spread.items():
+            w: dict[str, float] | None = None
+            for (_, ps), m in zip(booster, mps):
+                w = worst(
+                    w, figures(pressure_loop(ps, cp, prof, duration, PRESSURE_TEST_PERIOD, m), ps)
+                )
+            res.put(name, who, w or {})
+        log(f"  {name}: {res.figures[name]}")
+
     for st in STEPS:
-        for who, c in (("this", cp), ("baseline", cb)):
-            r = pressure_loop(pp, c, st.profile(), st.duration, PRESSURE_TEST_PERIOD)
-            res.put(st.name, who, step_figures(r, st), r)
-        w: dict[str, float] | None = None
-        for s, ps in plants:
-            if s.pad_mu != corners[0].pad_mu or s.mass != corners[0].mass:
-                continue  # pad mu and mass do not act on the booster at rest
-            r = pressure_loop(ps, cp, st.profile(), st.duration, PRESSURE_TEST_PERIOD)
+
+        def step_figs(r: PressureRun, plant: PlantParams, st: StepTest = st) -> dict[str, float]:
             f = step_figures(r, st)
-            if st.p_start == 0.0 and (lim_s := physical_rise_limit(ps, st.p_end)) is not None:
-                f["rise_ratio"] = f["rise"] / lim_s  # against the spread plant's own limit
-            w = worst(w, f)
-        res.put(st.name, "spread", w or {})
-        log(f"  {st.name}: {res.figures[st.name]}")
+            if st.p_start == 0.0 and (lim := physical_rise_limit(plant, st.p_end)) is not None:
+                f["rise_ratio"] = f["rise"] / lim  # against that plant's own limit
+            return f
+
+        pressure_test(st.name, step_figs, st.profile(), st.duration)
     for sn in SINES:
-        for who, c in (("this", cp), ("baseline", cb)):
-            r = pressure_loop(pp, c, sn.profile(), sn.duration, PRESSURE_TEST_PERIOD)
-            res.put(sn.name, who, sine_figures(r, sn), r)
-            r100 = pressure_loop(pp, c, sn.profile(), sn.duration, TARGET_PERIOD)
+
+        def sine_figs(r: PressureRun, _: PlantParams, sn: SineTest = sn) -> dict[str, float]:
+            return sine_figures(r, sn)
+
+        pressure_test(sn.name, sine_figs, sn.profile(), sn.duration)
+        for who, (c, m) in own.items():
+            r100 = pressure_loop(pp, c, sn.profile(), sn.duration, TARGET_PERIOD, m)
             res.put(sn.name + " (100 Hz target)", who, sine_figures(r100, sn))
-        w = None
-        for s, ps in plants:
-            if s.pad_mu != corners[0].pad_mu or s.mass != corners[0].mass:
-                continue
-            r = pressure_loop(ps, cp, sn.profile(), sn.duration, PRESSURE_TEST_PERIOD)
-            w = worst(w, sine_figures(r, sn))
-        res.put(sn.name, "spread", w or {})
-        log(f"  {sn.name}: {res.figures[sn.name]}")
     for kind in ("sine", "trapezoid"):
         sc = fig10_scenario(kind)
         name = f"Fig. 10 {kind}"
@@ -540,12 +633,9 @@ def run_all(corners: Sequence[Spread], log: Callable[[str], None] = print) -> Re
         log(f"  {name}: {res.figures[name]}")
     for st in STEPS:
         if st.p_start == 0.0 and (both := physical_limit(pp, st.p_end)) is not None:
-            lim = both[0]
-            res.figures[st.name]["limit"] = {"rise": lim, "t_to_target": both[1]}
+            res.figures[st.name]["limit"] = {"rise": both[0], "t_to_target": both[1]}
             if (t1090 := physical_times(pp, st.p_end)) is not None:
                 res.figures[st.name]["limit"].update(t10=t1090[0], t90=t1090[1])
-            for who in ("this", "baseline"):
-                res.figures[st.name][who]["rise_ratio"] = res.figures[st.name][who]["rise"] / lim
     return res
 
 
@@ -639,10 +729,13 @@ def source_start(
     return float(stamps[0] - best_k * TARGET_PERIOD)
 
 
-def graph_pressure_run(test: StepTest | SineTest, work: Path) -> PressureRun:
+def graph_pressure_run(
+    test: StepTest | SineTest, work: Path, model: tuple[float, float] = (1.0, 0.0)
+) -> PressureRun:
     """One pressure test on the real processes in lockstep: plant, pressure_controller,
     recorder and the test's target source (``target_node``, 100 Hz); figures from the bag
-    (true FL wheel pressure from /plant/truth, time from the first target's stamp)."""
+    (true FL wheel pressure from /plant/truth, time from the first target's stamp). The
+    controller starts with the PV ``model`` (scale, offset [m]) as its stored values."""
     run_dir, bag = work / "run", work / "bag"
     run_dir.mkdir(parents=True)
     scen = work / "scenario.yaml"
@@ -668,7 +761,13 @@ def graph_pressure_run(test: StepTest | SineTest, work: Path) -> PressureRun:
     src = None
     try:
         start("recorder", "-p", f"recorder:output:={bag}", "-p", f"recorder:topics:={topics}")
-        start("pressure_controller")
+        start(
+            "pressure_controller",
+            "-p",
+            f"pressure_controller:monitor.adaptation.initial_scale:={model[0]!r}",
+            "-p",
+            f"pressure_controller:monitor.adaptation.initial_offset:={model[1]!r}",
+        )
         src = subprocess.Popen(
             [
                 sys.executable,
@@ -754,10 +853,11 @@ def graph_fig10_run(sc: scenario_mod.Scenario, work: Path) -> Fig10Run:
 
 def run_graph(res: Results, log: Callable[[str], None] = print) -> None:
     """This controller's tests on the node graph in lockstep, into ``res`` as ``graph``; the
-    pressure tests with the graph's 100 Hz target stream."""
+    pressure tests with the graph's 100 Hz target stream, the controller starting with the PV
+    model learned on the nominal plant (``res.model``, the *this controller* column's)."""
     with tempfile.TemporaryDirectory(prefix="bench_graph_") as tmp:
         for i, test in enumerate((*STEPS, *SINES)):
-            r = graph_pressure_run(test, Path(tmp) / str(i))
+            r = graph_pressure_run(test, Path(tmp) / str(i), res.model)
             if isinstance(test, StepTest):
                 name, figs = test.name, step_figures(r, test)
                 lim = res.figures[name].get("limit", {}).get("rise")
@@ -791,19 +891,37 @@ Row = tuple[
     float | None,
     float | None,
     float | None,
+    float | None,
+    float | None,
     str,
     bool | None,
     bool | None,
 ]
+#: Columns of a row's figures (``Results.figures`` keys), in table order.
+COLUMNS = ("this", "first", "baseline", "spread", "spread_first", "graph")
+#: Figures [bar] judged against the pressure sensor's floor, [s] against one sample.
+PRESSURE_FIGURES = ("overshoot", "steady", "rms", "p_rms", "plateau_rms", "plateau_max")
+TIME_FIGURES = ("rise", "t10", "t90", "settle")
+
+
+def noise_floors(pp: PlantParams) -> dict[str, float]:
+    """What the controller cannot resolve, from the plant's sensors: ``pressure`` [bar] 3 sigma
+    of one pressure reading (noise and the 12-bit step's quantisation, step / sqrt(12)), and
+    ``time`` [s] one controller sample. "Within 2 x nominal" is judged against at least these
+    (a nominal figure at the sensor's noise doubles with the noise's next draw)."""
+    s = pp.sensors
+    sigma = math.hypot(s.pressure_noise, s.pressure_resolution / math.sqrt(12.0))
+    return {"pressure": 3.0 * sigma / BAR, "time": pp.sim.state_period}
 
 
 def table_rows(
     res: Results,
 ) -> list[Row]:
-    """(figure, paper, goal, this, baseline, spread worst, graph, unit, goal met, spread within
-    2x)."""
+    """(figure, paper, goal, this, first brake, baseline, spread worst, spread worst first
+    brake, graph, unit, goal met, spread within 2 x max(nominal, floor))."""
     F = res.figures
     rows: list[Row] = []
+    fl = res.floors
 
     def g(test: str, who: str, key: str) -> float | None:
         return F.get(test, {}).get(who, {}).get(key)
@@ -816,21 +934,38 @@ def table_rows(
         goal: str,
         unit: str,
         ok: Callable[[float, float | None], bool] | None = None,
+        floor: float | None = None,
     ) -> None:
-        this, base, spr = g(test, "this", key), g(test, "baseline", key), g(test, "spread", key)
-        graph = g(test, "graph", key)
+        this, first, base, spr, spr1, graph = (g(test, who, key) for who in COLUMNS)
+        if floor is None:
+            floor = fl.get("pressure" if key in PRESSURE_FIGURES else "time", 0.0)
+            floor = floor if key in PRESSURE_FIGURES or key in TIME_FIGURES else 0.0
         met = spread_ok = None
         if ok is not None and this is not None:
             met = ok(this, spr)
-            spread_ok = within2(this, spr, key == "lag")
+            spread_ok = within2(this, spr, floor, key == "lag")
         rows.append(
-            (f"{test}: {label}", paper, goal, this, base, spr, graph, unit, met, spread_ok)
+            (
+                f"{test}: {label}",
+                paper,
+                goal,
+                this,
+                first,
+                base,
+                spr,
+                spr1,
+                graph,
+                unit,
+                met,
+                spread_ok,
+            )
         )
 
-    def within2(nom: float, spr: float | None, absval: bool = False) -> bool:
+    def within2(nom: float, spr: float | None, floor: float, absval: bool = False) -> bool:
         if spr is None:
             return True
-        return (abs(spr) if absval else spr) <= 2 * max(abs(nom) if absval else nom, 1e-9)
+        v, n = (abs(spr), abs(nom)) if absval else (spr, nom)
+        return v <= 2 * max(n, floor, 1e-9)
 
     lim = g("step 0->80 bar", "limit", "rise")
     for st in STEPS:
@@ -895,6 +1030,7 @@ def table_rows(
                 goal_lag,
                 "deg",
                 lambda v, s: abs(v) <= 10.0,
+                floor=360.0 * sn.freq * fl.get("time", 0.0),  # one sample's phase
             )
         else:
             add(sn.name, "rms", "RMS error", "-", goal_rms, "bar")
@@ -956,17 +1092,32 @@ def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
         "(command_player -> inverse_model -> pressure_controller -> plant). Real-time timing "
         "on the 2 shared cores is issue #8's latency benchmark, not this table.",
         "",
-        "| figure | paper | goal | this controller | baseline | spread worst | graph, lockstep | "
-        "goal met | spread <= 2 x nominal |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "PV model adaptation (`ebooster_control/pv_adaptation.py`, run by "
+        "`monitor.supervised_step` as in the node): the pressure tests run the controller with "
+        "the plausibility monitor and the adaptation in front. *This controller* and *spread "
+        "worst* start with the PV model the adaptation learned on THAT plant in one earlier "
+        "brake (`LEARNING_BRAKE`: 40 bar held, up to 70 bar and down to 15 bar at 40 bar/s, "
+        "released; what the ECU stores and reads at the next start; the graph column's "
+        "controller starts with the nominal plant's): "
+        + ", ".join(f"{k} scale {v:.4f}" for k, v in res.learned.items())
+        + ". *First brake*: the first brake after an adaptation reset (the nominal curve, "
+        "learned during the test). The baseline runs without the adaptation. The Fig. 10 rows "
+        "run `ebooster_tools.offline.run`, which steps the cascade without the monitor, so "
+        "without the adaptation (nominal PV curve), in every column. Floors of the spread "
+        "check (`noise_floors`, from config/plant.yaml's sensors): a pressure figure is judged "
+        f"against at least {res.floors.get('pressure', 0.0):.3f} bar (3 sigma of one reading: "
+        "noise and 12-bit quantisation), a time against one sample, a phase against one "
+        "sample's phase (0.36 deg at 1 Hz): spread <= 2 x max(nominal, floor).",
+        "",
+        "| figure | paper | goal | this controller | first brake | baseline | spread worst | "
+        "spread worst, first brake | graph, lockstep | goal met | spread <= 2 x nominal |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for fig, paper, goal, this, base, spr, graph, unit, met, sp_ok in table_rows(res):
+    for fig, paper, goal, *vals, unit, met, sp_ok in table_rows(res):
         mark = "-" if met is None else ("yes" if met else "**no**")
         mark += " | " + ("-" if sp_ok is None else ("yes" if sp_ok else "**no**"))
-        lines.append(
-            f"| {fig} | {paper} | {goal} | {_fmt(this, unit)} | {_fmt(base, unit)} | "
-            f"{_fmt(spr, unit)} | {_fmt(graph, unit)} | {mark} |"
-        )
+        cells = " | ".join(_fmt(v, unit) for v in vals)
+        lines.append(f"| {fig} | {paper} | {goal} | {cells} | {mark} |")
     lines += [
         "",
         "Definitions: rise = 10-90 % of the step; overshoot past the target; settling = last "
@@ -978,7 +1129,7 @@ def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
         "config/inverse_model.yaml) where that is larger (no drive torque here); plateau "
         "error = RMS of true wheel pressure minus the published target over the trapezoid's "
         "plateau after 0.5 s of transient. Spread goal: the spread worst within 2 x the "
-        "nominal figure.",
+        "nominal figure (or 2 x its floor, above).",
         "",
         "Plots: `docs/img/control_steps.png`, `docs/img/control_sines.png`, "
         "`docs/img/control_fig10_sine.png`, `docs/img/control_fig10_trapezoid.png`.",

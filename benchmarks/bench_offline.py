@@ -10,22 +10,32 @@ For each scenario, after a short warm-up run (numba's kernels load from their ca
 * the breakdown: one more run under a CPU-time sampling profiler (SIGPROF every
   ``--interval`` of process CPU time; each sample goes to the innermost part on the Python
   stack, or to the offline loop) gives each part's share of the loop's CPU time, shown in us
-  per tick: the compiled plant kernel (numba's argument unboxing included), the plant's Python
-  wrapper (tick bookkeeping, the other cars, records), the sensor samples, the pressure
-  controller (with its input record), the inverse model, the ACC and the emergency brake, the
-  trace, the rest of the offline loop. CPU time, not wall time: other processes on the machine
-  do not count (the load average is printed all the same).
+  per tick: the compiled ticks between two events (``offline.run_ticks``: controller step,
+  plant tick with the booster sample and the other cars, trace row; numba's unboxing of its
+  arguments included), the plant's Python wrapper (block bookkeeping, faults, commands), the
+  vehicle and radar samples and the noise draws, the pressure controller's Python face (only
+  its construction: offline it is stepped in ``run_ticks``), the inverse model, the ACC and
+  the emergency brake, the trace's columns, the rest of the offline loop. CPU time, not wall
+  time: other processes on the machine do not count (the load average is printed all the
+  same; a loaded machine still slows the compiled code by ~10-20 %, caches and the shared
+  cores).
 
-Figures (2 cores, load average 4-15 from other work; CPU us per 1 ms tick of the loop,
-``full_speed_acc``): before (booster sample, noise draws and truth record in Python every tick,
-lists for the trace; 20 s of the scenario) 107 us, 9.4 x real time without set-up: kernel 11,
-plant wrapper 29 (the Truth record most of it), sensors 29, controller 25, inverse model 4,
-ACC 2, loop 8. After (one compiled call per tick with the booster sample, no Truth offline, the
-trace as one tuple per tick) 68 us, 13.9 x (14.7 x without set-up): kernel 16 (numba's
-unboxing of 29 arguments ~2.5-4 us of it), plant wrapper 11, sensors 10, controller 22-30
-(between runs), inverse model 3, ACC 1, trace 3, loop 3. The controller (pure Python, ~18 us a
-step) is the largest part; 50 x (20 us) needs it compiled and the plant, controller and trace
-stepped together in one compiled call.
+Figures (2 cores, CPU us per 1 ms tick of the loop, ``full_speed_acc``). Session 1, before
+(booster sample, noise draws and truth record in Python every tick; 20 s of the scenario): 107
+us, 9.4 x real time without set-up. Session 2 (one compiled call per tick with the booster
+sample, no Truth offline): 68 us, 13.9 x (14.7 x without set-up): kernel 16, plant wrapper
+11, sensors 10, controller 22-30 (pure Python, ~18 us a step), inverse model 3, ACC 1,
+trace 3, loop 3. Now (the controller compiled, cascade_kernel.py; the ticks between two
+events, at most 10, in one compiled call with the other cars, the sensors' delay and the
+trace row; the pedal travel, the vehicle sample in the kernels; volume and compliance of the
+PV curves' Newton inverse sharing one exponential), load average 5-6: 15.8 us, 63 x without
+set-up: compiled ticks 8.6 (plant ~7.5 of it, controller ~0.4), sensors 2.0, inverse model
+3.2, ACC 1.3, wrapper and loop 0.6. Per call with set-up 51 x on ``full_speed_acc``, 37-39 x
+on the three shorter scenarios: the set-up is 0.19-0.22 s CPU, 0.17 s of it parsing the five
+parameter files (pure-Python YAML and ``typing.get_type_hints`` per parameter class in
+paramspec); with libyaml's loader and the field specs cached it is 0.016 s and the ratio 53-63
+x on all four. The trace is bit for bit the one of the tick-by-tick loop before
+(tests/test_offline_blocks.py; all 13 library scenarios compared in full).
 
     python benchmarks/bench_offline.py [--scenarios NAME ...] [--seconds S] [--repeat N]
 """
@@ -50,7 +60,6 @@ from acc_planner.planner import AccPlanner
 from ebooster_common import scenario as scenario_mod
 from ebooster_control.cascade import PressureController
 from ebooster_control.inverse_model import BrakeRequestManager
-from ebooster_plant import kernels
 from ebooster_plant.plant import Plant
 from ebooster_plant.sensors import NoiseSource
 from ebooster_plant.world import World
@@ -63,23 +72,27 @@ LOOP = "offline loop (rest)"
 #: part -> its functions (owner, attribute name); what they call counts to the part, unless
 #: it is another part's function.
 PARTS: dict[str, list[tuple[Any, str]]] = {
-    "plant kernel": [(kernels, "plant_tick")],
+    "ticks (compiled)": [(offline, "run_ticks")],
     "plant wrapper": [
         (Plant, "tick_samples"),
         (Plant, "_tick"),
         (Plant, "_advance"),
+        (Plant, "advanced"),
+        (Plant, "inject_due_faults"),
+        (Plant, "pedal_forces"),
         (Plant, "command_current"),
         (Plant, "command_drive"),
         (Plant, "request_pressure"),
-        (World, "step"),
     ],
     "sensors": [
-        (Plant, "_booster_sample"),
+        (Plant, "booster_sample"),
+        (Plant, "samples_due"),
         (Plant, "_vehicle_sample"),
         (World, "radar"),
         (NoiseSource, "draw"),
+        (NoiseSource, "reserve"),
     ],
-    "controller": [(PressureController, "step"), (offline, "controller_input")],
+    "controller (Python face)": [(PressureController, "step")],
     "inverse model": [
         (BrakeRequestManager, "step"),
         (BrakeRequestManager, "submit"),
@@ -91,7 +104,7 @@ PARTS: dict[str, list[tuple[Any, str]]] = {
         (EmergencyBrake, "step"),
         (EmergencyBrake, "observe"),
     ],
-    "trace": [(World, "lead_gap"), (offline.Trace, "from_rows")],
+    "trace": [(offline.Trace, "from_table")],
 }
 
 

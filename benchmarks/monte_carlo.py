@@ -4,8 +4,11 @@ Each sample draws the plant's true parameters from the spread of issue #4 (unifo
 stiffness +-15 %, rod friction +-30 %, pad mu +-20 %, vehicle mass 0..+40 %) and a new sensor
 noise seed, then runs offline (the ROS-free cores, no DDS) the 0->80 bar step, the 1 Hz
 10-50 bar sine (both with the target as the graph sends it, bench_control's default) and the
-Fig. 10 trapezoid, with the controller's nominal model untouched. The
-samples run in a process pool over all cores. Prints the distribution of each figure.
+Fig. 10 trapezoid, with the controller's nominal model untouched (not retuned). The pressure
+tests run as bench_control's *this controller* column: with the monitor and the PV model's
+adaptation, which starts from what it learned on that plant in one earlier brake
+(``bench_control.learned``). The samples run in a process pool over all cores. Prints the
+distribution of each figure.
 
     python benchmarks/monte_carlo.py [--samples 16] [--workers N] [--seed 1]
 """
@@ -63,8 +66,13 @@ def sample(args: tuple[bc.Spread, int]) -> dict[str, float]:
     spread, seed = args
     pp0, cp = bc.load_params()
     pp = paramspec.replace_flat(bc.spread_plant(pp0, spread), {"sensors.seed": seed})
-    step = bc.step_figures(bc.pressure_loop(pp, cp, STEP.profile(), STEP.duration), STEP)
-    sine = bc.sine_figures(bc.pressure_loop(pp, cp, SINE.profile(), SINE.duration), SINE)
+    mp = bc.learned(pp, cp, bc.load_monitor())
+    step = bc.step_figures(
+        bc.pressure_loop(pp, cp, STEP.profile(), STEP.duration, bc.TARGET_PERIOD, mp), STEP
+    )
+    sine = bc.sine_figures(
+        bc.pressure_loop(pp, cp, SINE.profile(), SINE.duration, bc.TARGET_PERIOD, mp), SINE
+    )
     sc = scenario_mod.load(scenario_mod.find("fig10_trapezoid", bc.CONFIG))
     fig = bc.fig10_figures(bc.fig10_run(sc, pp, cp), sc)
     out = {f"step {k}": v for k, v in step.items()}

@@ -35,6 +35,7 @@ pressure_controller:
       pressure_trim: 0.005       # [m] nominal-vs-real offset ~1.3 mm + stiffness spread ~1.5 mm
       pressure_deadband: 3000.0  # [Pa] ~ sensor noise (0.03 bar 1 sigma), half a 12-bit step
       pv_adaptation: 1.0         # [-] learn the PV offset at the measured travel while lagging
+      feedforward_lead: 0.0015   # [s] the I* transport delay (1 sample) + the rod's lag behind it
       max_compliance: 5.0e-09    # [m/Pa] 0.5 mm/bar: the curve's slope from ~2 bar up
       baseline_compliance_pressure: 3.0e+06  # [Pa] compliance point when not scheduling
       position_kp: 40.0          # [1/s] ~6 Hz position loop
@@ -90,3 +91,23 @@ pressure_controller:
       pv_learn_slow: 60.0             # [s] a drift must not be learned away
       pv_offset_max: 4.0e-03          # [m]
       takeover_tolerance: 2.0e+05     # [Pa] 2 bar (0..10 bar): after a backup phase the travel offset is learned up to here
+      # Online adaptation of the cascade's PV model (ebooster_control/pv_adaptation.py):
+      # y(p) = y_0 + offset + scale (PV_nom^-1(p) - y_0), a Kalman filter on quasi-static samples.
+      adaptation:
+        enabled: true
+        period: 0.01                # [s] one update per 10 samples (the model error is slow)
+        min_pressure: 1.0e+06       # [Pa] 10 bar: ports shut, pads' take-up done (the knee below: ~0.1 mm errors)
+        quasi_static_speed: 40.0    # [rad/s] 13 mm/s at the rod: ~0.1 bar MC-to-wheel drop
+        settle_time: 0.2            # [s] after ABS / backup / take-over (the monitor's ABS_SETTLE)
+        travel_noise: 3.0e-05       # [m] travel 5 um + 0.03 bar x 0.5 mm/bar + build/release hysteresis
+        scale_sigma: 0.15           # [-] start-up: the +-15 % stiffness spread of a fleet
+        offset_sigma: 5.0e-04       # [m] start-up: dead travel and the fluid the ports trap (~0.65 mm)
+        offset_brake_sigma: 1.0e-04  # [m] the trapped fluid from one brake to the next (0.05 mm measured)
+        scale_drift: 0.002          # [1/sqrt(s)] per qualified second (wear, temperature)
+        offset_drift: 2.0e-06       # [m/sqrt(s)]
+        gate: 4.0                   # [-] sigma: a larger innovation is a transient or a fault
+        scale_min: 0.75             # [-]
+        scale_max: 1.3              # [-]
+        offset_max: 1.5e-03         # [m] nominal-vs-real ~1.3 mm
+        initial_scale: 1.0          # [-] the stored value at start-up (1: end-of-line curve)
+        initial_offset: 0.0         # [m]

@@ -437,3 +437,181 @@ def test_soft_corner_rise_against_its_own_limit(params) -> None:  # type: ignore
     assert lim is not None
     assert f["rise"] / lim <= 1.6
     assert f["overshoot"] <= 1.0
+
+
+# --- the PV model's online adaptation (pv_adaptation.py) -----------------------------------
+def _hand_scale(pp, cp, stiffness: float) -> float:  # type: ignore[no-untyped-def]
+    """The true PV scale of a plant whose circuit is ``stiffness`` x as stiff, by hand from
+    config/plant.yaml at 50 bar: each wheel holds V_j = v_soft (1 - exp(-p/p_soft)) + p/k
+    (front 9e-7 m^3 (1 - e^-12.5) + 5e6 Pa / 9e12 Pa/m^3 = 1.456 cm^3, rear 0.4 + 0.227 =
+    0.627 cm^3), MC and lines (1e-14 + 2 x 1e-14 m^3/Pa) 5e6 Pa = 0.150 cm^3: 4.316 cm^3 in
+    all, over the 4.453 cm^2 piston 9.692 mm beyond the dead travel; every volume / stiffness.
+    The nominal curve has 11.77 - 1.40 = 10.37 mm there: scale = 9.692 / 10.37 / stiffness
+    (0.935 nominal, 0.813 at +15 %, 1.100 at -15 %)."""
+    h, p = pp.hydraulics, 50e5
+    wheels = [
+        (h.front_pv_soft_volume, h.front_pv_soft_pressure, h.front_pv_stiffness),
+        (h.rear_pv_soft_volume, h.rear_pv_soft_pressure, h.rear_pv_stiffness),
+    ]
+    v = sum(2.0 * (vs * (1.0 - math.exp(-p / ps)) + p / k) for vs, ps, k in wheels)
+    v += (h.mc_compliance + 2.0 * h.line_compliance) * p
+    area = math.pi / 4.0 * h.mc_bore**2
+    y_nom = cp.nominal.pv_travel[cp.nominal.pv_pressure.index(p)] - cp.nominal.pv_travel[0]
+    return v / area / y_nom / stiffness
+
+
+@pytest.mark.parametrize("stiffness", [0.85, 1.15])
+def test_pv_adaptation_learns_a_softer_and_a_stiffer_plant(params, stiffness: float) -> None:  # type: ignore[no-untyped-def]
+    """One learning brake (``bench_control.LEARNING_BRAKE``: 40 bar, 70 bar, 15 bar) on a plant
+    15 % softer or stiffer: the scale within 1 % of the hand-computed truth (measured 1.0983
+    vs 1.0995, 0.8117 vs 0.8127: 0.1 %); the offset (-0.56 / -0.53 mm measured) is the 0.1 mm
+    shorter nominal dead travel plus the fluid the compensation ports trap on a fast approach
+    (-0.6..-0.7 mm of travel, measured on every corner and step size; no yaml value to
+    compute it from). With the learned model the feed-forward alone puts
+    the rod where the pressure is: the PID's trim at a 50 bar hold falls from +0.48 / -2.47 mm
+    (nominal curve; the trapped fluid offsets part of the softer curve's error) to below
+    0.1 mm (measured 0.02 / 0.03 mm)."""
+    pp, cp = params
+    ps = bench.spread_plant(pp, bench.Spread(stiffness, 1.0, 1.0, 1.0))
+    mp = bench.learned(ps, cp, bench.load_monitor())
+    truth = _hand_scale(pp, cp, stiffness)
+    assert truth == pytest.approx(0.9346 / stiffness, rel=2e-3)  # the docstring's figures
+    a = mp.adaptation
+    assert a.initial_scale == pytest.approx(truth, rel=0.01)
+    assert -1.0e-3 < a.initial_offset < -0.3e-3
+    st = bench.STEPS[1]
+    hold = bench.pressure_loop(ps, cp, st.profile(), st.duration, bench.PRESSURE_TEST_PERIOD, mp)
+    assert abs(hold.parts["trim"][-1]) < 1e-4
+    mp0 = paramspec.replace_flat(mp, {"adaptation.enabled": False})
+    nominal = bench.pressure_loop(
+        ps, cp, st.profile(), st.duration, bench.PRESSURE_TEST_PERIOD, mp0
+    )
+    assert abs(nominal.parts["trim"][-1]) > 3e-4
+
+
+def _adaptation(**changes: object):  # type: ignore[no-untyped-def]
+    from ebooster_control.pv_adaptation import PvAdaptation
+
+    mp = paramspec.replace_flat(bench.load_monitor(), changes)
+    _, cp = bench.load_params()
+    return PvAdaptation(mp.adaptation, cp.nominal.pv_travel, cp.nominal.pv_pressure)
+
+
+def _feed(a, scale: float, offset: float, n: int, **kw: object) -> None:  # type: ignore[no-untyped-def]
+    """``n`` samples 1 ms apart at 10..80 bar, quasi-static, on the curve (scale, offset)."""
+    from ebooster_control.cascade import interp
+
+    _, cp = bench.load_params()
+    ys, pv = cp.nominal.pv_travel, cp.nominal.pv_pressure
+    for k in range(n):
+        p = (10.0 + 70.0 * ((k // 200) % 2)) * 1e5  # 0.2 s at 10 bar, 0.2 s at 80 bar, ...
+        y = ys[0] + offset + scale * (interp(p, pv, ys) - ys[0])
+        args = {"valves_busy": False, "trusted": True, "motor_speed": 0.0, **kw}
+        a.step(1e-3, y, p, args["motor_speed"], args["valves_busy"], args["trusted"])
+
+
+def test_pv_adaptation_holds_and_is_bounded() -> None:
+    a = _adaptation()
+    _feed(a, 1.1, -0.5e-3, 2000)
+    assert a.scale == pytest.approx(1.1, abs=2e-3) and a.offset == pytest.approx(-0.5e-3, abs=2e-5)
+    learned = (a.scale, a.offset)
+    # No update while ABS / the HCU backup / a take-over works the valves, while the pressure
+    # is not trusted, while the rod moves, below the take-up pressure.
+    for kw in (
+        {"valves_busy": True},
+        {"trusted": False},
+        {"motor_speed": 60.0},  # rad/s, above quasi_static_speed 40
+    ):
+        _feed(a, 0.8, 0.5e-3, 400, **kw)
+        assert (a.scale, a.offset) == learned, kw
+    a.step(1e-3, 0.003, 3e5, 0.0, False, True)  # 3 bar: below min_pressure 5 bar
+    assert (a.scale, a.offset) == learned
+    # After the valves are quiet again it waits settle_time (0.2 s) before it learns.
+    _feed(a, 1.1, -0.5e-3, 1, valves_busy=True)
+    n0 = a.updates
+    _feed(a, 1.1, -0.5e-3, 190)
+    assert a.updates == n0
+    _feed(a, 1.1, -0.5e-3, 30)
+    assert a.updates > n0
+    # Data off the curve by more than the gate (a transient, a fault) is not learned.
+    _feed(a, 0.8, 0.5e-3, 400)
+    assert a.scale == pytest.approx(1.1, abs=2e-3)
+    # Bounded: a curve far outside the bounds (gate opened) ends at the bounds.
+    b = _adaptation(**{"adaptation.gate": 100.0})
+    _feed(b, 3.0, 5e-3, 2000)
+    assert b.scale == 1.3 and abs(b.offset) <= 1.5e-3  # scale_max, offset_max
+    b.reset()
+    assert (b.scale, b.offset) == (1.0, 0.0)
+
+
+def test_supervised_step_holds_the_adaptation_under_abs_and_faults(params) -> None:  # type: ignore[no-untyped-def]
+    """What the node and the pressure tests run: the monitor's step feeds the adaptation,
+    which holds under ABS, a faulted drive, and once the pressure sensor is not trusted; the
+    cascade gets the learned model (set_pv_model), never the plant's truth."""
+    from ebooster_control.cascade import DRIVE_OK
+    from ebooster_control.monitor import PRESSURE_OFF, PlausibilityMonitor, supervised_step
+
+    _, cp = params
+    n = cp.nominal
+
+    def run(**kw: object) -> PlausibilityMonitor:  # type: ignore[no-untyped-def]
+        ctrl, mon = PressureController(cp), PlausibilityMonitor(bench.load_monitor(), n)
+        level = kw.pop("level", None)
+        if level is not None:
+            mon.level = level
+        y = n.pv_travel[0] + 1.1 * (n.pv_travel[n.pv_pressure.index(30e5)] - n.pv_travel[0])
+        i_q = 0.0  # the drive delivers what it was asked for
+        for k in range(500):
+            u = ControllerInput(30e5, 1, 30e5, y * ctrl.n, 0.0, 0.0, y, **kw)  # type: ignore[arg-type]
+            i_q = supervised_step(ctrl, mon, 1e-3, u, i_q, 1e-3 * k)[0].current_ref
+        assert (ctrl.pv_scale, ctrl.pv_offset) == (mon.adaptation.scale, mon.adaptation.offset)
+        return mon
+
+    assert run(abs_active=False, drive_state=DRIVE_OK).adaptation.updates > 20
+    assert run(abs_active=True, drive_state=DRIVE_OK).adaptation.updates == 0
+    assert run(abs_active=False, drive_state=DRIVE_FAULT).adaptation.updates == 0
+    held = run(abs_active=False, drive_state=DRIVE_OK, level=PRESSURE_OFF)
+    assert held.adaptation.updates == 0 and held.adaptation.scale == 1.0
+
+
+#: The spread corners that were worst before the adaptation (docs/control_benchmark.md):
+#: 0 -> 80 bar overshoot on the stiff low-friction corner, the 1 Hz sine on the soft one.
+STIFF = bench.Spread(1.15, 0.7, 1.0, 1.0)
+SOFT = bench.Spread(0.85, 1.3, 1.0, 1.0)
+
+
+def test_worst_spread_corners_with_the_learned_pv_model(params) -> None:  # type: ignore[no-untyped-def]
+    """After one learning brake on that plant: the 0->80 bar overshoot on the stiff corner
+    <= 0.5 bar (measured 0.16 bar; 1.10 bar with the nominal curve) and the 1 Hz sine on the
+    soft corner within 0.2 bar RMS and 0.5 deg (measured 0.12 bar, 0.21 deg; 0.32 bar and
+    1.23 deg with the nominal curve and no feed-forward lead: the old code fails both)."""
+    pp, cp = params
+    mp = bench.load_monitor()
+    ps = bench.spread_plant(pp, STIFF)
+    st = bench.STEPS[2]
+    f = bench.step_figures(
+        bench.pressure_loop(
+            ps,
+            cp,
+            st.profile(),
+            st.duration,
+            bench.PRESSURE_TEST_PERIOD,
+            bench.learned(ps, cp, mp),
+        ),
+        st,
+    )
+    assert f["overshoot"] <= 0.5 and f["steady"] <= 0.2
+    ps = bench.spread_plant(pp, SOFT)
+    sn = bench.SINES[0]
+    f = bench.sine_figures(
+        bench.pressure_loop(
+            ps,
+            cp,
+            sn.profile(),
+            sn.duration,
+            bench.PRESSURE_TEST_PERIOD,
+            bench.learned(ps, cp, mp),
+        ),
+        sn,
+    )
+    assert f["rms"] <= 0.2 and abs(f["lag"]) <= 0.5

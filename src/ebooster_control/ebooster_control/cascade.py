@@ -3,7 +3,7 @@
 Stepped at the /ebooster/state rate (1 kHz) with the sensor sample; returns a frozen result.
 
     p_ref  = rate-limited target (ADAS request, driver's boost demand, hold), max of them
-    y_ff   = PV_nom^-1(p_ref)                                   nominal PV curve, feed-forward
+    y_ff   = PV^-1(p_ref + T_lead dp_ref/dt)                    PV curve feed-forward
     y_ref  = y_ff + PID_inc(p_ref - p_meas; gain kp C(p_ref))    eq. (1), scheduled by C = dy/dp
              (while the rod lags: I only, on the PV error at the measured travel)
     w_ref  = N [ k_y(p) (y_ref - y) + dy_ff/dt ]                 position P loop (+ speed ff)
@@ -13,7 +13,14 @@ Stepped at the /ebooster/state rate (1 kHz) with the sensor sample; returns a fr
     i_load = (p A + F_spring(y)) / (N K_t)                        hydraulic load compensation
     I*     = clamp(i_qc1 + i_qref + i_qef + i_load)
 
-Gain scheduling: the pressure PID's output is travel, so its gain is scaled by the nominal
+The PV curve is the nominal one (an end-of-line fit), adapted online to the car's: a scale
+of the travel beyond the ports and an offset (``set_pv_model``; learned by
+pv_adaptation.py in front of the cascade, monitor.supervised_step). The feed-forward leads
+the reference by ``feedforward_lead`` (the sample I* waits before the drive applies it and
+the rod's lag behind its reference): with an exact curve that lag is what is left of the
+sine's error.
+
+Gain scheduling: the pressure PID's output is travel, so its gain is scaled by the PV curve's
 compliance dy/dp at the operating point (the hydraulic stiffness grows about tenfold from 2 to
 100 bar), capped at ``max_compliance``; the position and speed loop gains follow tables over
 pressure (``schedule_*``). Low-pressure chatter: near 0-3 bar the compliance is largest, so the
@@ -28,6 +35,12 @@ feed-forward, no friction/load/inertia compensation, no scheduling).
 Modes: ABS active -> the booster holds its travel and freezes the pressure PID (the HCU
 modulates; the booster must not fight it). Drive faulted -> zero current (the HCU backup
 brakes). Released at rest -> a small negative current keeps the rod on its stop.
+
+The step is compiled (cascade_kernel.py, numba: ~0.4 us; ~6 us through ``step`` from Python,
+the records included; the pure-Python step it replaced took ~30 us). This module holds the
+parameter sets, the input and output records and ``PressureController``, the object around
+the kernel's arrays; ``interp``, ``pv_travel`` and ``pv_pressure`` are the same lookups on
+the parameter tuples for Python callers (the plausibility monitor).
 """
 
 from __future__ import annotations
@@ -36,8 +49,27 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 
+import numpy as np
+
+from ebooster_common.arrays import FloatSlot
 from ebooster_common.paramspec import ConfigError, param
-from ebooster_control.pid import IncrementalPid, PiController, profile_step, rate_limit
+from ebooster_common.records import record
+from ebooster_control import cascade_kernel as ck
+from ebooster_control.cascade_kernel import DRIVE_FAULT as DRIVE_FAULT
+from ebooster_control.cascade_kernel import DRIVE_OK as DRIVE_OK
+from ebooster_control.cascade_kernel import DRIVE_WATCHDOG as DRIVE_WATCHDOG
+from ebooster_control.cascade_kernel import MODE_ABS as MODE_ABS
+from ebooster_control.cascade_kernel import MODE_ACTIVE as MODE_ACTIVE
+from ebooster_control.cascade_kernel import MODE_BLENDED as MODE_BLENDED
+from ebooster_control.cascade_kernel import MODE_FAULT as MODE_FAULT
+from ebooster_control.cascade_kernel import MODE_HOLD as MODE_HOLD
+from ebooster_control.cascade_kernel import MODE_IDLE as MODE_IDLE
+from ebooster_control.cascade_kernel import MODE_PASSIVE as MODE_PASSIVE
+from ebooster_control.cascade_kernel import TARGET_ACTIVE as TARGET_ACTIVE
+from ebooster_control.cascade_kernel import TARGET_FALLBACK as TARGET_FALLBACK
+from ebooster_control.cascade_kernel import TARGET_HOLD as TARGET_HOLD
+from ebooster_control.cascade_kernel import TARGET_RELEASE as TARGET_RELEASE
+from ebooster_control.pid import PI_INTEGRAL, PID_OUTPUT, IncrementalPid, PiController
 
 
 def interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
@@ -50,9 +82,22 @@ def interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
     return ys[i] + (ys[i + 1] - ys[i]) * (x - xs[i]) / (xs[i + 1] - xs[i])
 
 
-MODE_IDLE, MODE_ACTIVE, MODE_PASSIVE, MODE_BLENDED, MODE_ABS, MODE_HOLD, MODE_FAULT = range(7)
-TARGET_RELEASE, TARGET_ACTIVE, TARGET_HOLD, TARGET_FALLBACK = range(4)
-DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
+def pv_travel(
+    pressure: float, pv_p: tuple[float, ...], pv_y: tuple[float, ...], scale: float, offset: float
+) -> float:
+    """Travel [m] of the adapted PV curve at ``pressure`` [Pa]: the nominal curve (``pv_p``,
+    ``pv_y``) stretched by ``scale`` beyond its zero-pressure travel y_0 and moved by
+    ``offset``: y_0 + offset + scale (PV_nom^-1(p) - y_0) (pv_adaptation.py)."""
+    y0 = pv_y[0]
+    return y0 + offset + scale * (interp(pressure, pv_p, pv_y) - y0)
+
+
+def pv_pressure(
+    travel: float, pv_p: tuple[float, ...], pv_y: tuple[float, ...], scale: float, offset: float
+) -> float:
+    """Pressure [Pa] of the adapted PV curve at ``travel`` [m] (the inverse of ``pv_travel``)."""
+    y0 = pv_y[0]
+    return interp(y0 + (travel - y0 - offset) / scale, pv_y, pv_p)
 
 
 @dataclass(frozen=True)
@@ -100,6 +145,9 @@ class Gains:
         "(per unit of the PID's integral gain)",
         0,
         10,
+    )
+    feedforward_lead: float = param(
+        "s", "the feed-forward travel leads the pressure reference by this", 0, 0.02
     )
     max_compliance: float = param(
         "m/Pa", "cap of the scheduled compliance dy/dp (soft low-pressure end)", 1e-12, 1e-6
@@ -209,292 +257,170 @@ class ControllerOutput:
 
 
 class PressureController:
+    """The cascade (module docstring) as an object: ``step`` runs the compiled
+    ``cascade_kernel.controller_step`` on this object's arrays, the state ``s`` (``S_*``, the
+    PID's and the speed PI's arrays inside it: ``pid``, ``speed_pi``), the parameters ``pa``
+    (``P_*``, from ``configure``) and the output ``o`` (``O_*``), and returns the output as a
+    ``ControllerOutput``. A compiled loop may step the same arrays (the offline runner)."""
+
+    p_ref = FloatSlot("s", ck.S_P_REF, "rate-limited pressure reference [Pa]")
+    pv_scale = FloatSlot("s", ck.S_PV_SCALE, "the PV model's travel scale [-] (set_pv_model)")
+    pv_offset = FloatSlot("s", ck.S_PV_OFFSET, "the PV model's travel offset [m] (set_pv_model)")
+    travel_offset = FloatSlot(
+        "s",
+        ck.S_TRAVEL_OFFSET,
+        "travel offset of the PV curve [m], <= 0: the fluid an HCU backup phase left in the "
+        "circuit (the plausibility monitor learns it after the take-over, monitor.py)",
+    )
+
     def __init__(self, p: ControllerParams) -> None:
-        self.configure(p)
-        self.p_ref = 0.0
-        self._p_filt = 0.0
-        # The request stream's last value [Pa], its last change [Pa], the time since then [s],
-        # and the extrapolation (rate [Pa/s], horizon [s]) of ``_extrapolate``.
-        self._req, self._req_inc, self._req_age = 0.0, 0.0, 0.0
-        self._req_rate, self._req_horizon = 0.0, 0.0
-        self._y_ff_prev = 0.0
-        self._v_ff = 0.0  # rod speed of the feed-forward trajectory [m/s]
-        self._w_ff = 0.0
-        self._alpha_ff = 0.0
-        self._y_hold: float | None = None
+        self.s = np.zeros(ck.S_N)
+        self.s[ck.S_PV_SCALE] = 1.0  # the nominal PV curve until set_pv_model
+        self.o = np.zeros(ck.O_N)
         self._last: ControllerOutput | None = None
-        # Travel offset of the PV curve [m], <= 0: the fluid an HCU backup phase left in the
-        # circuit (the plausibility monitor learns it after the take-over, monitor.py).
-        self.travel_offset = 0.0
-        self._takeover = False  # from take_over() until the travel offset is learned
+        self._last_step = 0.0  # o[O_STEP] of ``_last``
+        self.configure(p)
+        # Load (first time: compile) the kernels now, not at the first sample: a step and the
+        # model's updates on copies of the arrays.
+        s, o = self.s.copy(), self.o.copy()
+        ck.controller_step(s, self.pa, 1e-3, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0, o)
+        ck.set_travel_offset(s, self.pa, 0.0, False)
+        ck.set_pv_model(s, self.pa, 1.0, 0.0)
+        ck.travel_for(s, self.pa, 0.0)
+        ck.pressure_for(s, self.pa, 0.0)
 
     def configure(self, p: ControllerParams) -> None:
         """Swap in a (validated) parameter set; loop states are kept."""
         self.p = p
-        n = p.nominal
+        n, g, lim, feat, pas = p.nominal, p.gains, p.limits, p.features, p.passive
         self.n = n.ratio
         self.j_eq = n.rotor_inertia + n.moving_mass / self.n**2  # at the motor [kg m^2]
-        self._pv_y = n.pv_travel
-        self._pv_p = n.pv_pressure
-        g, lim = p.gains, p.limits
-        old = getattr(self, "pid", None)
-        old_pi = getattr(self, "speed_pi", None)
         # With feed-forward the PID only trims the travel; without (baseline) it is all of it.
         lo, hi = (
-            (-g.pressure_trim, g.pressure_trim)
-            if p.features.feedforward
-            else (0.0, n.pv_travel[-1])
+            (-g.pressure_trim, g.pressure_trim) if feat.feedforward else (0.0, n.pv_travel[-1])
         )
-        self.pid = IncrementalPid(g.pressure_kp, g.pressure_ti, g.pressure_td, lo, hi)
+        s = self.s
+        self.pid = IncrementalPid(
+            g.pressure_kp,
+            g.pressure_ti,
+            g.pressure_td,
+            lo,
+            hi,
+            output=min(max(s.item(ck.S_PID + PID_OUTPUT), lo), hi),
+            array=s[ck.S_PID : ck.S_PI],
+        )
         self.speed_pi = PiController(
-            g.speed_kp, g.speed_ki, -lim.current, lim.current, g.tracking_time
+            g.speed_kp,
+            g.speed_ki,
+            -lim.current,
+            lim.current,
+            g.tracking_time,
+            integral=s.item(ck.S_PI + PI_INTEGRAL),
+            array=s[ck.S_PI : ck.S_N],
         )
-        if old is not None and old_pi is not None:
-            self.pid.output = min(max(old.output, lo), hi)
-            self.speed_pi.integral = old_pi.integral
+        pa = np.zeros(ck.params_size(len(n.pv_travel), len(g.schedule_pressure)))
+        pa[ck.P_RATIO], pa[ck.P_J_EQ], pa[ck.P_KT] = self.n, self.j_eq, n.torque_constant
+        pa[ck.P_AREA], pa[ck.P_COULOMB] = n.piston_area, n.coulomb_friction
+        pa[ck.P_LOAD_FRICTION], pa[ck.P_SPRING_RATE] = n.load_friction, n.spring_rate
+        pa[ck.P_PRELOAD], pa[ck.P_DEADBAND] = n.spring_preload, g.pressure_deadband
+        pa[ck.P_PV_ADAPTATION], pa[ck.P_MAX_COMPLIANCE] = g.pv_adaptation, g.max_compliance
+        pa[ck.P_BASELINE_PT], pa[ck.P_POSITION_KP] = g.baseline_compliance_pressure, g.position_kp
+        pa[ck.P_CURRENT], pa[ck.P_SPEED] = lim.current, lim.speed
+        pa[ck.P_ACCELERATION], pa[ck.P_PORT_TRAVEL] = lim.acceleration, lim.port_travel
+        pa[ck.P_PORT_SPEED], pa[ck.P_BUILD_ACC] = lim.port_speed, lim.build_acceleration
+        pa[ck.P_PORT_OPEN], pa[ck.P_PRESSURE_MAX] = lim.port_open_travel, lim.pressure_max
+        pa[ck.P_RATE_UP], pa[ck.P_RATE_DOWN] = lim.pressure_rate_up, lim.pressure_rate_down
+        pa[ck.P_REST_CURRENT], pa[ck.P_REST_TRAVEL] = lim.rest_current, lim.rest_travel
+        pa[ck.P_FRICTION_SPEED], pa[ck.P_REF_TAU] = lim.friction_speed, lim.reference_time_constant
+        pa[ck.P_HOLD_MAX] = lim.target_hold_max
+        pa[ck.P_FEEDFORWARD], pa[ck.P_FRICTION_COMP] = feat.feedforward, feat.friction_compensation
+        pa[ck.P_LOAD_COMP], pa[ck.P_INERTIA_COMP] = (
+            feat.load_compensation,
+            feat.inertia_compensation,
+        )
+        pa[ck.P_SCHEDULING] = feat.gain_scheduling
+        pa[ck.P_PEDAL_THRESHOLD] = pas.pedal_threshold
+        pa[ck.P_RELATIVE_GAIN] = pas.relative_travel_gain
+        pa[ck.P_RELATIVE_TARGET] = pas.relative_travel_target
+        pa[ck.P_FEEDFORWARD_LEAD] = g.feedforward_lead
+        pa[ck.P_PV_N], pa[ck.P_SCHEDULE_N] = len(n.pv_travel), len(g.schedule_pressure)
+        pa[ck.P_TABLES :] = (
+            n.pv_travel
+            + n.pv_pressure
+            + g.schedule_pressure
+            + g.schedule_position
+            + g.schedule_speed
+        )
+        self.pa = pa
 
-    # --- nominal model ------------------------------------------------------------------------
+    # --- the PV model: the nominal curve, adapted --------------------------------------------
     def travel_for(self, pressure: float) -> float:
-        return interp(pressure, self._pv_p, self._pv_y)
+        """Travel [m] of the adapted PV curve at ``pressure`` [Pa] (``pv_travel``)."""
+        return ck.travel_for(self.s, self.pa, float(pressure))
 
     def pressure_for(self, travel: float) -> float:
-        return interp(travel, self._pv_y, self._pv_p)
+        """Pressure [Pa] of the adapted PV curve at ``travel`` [m] (``pv_pressure``)."""
+        return ck.pressure_for(self.s, self.pa, float(travel))
 
-    def compliance(self, pressure: float) -> float:
-        """dy/dp of the nominal PV curve at ``pressure`` [m/Pa] (piecewise linear)."""
-        i = min(max(bisect_right(self._pv_p, pressure) - 1, 0), len(self._pv_p) - 2)
-        return (self._pv_y[i + 1] - self._pv_y[i]) / (self._pv_p[i + 1] - self._pv_p[i])
-
-    def driver_demand(self, pedal_travel: float, rod_travel: float, p_meas: float) -> float:
-        """Pressure the driver asks for through the reaction disc [Pa]."""
-        pas = self.p.passive
-        if pedal_travel <= pas.pedal_threshold:
-            return 0.0
-        rel = pedal_travel - rod_travel - pas.relative_travel_target
-        return max(0.0, p_meas + pas.relative_travel_gain * rel)
-
-    def _extrapolate(self, dt: float, p: float) -> float:
-        """The ADAS request [Pa] between the samples of its stream (100 Hz from the inverse
-        model, held here for 10 ms): a staircase would make the feed-forward trajectory
-        start and stop every sample (I* chatter) and lags by half a period. When the request
-        changes after a hold of at most ``target_hold_max`` and by at most twice its previous
-        change in the same direction (a ramp or a sine, not a step), it is continued at the
-        rate of that change for as long as the hold was (one first-order-hold extrapolation);
-        when no change follows within 1.5 holds, the stream has stopped and the request is
-        taken as it is again. Steps, the first change and slow streams pass unchanged."""
-        self._req_age += dt
-        if p != self._req:
-            inc = p - self._req
-            ramp = (
-                self._req_age <= self.p.limits.target_hold_max
-                and inc * self._req_inc > 0.0
-                and abs(inc) <= 2.0 * abs(self._req_inc)
-            )
-            self._req_rate = inc / self._req_age if ramp else 0.0
-            self._req_horizon = self._req_age
-            self._req, self._req_inc, self._req_age = p, inc, 0.0
-        if self._req_age > 1.5 * self._req_horizon:
-            return p
-        return max(0.0, p + self._req_rate * min(self._req_age, self._req_horizon))
-
-    def _outside_deadband(self, e: float) -> float:
-        """The pressure error beyond +-``pressure_deadband``, counted from its edge [Pa]."""
-        band = self.p.gains.pressure_deadband
-        return e - min(max(e, -band), band)
-
-    def _schedule(self, pressure: float) -> tuple[float, float]:
-        g = self.p.gains
-        if not self.p.features.gain_scheduling:
-            return 1.0, 1.0
-        sp = g.schedule_pressure
-        return interp(pressure, sp, g.schedule_position), interp(pressure, sp, g.schedule_speed)
+    def set_pv_model(self, scale: float, offset: float) -> None:
+        """Use the PV model (``scale`` [-], ``offset`` [m]) from now on, bumpless: the travel
+        reference keeps its value, the model's change at the reference pressure moves from
+        the trim into the feed-forward (its trajectory shifts with it)."""
+        if not (math.isfinite(scale) and math.isfinite(offset)) or scale <= 0.0:
+            raise ValueError(f"PV model needs a finite scale > 0 and offset: {scale}, {offset}")
+        ck.set_pv_model(self.s, self.pa, float(scale), float(offset))
 
     # --- the step -----------------------------------------------------------------------------
     def step(self, dt: float, u: ControllerInput) -> ControllerOutput:
         if dt < 0.0:
             raise ValueError(f"dt must be >= 0, got {dt}")
         if dt == 0.0 and self._last is not None:
-            return self._last
-        feat, lim, g, nom = self.p.features, self.p.limits, self.p.gains, self.p.nominal
-        bad = [
-            k
-            for k, v in (
-                ("target_pressure", u.target_pressure),
-                ("mc_pressure", u.mc_pressure),
-                ("motor_angle", u.motor_angle),
-                ("motor_speed", u.motor_speed),
-                ("pedal_travel", u.pedal_travel),
-                ("rod_travel", u.rod_travel),
-            )
-            if not math.isfinite(v)
-        ]
-        if bad:
-            return self._fault(f"non-finite input: {', '.join(bad)}")
-        if u.drive_state == DRIVE_FAULT:
-            return self._fault("motor drive faulted: HCU backup brakes")
-        y = u.motor_angle / self.n
-        w = u.motor_speed
-        p_meas = u.mc_pressure
-        # Requests: ADAS target, driver's boost demand; the stronger wins (driver override).
-        p_adas = (
-            0.0 if u.target_mode == TARGET_RELEASE else min(u.target_pressure, lim.pressure_max)
+            return self.last_output()
+        ck.controller_step(
+            self.s,
+            self.pa,
+            float(dt),
+            float(u.target_pressure),
+            int(u.target_mode),
+            float(u.mc_pressure),
+            float(u.motor_angle),
+            float(u.motor_speed),
+            float(u.pedal_travel),
+            float(u.rod_travel),
+            bool(u.abs_active),
+            int(u.drive_state),
+            self.o,
         )
-        p_drv = min(
-            self.driver_demand(u.pedal_travel, u.rod_travel, u.mc_pressure), lim.pressure_max
-        )
-        p_target = max(self._extrapolate(dt, p_adas), p_drv, 0.0)
-        if p_drv > 0.0 and p_adas > 0.0:
-            mode = MODE_BLENDED
-        elif p_drv > 0.0:
-            mode = MODE_PASSIVE
-        elif u.target_mode == TARGET_HOLD and p_adas > 0.0:
-            mode = MODE_HOLD
-        elif p_adas > 0.0:
-            mode = MODE_ACTIVE
-        else:
-            mode = MODE_IDLE
-        # Optional smoothing of the request before rate limiting (``reference_time_constant``;
-        # the feed-forward trajectory below already bounds speed and acceleration, so the
-        # shipped configuration uses one sample: every millisecond of lag costs tracking).
-        self._p_filt += min(1.0, dt / lim.reference_time_constant) * (p_target - self._p_filt)
-        self.p_ref = rate_limit(
-            self.p_ref, self._p_filt, lim.pressure_rate_up, lim.pressure_rate_down, dt
-        )
-        p_ref = self.p_ref
-        if mode == MODE_IDLE and p_ref <= 0.0 and y < lim.rest_travel:
-            # Released and at rest: hold the rod on its stop, keep the loops unwound.
-            self.pid.reset()
-            self.speed_pi.reset()
-            self._y_ff_prev = self._v_ff = self._w_ff = self._alpha_ff = 0.0
-            self._y_hold = None
-            i = -lim.rest_current
-            return self._out(i, 0.0, i, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_IDLE, False, "")
-        # Pressure -> position.
-        # Feed-forward travel: a trajectory the rod can follow (90 % of the speed limit, the
-        # acceleration limit), so the speed feed-forward and the inertia term stay bounded.
-        y_ff = 0.0
-        v_new = 0.0
-        if feat.feedforward:
-            v_ff = 0.9 * lim.speed / self.n
-            # No request: retract to the rest stop (the ports open, the wheels release).
-            # With fluid left by the HCU backup (travel_offset < 0) the same pressure needs
-            # less travel; never behind the ports while braking (they would vent the wheels).
-            y_goal = (
-                max(self.travel_for(p_ref) + self.travel_offset, self._pv_y[0])
-                if p_ref > 0.0
-                else 0.0
+        return self.last_output()
+
+    def last_output(self) -> ControllerOutput:
+        """The output of the last step (``o``, whoever stepped the arrays)."""
+        o = self.o.tolist()
+        if self._last is None or o[ck.O_STEP] != self._last_step:
+            code = int(o[ck.O_FAULT])
+            why = ""
+            if code == ck.FAULT_DRIVE:
+                why = "motor drive faulted: HCU backup brakes"
+            elif code < 0:
+                bad = [k for i, k in enumerate(ck.INPUT_NAMES) if (-code - 1) >> i & 1]
+                why = f"non-finite input: {', '.join(bad)}"
+            self._last = record(
+                ControllerOutput,
+                current_ref=o[ck.O_CURRENT_REF],
+                current_inertia=o[ck.O_CURRENT_INERTIA],
+                current_feedback=o[ck.O_CURRENT_FEEDBACK],
+                current_friction=o[ck.O_CURRENT_FRICTION],
+                current_load=o[ck.O_CURRENT_LOAD],
+                pressure_ref=o[ck.O_PRESSURE_REF],
+                position_ref=o[ck.O_POSITION_REF],
+                position_ff=o[ck.O_POSITION_FF],
+                speed_ref=o[ck.O_SPEED_REF],
+                mode=int(o[ck.O_MODE]),
+                saturated=o[ck.O_SATURATED] != 0.0,
+                fault=why,
             )
-            # Through the compensation ports slowly: a fast approach traps extra fluid in the
-            # circuits (the ports throttle it), which then shows as overshoot.
-            # Wide open (up to port_open_travel) they vent the fluid at any speed, and it flows
-            # back out of the wheels once the rod slows: fast there, braking so that it is at
-            # port_speed by port_open_travel.
-            # Not after a take-over from the HCU backup (wheels it filled, fluid it left in the
-            # circuit): the rod meets them on the way, slow (hand-back overshoot).
-            fast = not self._takeover and self.travel_offset >= 0.0
-            if self._y_ff_prev < lim.port_travel and y_goal > self._y_ff_prev:
-                v_port = lim.port_speed / self.n
-                to_window = max(lim.port_open_travel - self._y_ff_prev, 0.0) if fast else 0.0
-                v_ff = min(
-                    v_ff, math.sqrt(v_port**2 + 2.0 * lim.acceleration / self.n * to_window)
-                )
-            y_ff, v_new = profile_step(
-                self._y_ff_prev,
-                self._v_ff,
-                y_goal,
-                v_ff,
-                lim.acceleration / self.n,
-                dt,
-                (lim.build_acceleration if fast else lim.acceleration) / self.n,
-            )
-            # The pressure the nominal model expects at the feed-forward travel: comparing the
-            # sensor with it (not with the step) makes the PID see model error, not lag.
-            if abs(y_goal - y_ff) > 1e-9:
-                p_ref = self.pressure_for(y_ff - self.travel_offset)
-        c_pt = p_ref if feat.gain_scheduling else g.baseline_compliance_pressure
-        comp = self.compliance(c_pt)
-        if u.abs_active:
-            mode = MODE_ABS
-            if self._y_hold is None:
-                self._y_hold = y
-            # Hold the travel, but follow a falling request down (release is always allowed).
-            y_ref = min(self._y_hold, y_ff + self.pid.output)
-            y_ff = min(y_ff, self._y_hold)
-        else:
-            self._y_hold = None
-            # Conditional integration: while the rod lags its reference the pressure error
-            # says nothing about the model, so the PID's P term is held. While the rod is
-            # behind a reference it moves to (a build), the integral learns the PV curve's
-            # offset where the rod really is instead: the pressure the trimmed nominal curve
-            # gives at the measured travel minus the measured one (a softer or stiffer plant
-            # is corrected during the build, not after it). Past its reference (overshoot,
-            # release) nothing is learned.
-            lag = y_ff + self.pid.output - y
-            lagging = feat.feedforward and abs(lag) > 3e-4
-            if self._takeover:  # the feed-forward alone places the rod (take_over)
-                self.pid.output = 0.0
-                lagging = True
-            e_p = self._outside_deadband(p_ref - p_meas)
-            e_y = 0.0
-            if lagging and lag > 0.0:
-                e_y = self._outside_deadband(
-                    self.pressure_for(y - self.pid.output - self.travel_offset) - p_meas
-                )
-            # The compliance schedules the gain, not the error: in the velocity form a
-            # scaled error would kick the output by (C(n) - C(n-1)) e each time the
-            # operating point crosses a PV segment (a step of C, up to +0.8 mm).
-            trim = self.pid.step(
-                dt, e_p, min(comp, g.max_compliance), lagging, g.pv_adaptation * e_y
-            )
-            y_ref = y_ff + trim
-        # With backup fluid in the circuit the ports vent it: not behind them while braking.
-        y_min = self._pv_y[0] if self.travel_offset < 0.0 and self.p_ref > 0.0 else 0.0
-        y_ref = min(max(y_ref, y_min), nom.pv_travel[-1])
-        # Position -> speed (P with speed feed-forward from the feed-forward travel).
-        ky_scale, kw_scale = self._schedule(p_ref)
-        w_ff_new = self.n * (y_ff - self._y_ff_prev) / dt if feat.feedforward else 0.0
-        self._y_ff_prev = y_ff
-        self._v_ff = v_new
-        a_ff = (w_ff_new - self._w_ff) / dt
-        self._alpha_ff += min(1.0, dt / 0.005) * (a_ff - self._alpha_ff)
-        self._w_ff = w_ff_new
-        w_ref = self.n * g.position_kp * ky_scale * (y_ref - y) + w_ff_new
-        w_ref = min(max(w_ref, -lim.speed), lim.speed)
-        # Compensations.
-        kt_n = nom.torque_constant * self.n
-        load_force = max(p_meas, 0.0) * nom.piston_area
-        i_load = 0.0
-        if feat.load_compensation:
-            i_load = (load_force + nom.spring_preload + nom.spring_rate * y) / kt_n
-        i_fric = 0.0
-        if feat.friction_compensation:
-            i_fric = (
-                math.tanh(w_ref / lim.friction_speed)
-                * (nom.coulomb_friction + nom.load_friction * load_force)
-                / kt_n
-            )
-        i_in = (
-            self.j_eq * self._alpha_ff / nom.torque_constant if feat.inertia_compensation else 0.0
-        )
-        ff = i_load + i_fric + i_in
-        # Speed -> current: the PI sees the saturation of the total I* (anti-windup).
-        self.speed_pi.lo, self.speed_pi.hi = -lim.current, lim.current
-        total = self.speed_pi.step(dt, w_ref - w, kw_scale, ff)
-        i_fb = total - ff
-        return self._out(
-            total,
-            i_in,
-            i_fb,
-            i_fric,
-            i_load,
-            p_ref,
-            y_ref,
-            y_ff,
-            w_ref,
-            mode,
-            self.speed_pi.saturated,
-            "",
-        )
+            self._last_step = o[ck.O_STEP]
+        return self._last
 
     def take_over(self, pressure: float) -> None:
         """Bumpless take-over from the HCU backup, which brakes the pressure target while the
@@ -504,8 +430,9 @@ class PressureController:
         (``set_travel_offset``) the feed-forward alone places the rod: the trim is held at
         zero (what it would learn on the way, through the ports, does not hold against wheels
         the backup filled)."""
-        self.p_ref = self._p_filt = min(max(pressure, 0.0), self.p.limits.pressure_max)
-        self._takeover = True
+        p = min(max(pressure, 0.0), self.p.limits.pressure_max)
+        self.s[ck.S_P_REF] = self.s[ck.S_P_FILT] = p
+        self.s[ck.S_TAKEOVER] = 1.0
 
     def set_travel_offset(self, offset: float, learning: bool) -> None:
         """The PV curve's travel offset [m] (``travel_offset``); ``learning``: the take-over
@@ -513,21 +440,4 @@ class PressureController:
         backup filled (more fluid in the circuit than the PV curve has at that travel); a
         feed-forward trajectory then past the new goal stops at it (braking down at the
         trajectory's acceleration limit would push the pressure past the target)."""
-        grew = offset < self.travel_offset
-        self.travel_offset = offset
-        self._takeover = self._takeover and learning
-        if grew and self.p_ref > 0.0:
-            goal = max(self.travel_for(self.p_ref) + offset, self._pv_y[0])
-            if self._y_ff_prev > goal:
-                self._y_ff_prev, self._v_ff = goal, min(self._v_ff, 0.0)
-
-    def _fault(self, why: str) -> ControllerOutput:
-        self.pid.reset()
-        self.speed_pi.reset()
-        self.p_ref = self._p_filt = 0.0
-        return self._out(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_FAULT, False, why)
-
-    def _out(self, *args: object) -> ControllerOutput:
-        out = ControllerOutput(*args)  # type: ignore[arg-type]
-        self._last = out
-        return out
+        ck.set_travel_offset(self.s, self.pa, float(offset), bool(learning))

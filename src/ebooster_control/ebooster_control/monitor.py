@@ -24,15 +24,24 @@ the current it delivers (i_q) for the one it was asked for (I*); the checks comp
 The three pressure checks pause while the HCU's backup or ABS works the valves (and for
 ``ABS_SETTLE`` after), because the MC then no longer sees the whole circuit.
 
-``r_0`` is the learned offset between the nominal PV curve and this car's (the nominal curve
+``r_0`` is the learned offset between the checks' PV curve and this car's (the nominal curve
 is an end-of-line fit; the real one moves with temperature, wear and air): learned quickly
 (``pv_learn_fast``) over the first ``pv_learn_time`` of healthy quasi-static braking, then
 slowly (``pv_learn_slow``) so that a drift is not learned away. The pv check runs only once
 learned; a learned offset beyond ``pv_offset_max`` is itself a fault.
 
+The cascade's PV model is learned online (pv_adaptation.py, ``adaptation``; stepped in
+``supervised_step`` with the hold rules: not under ABS, HCU backup or a take-over, nor for
+``settle_time`` after them, nor once the pressure sensor or the booster is not trusted). The
+checks read that adapted curve as it was when the rod was last behind the ports (between
+brakes; ``ref_scale``, ``ref_offset``, r_0 zeroed then: the adapted curve holds what r_0
+learned): a fault within a brake cannot be learned into their reference. Before the first
+learned brake they read the nominal curve's shape, and on a circuit 15 % stiffer than it a
+level change of more than ~4 mm of travel from where r_0 was learned trips the pv check.
+
 Degraded modes (latched until the node restarts, as an ECU latches until the next ignition):
   PRESSURE_OFF: the pressure reading is replaced by the learned PV curve's pressure at the
-    measured travel, p_est = PV_nom(y - r_0): the cascade then does position control on the
+    measured travel, p_est = PV_ref(y - r_0): the cascade then does position control on the
     PV curve; the drive stays on.
   BOOSTER_OFF: the drive is released (the controller sends MODE_FAULT, zero current, which
     does not feed the drive's watchdog) and the HCU's pump backup brakes from
@@ -45,15 +54,15 @@ the reservoir, so when the drive is back the circuit holds more fluid than the P
 rod's travel: the same pressure needs less travel, by the surplus volume over the piston area.
 While the drive is off and braking is asked for, the monitor arms a take-over (and the
 cascade's reference starts at the target, ``PressureController.take_over``); once the drive is
-back, it learns the surplus as the travel offset ``s`` = min(s, y - PV_nom^-1(p) - trim) over the
-samples with p above the nominal curve's first point (the HCU keeps the USVs closed until the
-booster's MC pressure has come up to the wheels', hcu.py, so the MC reaches the circuit
-pressure at the travel the surplus leaves), until p is within ``takeover_tolerance`` of the
-target. The cascade adds ``s`` to its feed-forward travel; every check above reads the travel
-as y - s. ``s`` goes back towards zero only where fluid can leave, the rod behind the ports
-(y < the nominal curve's zero-pressure travel): it follows the residual up as the ports vent
-the surplus, and is zero once the pressure is released there. Learned only while the pressure
-sensor is trusted.
+back, it learns the surplus as the travel offset ``s`` = min(s, y - PV^-1(p) - trim) (the
+cascade's adapted curve) over the samples with p above the nominal curve's first point (the HCU
+keeps the USVs closed until the booster's MC pressure has come up to the wheels', hcu.py, so
+the MC reaches the circuit pressure at the travel the surplus leaves), until p is within
+``takeover_tolerance`` of the target. The cascade adds ``s`` to its feed-forward travel; every
+check above reads the travel as y - s. ``s`` goes back towards zero only where fluid can leave,
+the rod behind the ports (y < the nominal curve's zero-pressure travel): it follows the
+residual up as the ports vent the surplus, and is zero once the pressure is released there.
+Learned only while the pressure sensor is trusted.
 """
 
 from __future__ import annotations
@@ -62,6 +71,7 @@ import collections
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 from ebooster_common.paramspec import ConfigError, param
 from ebooster_control.cascade import (
@@ -72,8 +82,10 @@ from ebooster_control.cascade import (
     ControllerOutput,
     NominalModel,
     PressureController,
-    interp,
+    pv_pressure,
+    pv_travel,
 )
+from ebooster_control.pv_adaptation import PvAdaptation, PvAdaptationParams
 
 OK, PRESSURE_OFF, BOOSTER_OFF = 0, 1, 2
 NOMINAL_PERIOD = 1e-3  # [s] /ebooster/state period
@@ -83,6 +95,7 @@ LEVEL_NAMES = ("ok", "pressure sensor not trusted", "booster not trusted")
 
 @dataclass(frozen=True)
 class MonitorParams:
+    adaptation: PvAdaptationParams  # the cascade's PV model (pv_adaptation.py)
     enabled: bool = param("-", "run the plausibility checks and their degraded modes")
     angle_travel_mismatch: float = param(
         "m", "largest rotor-angle vs rod-travel disagreement", 1e-5, 5e-3
@@ -144,6 +157,14 @@ class MonitorResult:
     takeover: bool  # take-over armed (drive off while braking is asked for) or learning
 
 
+class PvModel(Protocol):
+    """A PV curve the checks read: the cascade's (adapted) one, ``PressureController``."""
+
+    def travel_for(self, pressure: float) -> float: ...
+
+    def pressure_for(self, travel: float) -> float: ...
+
+
 class _Debounce:
     """A condition that must hold for ``time`` before it counts."""
 
@@ -174,6 +195,10 @@ class PlausibilityMonitor:
         self.surplus = 0.0
         self._takeover = False
         self._last: MonitorResult | None = None
+        self.adaptation = PvAdaptation(p.adaptation, nominal.pv_travel, nominal.pv_pressure)
+        # The checks' PV curve: the adapted one as it was when the rod was last behind the
+        # ports (between brakes; module docstring).
+        self.ref_scale, self.ref_offset = self.adaptation.scale, self.adaptation.offset
 
     @property
     def learned(self) -> bool:
@@ -181,16 +206,17 @@ class PlausibilityMonitor:
 
     def travel_for(self, pressure: float) -> float:
         n = self.nominal
-        return interp(pressure, n.pv_pressure, n.pv_travel)
+        return pv_travel(pressure, n.pv_pressure, n.pv_travel, self.ref_scale, self.ref_offset)
 
     def pressure_for(self, travel: float) -> float:
         n = self.nominal
-        return interp(travel, n.pv_travel, n.pv_pressure)
+        return pv_pressure(travel, n.pv_pressure, n.pv_travel, self.ref_scale, self.ref_offset)
 
     def _compliance(self, pressure: float) -> float:
-        """dy/dp of the nominal PV curve near ``pressure`` [m/Pa]."""
+        """dy/dp of the checks' PV curve near ``pressure`` [m/Pa]."""
         dp = 1e5
-        return (self.travel_for(pressure + dp) - self.travel_for(max(pressure - dp, 0.0))) / (
+        y = self.travel_for
+        return (y(pressure + dp) - y(max(pressure - dp, 0.0))) / (
             pressure + dp - max(pressure - dp, 0.0)
         )
 
@@ -208,14 +234,28 @@ class PlausibilityMonitor:
             self._cmds.popleft()
 
     def step(
-        self, dt: float, u: ControllerInput, current_q: float, t: float, trim: float = 0.0
+        self,
+        dt: float,
+        u: ControllerInput,
+        current_q: float,
+        t: float,
+        trim: float = 0.0,
+        model: PvModel | None = None,
     ) -> MonitorResult:
         """Check one sample stamped ``t`` [s] (the plant's time) with its measured i_q [A];
-        ``trim`` [m] is the cascade's travel correction on top of its feed-forward."""
+        ``trim`` [m] is the cascade's travel correction on top of its feed-forward and
+        ``model`` its PV curve, which the take-over learning reads (None: the checks')."""
         p = self.p
         if dt < 0.0:
             raise ValueError(f"dt must be >= 0, got {dt}")
-        self._learn_takeover(u, trim)
+        a = self.adaptation
+        if u.rod_travel < self.nominal.pv_travel[0] and (a.scale, a.offset) != (
+            self.ref_scale,
+            self.ref_offset,
+        ):
+            # Between brakes the checks take the adapted curve, which holds what r_0 learned.
+            self.ref_scale, self.ref_offset, self.offset = a.scale, a.offset, 0.0
+        self._learn_takeover(u, trim, self if model is None else model)
         if not p.enabled:
             return self._result(False, u.mc_pressure, 0.0)
         new = False
@@ -246,10 +286,11 @@ class PlausibilityMonitor:
             p_est = u.mc_pressure
         return self._result(new, p_est, residual)
 
-    def _learn_takeover(self, u: ControllerInput, trim: float) -> None:
+    def _learn_takeover(self, u: ControllerInput, trim: float, model: PvModel) -> None:
         """Arm the take-over while the HCU backup brakes; learn the surplus travel offset
-        after it (module docstring), beside the cascade's ``trim``: its feed-forward plus trim
-        then puts the rod where the MC pressure is the target."""
+        after it (module docstring) against the cascade's PV curve ``model``, beside its
+        ``trim``: its feed-forward plus trim then puts the rod where the MC pressure is the
+        target."""
         p = self.p
         y, pm, w = u.rod_travel, u.mc_pressure, u.motor_speed
         braking = u.target_mode != TARGET_RELEASE and u.target_pressure > 0.0
@@ -264,7 +305,7 @@ class PlausibilityMonitor:
         first, ports = self.nominal.pv_pressure[1], self.nominal.pv_travel[0]
         if not self._takeover and y >= ports:
             return  # nothing to learn or to vent: the common case of every sample
-        r = y - self.travel_for(pm) - trim
+        r = y - model.travel_for(pm) - trim
         if self._takeover:
             if not braking or self._abs_quiet >= ABS_SETTLE:
                 self._takeover = False  # at the latest when the pressure checks resume
@@ -420,10 +461,16 @@ def supervised_step(
     docstring): while the drive is off and braking is asked for, the cascade's reference
     starts at the target; the monitor's surplus travel offset goes into its feed-forward.
     """
-    r = mon.step(dt, u, current_q, t, ctrl.pid.output)
+    r = mon.step(dt, u, current_q, t, ctrl.pid.output, ctrl)
     if r.takeover and u.drive_state != DRIVE_OK and r.level < BOOSTER_OFF:
         ctrl.take_over(u.target_pressure)
     ctrl.set_travel_offset(r.travel_offset, r.takeover)
+    # The PV model (pv_adaptation.py): learned where only the booster drives a trusted MC.
+    a = mon.adaptation
+    busy = u.abs_active or u.drive_state != DRIVE_OK or r.takeover or r.travel_offset != 0.0
+    a.step(dt, u.rod_travel, u.mc_pressure, u.motor_speed, busy, r.level == OK)
+    if (a.scale, a.offset) != (ctrl.pv_scale, ctrl.pv_offset):
+        ctrl.set_pv_model(a.scale, a.offset)
     out = ctrl.step(dt, mon.degrade(u, r))
     mon.record_command(t, out.current_ref)
     return out, r

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ebooster_plant import kernels as kn
-from ebooster_plant.params import MotorParams, PedalParams, TransmissionParams
+from ebooster_plant.params import MotorParams, TransmissionParams
 
 
 class Booster:
@@ -49,9 +49,8 @@ class Booster:
         "s", kn.B_PISTON_WORK, "done by the rod on the fluid, p_mc A y' dt [J]"
     )
 
-    def __init__(self, t: TransmissionParams, m: MotorParams, ped: PedalParams) -> None:
+    def __init__(self, t: TransmissionParams, m: MotorParams) -> None:
         self.t = t
-        self.ped = ped
         self.n = t.ratio
         self.m_eq = t.moving_mass + m.rotor_inertia * self.n * self.n
         self.b_motor = m.viscous_friction * self.n * self.n  # motor bearings at the rod [N s/m]
@@ -113,16 +112,3 @@ class Booster:
     @property
     def motor_speed(self) -> float:
         return self.n * self.v
-
-    def input_rod_travel(self, input_force: float, output_force: float) -> float:
-        """Input-rod travel: rod travel plus the reaction disc's deflection between the rods.
-
-        The disc is incompressible rubber: its pressure is output_force / A_disc, so the input
-        rod is pushed back with disc_area_ratio * output_force; the difference compresses it.
-        """
-        p = self.ped
-        rel = (input_force - p.disc_area_ratio * output_force) / p.disc_stiffness
-        rel = max(-p.max_relative_travel, min(p.max_relative_travel, rel))
-        if input_force <= 0.0:
-            return 0.0
-        return max(0.0, self.y + rel)

@@ -1,47 +1,48 @@
 """The plant's step code, compiled with numba: drive + windings, rod, hydraulic network (10 kHz),
-vehicle and ESC logic (1 kHz).
+vehicle, the other cars and ESC logic (1 kHz), the sensors.
 
-This module IS the physics of motor.py, booster.py, hydraulics.py, vehicle.py and hcu.py (their
-docstrings explain the model and the discretisation); those classes keep their state in the
-numpy arrays below, expose it under the old attribute names, and call these kernels.
-``plant_run`` runs all the inner steps between two events and then the vehicle step and the ESC
-logic when due; ``plant_tick`` a whole sensor period (those runs, then the booster's sensor
-sample, ``booster_sense``), so Python is entered once per 1 ms tick. The arithmetic is written
-in the same order as the pure-Python code it replaced (numba does not reassociate floating
-point without ``fastmath``, which is off), so results agree bit for bit
-(tests/test_plant_kernels.py).
+This module IS the physics of motor.py, booster.py, hydraulics.py, vehicle.py, hcu.py and
+world.py (their docstrings explain the model and the discretisation); those classes keep their
+state in the numpy arrays below, expose it under the old attribute names, and call these
+kernels. ``plant_run`` runs all the inner steps between two events and then the vehicle step
+and the ESC logic when due; ``plant_tick`` a whole sensor period (those runs and the other
+cars, then the booster's sensor sample, ``booster_sense``, through the sensors' delay,
+``sample_delay``), so Python is entered once per 1 ms tick, or once per block of ticks from a
+compiled loop (the offline runner). The arithmetic is written in the same order as the
+pure-Python code it replaced (numba does not reassociate floating point without ``fastmath``,
+which is off), so results agree bit for bit (tests/test_plant_kernels.py).
 
-Compiled with ``cache=True``: the first call in a fresh checkout compiles (~9 s CPU) and writes
-the machine code to ``__pycache__`` next to this file; later processes load it (~0.5 s). The
-kernels do not bounds-check: the Python wrappers check the shapes of what callers pass in.
+Compiled with ``cache=True`` (ebooster_common.arrays.njit): the first call in a fresh checkout
+compiles (~13 s CPU on this 2-core machine, loaded) and writes the machine code to
+``__pycache__`` next to this file; later processes load it (~0.5 s). The kernels do not
+bounds-check: the Python wrappers check the shapes of what callers pass in.
 
 Array layouts (indices are the constants below; every array is owned by one Python object):
 motor ``ms``/``mp`` (MotorDrive.s/.mp), booster ``bs``/``bp`` (Booster.s/.bp), hydraulics
 ``hs``/``hf``/``hp``/``hw`` (Hydraulics.s/.f/.hp/.work: state, valve and pump flags, parameters,
 scratch), vehicle ``vs``/``vp`` (Vehicle.s/.vp), ESC ``cs``/``ci``/``cp`` (Hcu.s/.si/.cp),
-sensors ``ss``/``sp``/``so`` (Plant: state, parameters, the last booster sample).
+the other cars ``wx``/``wp`` (World.x/.wp), sensors ``ss``/``sp``/``so``/``sq``/``vo``
+(Plant: state, parameters, the booster sample taken, the delay queue with the sample
+delivered, the vehicle sample).
 """
 
 from __future__ import annotations
 
 import math
-import operator
-from collections.abc import Callable
-from typing import Any, TypeVar, cast, overload
 
-import numba  # type: ignore[import-untyped]
 import numpy as np
 from numpy.typing import NDArray
+
+# The classes keep their state in the kernels' arrays through these views (re-exported).
+from ebooster_common.arrays import FlagSlot as FlagSlot
+from ebooster_common.arrays import FloatSlot as FloatSlot
+from ebooster_common.arrays import njit as _njit
+from ebooster_common.arrays import view as view
 
 Arr = NDArray[np.float64]
 Flags = NDArray[np.bool_]
 Ints = NDArray[np.int64]
-_F = TypeVar("_F", bound=Callable[..., Any])
-
-
-def _njit(fn: _F) -> _F:
-    """``numba.njit(cache=True)`` that keeps the function's type for mypy."""
-    return cast(_F, numba.njit(cache=True)(fn))
+Arr2 = NDArray[np.float64]  # two-dimensional
 
 
 # --- motor: state ms, parameters mp --------------------------------------------------------
@@ -231,13 +232,16 @@ def pv_volume(v_soft: float, p_soft: float, k: float, p: float) -> float:
 
 @_njit
 def pv_pressure(v_soft: float, p_soft: float, k: float, v: float, guess: float) -> float:
-    """PvCurve.pressure: Newton inverse of the PV curve from ``guess``."""
-    c0 = pv_compliance(v_soft, p_soft, k, 0.0)
+    """PvCurve.pressure: Newton inverse of the PV curve from ``guess``. The iterate stays > 0,
+    where volume and compliance share one exponential (``pv_volume``, ``pv_compliance``
+    written out); the compliance at 0 is ``v_soft / p_soft + 1 / k`` (exp(0) = 1)."""
     if v <= 0.0:
-        return v / c0
-    p = guess if guess > 0.0 else v / c0
+        return v / (v_soft / p_soft + 1.0 / k)
+    p = guess if guess > 0.0 else v / (v_soft / p_soft + 1.0 / k)
     for _ in range(8):
-        dp = (pv_volume(v_soft, p_soft, k, p) - v) / pv_compliance(v_soft, p_soft, k, p)
+        decay = math.exp(-p / p_soft)
+        volume = v_soft * (1.0 - decay) + p / k
+        dp = (volume - v) / (v_soft / p_soft * decay + 1.0 / k)
         p -= dp
         if p <= 0.0:
             p = 0.5 * (p + dp)
@@ -597,6 +601,63 @@ def hcu_update(
     hf[F_PUMP_ON] = cs[C_PUMP_TIMER] > 0.0 or hf[F_HSV_OPEN] or hf[F_HSV_OPEN + 1]
 
 
+# --- other vehicles: positions wx, parameters wp --------------------------------------------
+# wp: the count, then per vehicle (in lane from, in lane until [s], where its speed profile's
+# points start in wp, how many), then the profiles (per vehicle: the times, then the values).
+W_COUNT = 0
+W_LANE_FROM, W_LANE_UNTIL, W_FIRST, W_POINTS = range(4)
+W_PER = 4
+
+
+@_njit
+def profile_at(a: Arr, first: int, count: int, t: float) -> float:
+    """world.Profile at ``t``: the times ``a[first : first + count]``, then the values."""
+    ys = first + count
+    if t <= a[first]:
+        return float(a[ys])
+    if t >= a[ys - 1]:
+        return float(a[ys + count - 1])
+    lo, hi = 0, count  # bisect_right
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if t < a[first + mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    i = lo - 1
+    t0, t1 = a[first + i], a[first + i + 1]
+    if t1 == t0:
+        return float(a[ys + i + 1])
+    return float(a[ys + i] + (a[ys + i + 1] - a[ys + i]) * (t - t0) / (t1 - t0))
+
+
+@_njit
+def vehicle_speed(wp: Arr, k: int, t: float) -> float:
+    """Speed of the other vehicle ``k`` at ``t`` [m/s]."""
+    b = 1 + W_PER * k
+    return profile_at(wp, int(wp[b + W_FIRST]), int(wp[b + W_POINTS]), t)
+
+
+@_njit
+def world_step(wx: Arr, wp: Arr, dt: float, t: float) -> None:
+    """World.step: each other vehicle's rear position over ``[t, t + dt]`` (trapezoidal rule,
+    exact for its piecewise-linear speed)."""
+    for k in range(int(wp[W_COUNT])):
+        wx[k] += 0.5 * dt * (vehicle_speed(wp, k, t) + vehicle_speed(wp, k, t + dt))
+
+
+@_njit
+def world_lead(wx: Arr, wp: Arr, t: float, ego_front: float) -> int:
+    """World.lead: the nearest in-lane vehicle ahead of the ego front bumper (-1: none)."""
+    best = -1
+    for k in range(int(wp[W_COUNT])):
+        b = 1 + W_PER * k
+        if wp[b + W_LANE_FROM] <= t < wp[b + W_LANE_UNTIL] and wx[k] > ego_front - 1.0:
+            if best < 0 or wx[k] < wx[best]:
+                best = k
+    return best
+
+
 # --- the whole inner loop ------------------------------------------------------------------
 @_njit
 def plant_run(
@@ -678,12 +739,15 @@ def plant_advance(
     cs: Arr,
     ci: Ints,
     cp: Arr,
+    wx: Arr,
+    wp: Arr,
 ) -> None:
     """``n`` plant steps from step count ``steps`` (Plant.step and Plant.tick): the inner steps
-    between two events in one ``plant_run`` each, the vehicle (every ``veh_every`` steps) and
-    the ESC logic (every ``abs_every``, period ``abs_period``) after the step they are due at.
-    ``pedal``: the input-rod force of each of the ``n`` steps [N] (empty: none). The arguments
-    after ``pedal`` are the same at every call (Plant passes them as one tuple)."""
+    between two events in one ``plant_run`` each, the vehicle and the other cars (every
+    ``veh_every`` steps) and the ESC logic (every ``abs_every``, period ``abs_period``) after
+    the step they are due at. ``pedal``: the input-rod force of each of the ``n`` steps [N]
+    (empty: none; more values are ignored). The arguments after ``pedal`` are the same at every
+    call (Plant passes them as one tuple)."""
     done = 0
     vdt = dt * veh_every
     while done < n:
@@ -717,6 +781,8 @@ def plant_advance(
             ci,
             cp,
         )
+        if veh_due:  # the other cars over the vehicle's last step
+            world_step(wx, wp, vdt, (s0 + m - 1) * dt - vdt + dt)
         done += m
 
 
@@ -726,9 +792,12 @@ FAULT_PRESSURE_STUCK, FAULT_PRESSURE_DROPOUT, FAULT_PRESSURE_DRIFT, FAULT_ANGLE 
 SS_ANGLE_PREV, SS_SPEED_FILT, SS_P_HOLD, SS_P_DRIFT, SS_ANGLE_HOLD, SS_FAULT = range(6)
 SS_N = 6
 SP_ANGLE_STEP, SP_PERIOD, SP_P_NOISE, SP_P_RES, SP_I_NOISE, SP_I_RES, SP_TRAVEL_NOISE = range(7)
-SP_N = 7
+SP_DISC_RATIO, SP_DISC_STIFFNESS, SP_MAX_RELATIVE = range(7, 10)  # the reaction disc (pedal)
+SP_WHEEL_NOISE, SP_ACCEL_NOISE = 10, 11  # the vehicle sample (vehicle_sense)
+SP_N = 12
 SO_ANGLE, SO_SPEED, SO_IQ, SO_ID, SO_ROD, SO_P, SO_DRIVE_STATE, SO_ABS, SO_BACKUP = range(9)
-SO_N = 9
+SO_PEDAL, SO_SEQ = 9, 10  # input-rod travel [m]; the sample's tick number
+SO_N = 11
 DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2  # BoosterSample.drive_state
 #: Normal draws per booster sample, in this order: MC pressure, i_q, i_d, rod travel, pedal
 #: travel (drawn whether used or not: every channel's noise is the same whatever the others do).
@@ -742,6 +811,23 @@ def quantise(value: float, step: float) -> float:
 
 
 @_njit
+def input_rod_travel(bs: Arr, sp: Arr, input_force: float, output_force: float) -> float:
+    """Input-rod travel: rod travel plus the reaction disc's deflection between the rods.
+
+    The disc is incompressible rubber: its pressure is output_force / A_disc, so the input
+    rod is pushed back with disc_area_ratio * output_force; the difference compresses it.
+    """
+    rel = (input_force - sp[SP_DISC_RATIO] * output_force) / sp[SP_DISC_STIFFNESS]
+    lim = sp[SP_MAX_RELATIVE]
+    rel = rel if rel < lim else lim
+    rel = rel if rel > -lim else -lim
+    if input_force <= 0.0:
+        return 0.0
+    travel = bs[B_Y] + rel
+    return float(travel if travel > 0.0 else 0.0)
+
+
+@_njit
 def booster_sense(
     ss: Arr,
     sp: Arr,
@@ -750,16 +836,19 @@ def booster_sense(
     t: float,
     last_cmd_t: float,
     watchdog: float,
+    pedal: Arr,
     ms: Arr,
     bs: Arr,
     bp: Arr,
     hs: Arr,
+    hp: Arr,
     cs: Arr,
     ci: Ints,
     so: Arr,
 ) -> None:
-    """The booster's sensors now (Plant's booster sample but the pedal travel) into ``so``, with
-    the normal draws ``noise[i : i + SAMPLE_NOISE]``; the drive state at time ``t``."""
+    """The booster's sensors now into ``so``, with the normal draws
+    ``noise[i : i + SAMPLE_NOISE]``; the drive state at time ``t``; ``pedal``: empty (no
+    driver) or ending with the input-rod force now [N]."""
     angle = quantise(bp[BP_N_RATIO] * bs[B_Y], sp[SP_ANGLE_STEP])
     fault = ss[SS_FAULT]
     if fault == FAULT_ANGLE:
@@ -795,6 +884,54 @@ def booster_sense(
             active = True
     so[SO_ABS] = 1.0 if active else 0.0
     so[SO_BACKUP] = cs[C_BACKUP]
+    travel = 0.0
+    if pedal.size > 0:
+        travel = input_rod_travel(bs, sp, pedal[pedal.size - 1], hs[H_PMC] * hp[HP_AREA])
+        if travel > 0.0:
+            travel += sp[SP_TRAVEL_NOISE] * noise[i + SAMPLE_NOISE - 1]
+    so[SO_PEDAL] = travel
+
+
+# The vehicle sample (vehicle_sense): wheel speeds, their speed, the accelerometer, standstill.
+VO_W, VO_SPEED, VO_ACCEL, VO_STANDSTILL = 0, 4, 5, 6
+VO_N = 7
+VEHICLE_NOISE = 5  # normal draws per vehicle sample: 4 wheels, the accelerometer
+
+
+@_njit
+def vehicle_sense(vs: Arr, vp: Arr, sp: Arr, noise: Arr, i: int, vo: Arr) -> None:
+    """The vehicle sample into ``vo`` with the draws ``noise[i : i + VEHICLE_NOISE]``: a
+    turning wheel's speed with noise (clipped at 0), a stopped one's (<= 0.05 rad/s) as it is;
+    the speed from their mean; the accelerometer (it feels the grade)."""
+    total = 0.0
+    standstill = True
+    for k in range(4):
+        w = vs[V_W + k]
+        if w > 0.05:
+            x = w + sp[SP_WHEEL_NOISE] * noise[i + k]
+            x = x if x > 0.0 else 0.0
+        else:
+            x = 0.0 if 0.0 > w else w
+        vo[VO_W + k] = x
+        total += x
+        standstill = standstill and x == 0.0
+    vo[VO_SPEED] = total / 4.0 * vp[VP_RADIUS]
+    vo[VO_ACCEL] = vs[V_A] + 9.80665 * math.sin(vs[V_GRADE]) + sp[SP_ACCEL_NOISE] * noise[i + 4]
+    vo[VO_STANDSTILL] = 1.0 if standstill else 0.0
+
+
+@_njit
+def sample_delay(sq: Arr2, pushes: int, so: Arr) -> None:
+    """The sensors' delay of ``n = sq.shape[0] - 2`` samples: ``so`` is the ``pushes``-th
+    sample (from 0) into the ring of rows ``0..n``; the last row becomes the sample from ``n``
+    pushes ago (the first sample until there is one)."""
+    ring = sq.shape[0] - 1
+    row = pushes % ring
+    for k in range(SO_N):
+        sq[row, k] = so[k]
+    old = (pushes - ring + 1) % ring if pushes >= ring - 1 else 0
+    for k in range(SO_N):
+        sq[ring, k] = sq[old, k]
 
 
 @_njit
@@ -806,6 +943,7 @@ def plant_tick(
     pedal: Arr,
     noise: Arr,
     i: int,
+    ticks: int,
     dt: float,
     watchdog: float,
     veh_every: int,
@@ -825,12 +963,18 @@ def plant_tick(
     cs: Arr,
     ci: Ints,
     cp: Arr,
+    wx: Arr,
+    wp: Arr,
     ss: Arr,
     sp: Arr,
     so: Arr,
+    sq: Arr2,
 ) -> None:
     """One sensor period in one call (Plant.tick): ``plant_advance`` by ``n`` steps, then
-    ``booster_sense`` at the period's end with the draws ``noise[i : i + SAMPLE_NOISE]``."""
+    ``booster_sense`` at the period's end with the draws ``noise[i : i + SAMPLE_NOISE]``, the
+    sample numbered ``ticks + 1``, through the delay (``sample_delay``: the sample delivered is
+    the last row of ``sq``). ``pedal``: empty or the ``n`` steps' input-rod forces and the
+    one at the period's end [N]."""
     plant_advance(
         n,
         steps,
@@ -856,58 +1000,27 @@ def plant_tick(
         cs,
         ci,
         cp,
+        wx,
+        wp,
     )
+    sense_pedal = pedal[n:] if pedal.size > 0 else pedal
     booster_sense(
-        ss, sp, noise, i, (steps + n) * dt, last_cmd_t, watchdog, ms, bs, bp, hs, cs, ci, so
+        ss,
+        sp,
+        noise,
+        i,
+        (steps + n) * dt,
+        last_cmd_t,
+        watchdog,
+        sense_pedal,
+        ms,
+        bs,
+        bp,
+        hs,
+        hp,
+        cs,
+        ci,
+        so,
     )
-
-
-# --- attribute views for the Python classes -------------------------------------------------
-# The classes read these at 1 kHz (HCU, truth, sensors): kept to one Python call (scalars) or
-# none (arrays: a property whose getter is C code).
-class FloatSlot:
-    """Descriptor: a float attribute kept in ``obj.<array>[index]``."""
-
-    def __init__(self, array: str, index: int, doc: str) -> None:
-        self.array, self.index, self.__doc__ = array, index, doc
-
-    @overload
-    def __get__(self, obj: None, owner: type | None = None) -> FloatSlot: ...
-    @overload
-    def __get__(self, obj: object, owner: type | None = None) -> float: ...
-    def __get__(self, obj: object, owner: type | None = None) -> FloatSlot | float:
-        if obj is None:
-            return self
-        return cast(float, getattr(obj, self.array).item(self.index))
-
-    def __set__(self, obj: object, value: float) -> None:
-        getattr(obj, self.array)[self.index] = value
-
-
-class FlagSlot:
-    """Descriptor: a bool attribute in ``obj.<array>[index]`` (bool array, or 0/1 floats)."""
-
-    def __init__(self, array: str, index: int, doc: str) -> None:
-        self.array, self.index, self.__doc__ = array, index, doc
-
-    @overload
-    def __get__(self, obj: None, owner: type | None = None) -> FlagSlot: ...
-    @overload
-    def __get__(self, obj: object, owner: type | None = None) -> bool: ...
-    def __get__(self, obj: object, owner: type | None = None) -> FlagSlot | bool:
-        if obj is None:
-            return self
-        return bool(getattr(obj, self.array).item(self.index))
-
-    def __set__(self, obj: object, value: bool) -> None:
-        getattr(obj, self.array)[self.index] = bool(value)
-
-
-def view(private: str, doc: str) -> Any:
-    """Property for a numpy VIEW into a state array that the instance keeps as ``private``:
-    item assignments act on the kernels' state, assigning the attribute copies values in."""
-
-    def set_(obj: object, value: Any) -> None:
-        getattr(obj, private)[:] = value
-
-    return property(operator.attrgetter(private), set_, doc=doc)
+    so[SO_SEQ] = ticks + 1
+    sample_delay(sq, ticks, so)

@@ -14,12 +14,12 @@ runs every ``abs.period``. It is one fixed-step scheme with an integer rate divi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from typing import Any, TypeVar
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ebooster_common.records import record
 from ebooster_common.scenario import Scenario
 from ebooster_plant import kernels as kn
 from ebooster_plant.booster import Booster
@@ -27,29 +27,9 @@ from ebooster_plant.hcu import Hcu
 from ebooster_plant.hydraulics import Hydraulics
 from ebooster_plant.motor import MotorDrive
 from ebooster_plant.params import PlantParams
-from ebooster_plant.sensors import Delay, NoiseSource
+from ebooster_plant.sensors import NoiseSource
 from ebooster_plant.vehicle import Vehicle
 from ebooster_plant.world import OtherVehicle, Profile, RadarSample, World
-
-_R = TypeVar("_R")
-
-
-def record(cls: type[_R], **values: Any) -> _R:
-    """``cls(**values)`` for frozen per-tick records (dataclasses without ``__post_init__``),
-    without the frozen ``__init__``'s per-field ``object.__setattr__`` (a third of a tick's
-    Python time for ``Truth``). Every field must be given, in field order (checked once per
-    class)."""
-    if cls not in _CHECKED:
-        names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
-        if list(values) != names or hasattr(cls, "__post_init__"):
-            raise TypeError(f"{cls.__name__}: fields {names}, got {list(values)}; no post-init")
-        _CHECKED.add(cls)
-    obj: _R = object.__new__(cls)  # type: ignore[call-overload]
-    obj.__dict__.update(values)
-    return obj
-
-
-_CHECKED: set[type] = set()
 
 #: Injectable faults (PlantTruth.fault codes).
 FAULTS = {
@@ -204,7 +184,7 @@ class Plant:
         self._abs_every = max(1, round(params.abs.period / sim.step))
         self._veh_every = max(1, round(sim.vehicle_step / sim.step))
         self.drive = MotorDrive(params.motor)
-        self.booster = Booster(params.transmission, params.motor, params.pedal)
+        self.booster = Booster(params.transmission, params.motor)
         self.hyd = Hydraulics(params.hydraulics)
         self.vehicle = Vehicle(params.vehicle, params.brakes, scenario.ego_speed)
         self.vehicle.mu = scenario.road_mu
@@ -225,9 +205,8 @@ class Plant:
         self._last_cmd_t = -math.inf
         self._acc = np.zeros(1)  # [electrical energy in, J] (kernels.plant_run)
         self._no_pedal = np.zeros(0)
-        self._noise = NoiseSource(params.sensors.seed)
-        self._delay = Delay(params.sensors.delay_samples)
-        s = params.sensors
+        self.noise = NoiseSource(params.sensors.seed)
+        s, ped = params.sensors, params.pedal
         self._ss = np.zeros(kn.SS_N)  # sensor states (kernels.booster_sense)
         sp = self._sp = np.zeros(kn.SP_N)
         sp[kn.SP_ANGLE_STEP] = 2.0 * math.pi / s.angle_counts_per_rev
@@ -235,19 +214,25 @@ class Plant:
         sp[kn.SP_P_NOISE], sp[kn.SP_P_RES] = s.pressure_noise, s.pressure_resolution
         sp[kn.SP_I_NOISE], sp[kn.SP_I_RES] = s.current_noise, s.current_resolution
         sp[kn.SP_TRAVEL_NOISE] = s.travel_noise
+        sp[kn.SP_DISC_RATIO], sp[kn.SP_DISC_STIFFNESS] = ped.disc_area_ratio, ped.disc_stiffness
+        sp[kn.SP_MAX_RELATIVE] = ped.max_relative_travel
+        sp[kn.SP_WHEEL_NOISE], sp[kn.SP_ACCEL_NOISE] = s.wheel_speed_noise, s.accel_noise
+        self._vo = np.zeros(kn.VO_N)  # the vehicle sample (kernels.vehicle_sense)
         self._so = np.zeros(kn.SO_N)  # the booster sample of the last tick
+        # The sensors' delay (kernels.sample_delay): its ring, then the sample delivered.
+        self.delivered = np.zeros((s.delay_samples + 2, kn.SO_N))
         # The kernels' arguments that are the same at every call (kernels.plant_advance).
-        d, b, h, v, c = self.drive, self.booster, self.hyd, self.vehicle, self.hcu
-        self._kernel_args = (
+        d, b, h, v, c, w = self.drive, self.booster, self.hyd, self.vehicle, self.hcu, self.world
+        self.kernel_args = (
             self.dt,
             params.motor.watchdog_time,
             self._veh_every,
             self._abs_every,
             params.abs.period,
             self._acc,
-            *(d.s, d.mp, b.s, b.bp, h.s, h.f, h.hp, h.work, v.s, v.vp, c.s, c.si, c.cp),
+            *(d.s, d.mp, b.s, b.bp, h.s, h.f, h.hp, h.work, v.s, v.vp, c.s, c.si, c.cp, w.x, w.wp),
         )
-        self._sense_args = (self._ss, self._sp, self._so)
+        self.sense_args = (self._ss, self._sp, self._so, self.delivered)
 
     # --- inputs -------------------------------------------------------------------------------
     def command_current(self, i_ref: float) -> None:
@@ -283,6 +268,16 @@ class Plant:
         return max(0.0, self.pedal(t)) if self.pedal is not None else 0.0
 
     @property
+    def steps(self) -> int:
+        """Plant steps (``sim.step``) done since the start."""
+        return self._steps
+
+    @property
+    def last_command_time(self) -> float:
+        """When the current command in force was given [s] (the watchdog's reference)."""
+        return self._last_cmd_t
+
+    @property
     def energy_in(self) -> float:
         """Electrical energy in at the inverter output since the start [J]."""
         return float(self._acc[0])
@@ -291,34 +286,41 @@ class Plant:
         """Advance one plant step (``sim.step``), with the 1 kHz events if they are due."""
         self._advance(1, None)
 
+    def pedal_forces(self, first: int, count: int) -> NDArray[np.float64]:
+        """The input-rod force [N] at the start of the steps ``first .. first + count - 1``
+        (empty without a driver)."""
+        if self.pedal is None:
+            return self._no_pedal
+        ratio, dt = self.params.pedal.pedal_ratio, self.dt
+        return np.array([self.pedal_force((first + k) * dt) * ratio for k in range(count)])
+
     def _advance(self, n: int, noise: tuple[NDArray[np.float64], int] | None) -> None:
         """Advance ``n`` plant steps in one compiled call (kernels.plant_advance: drive, rod,
-        hydraulics, the watchdog, the vehicle and the ESC logic when due), then the other cars
-        after each vehicle step. With ``noise`` (normal draws: the array and where to start)
-        the same call takes the booster sample at the end (kernels.plant_tick)."""
-        dt, s0 = self.dt, self._steps
-        pedal = self._no_pedal
-        if self.pedal is not None:
-            ratio = self.params.pedal.pedal_ratio
-            pedal = np.array([self.pedal_force((s0 + k) * dt) * ratio for k in range(n)])
+        hydraulics, the watchdog, the vehicle, the other cars and the ESC logic when due).
+        With ``noise`` (normal draws: the array and where to start) the same call takes the
+        booster sample at the end and delivers the delayed one (kernels.plant_tick)."""
+        s0 = self._steps
         i_ref, cmd_t = float(self.current_ref), float(self._last_cmd_t)
         if noise is None:
-            kn.plant_advance(n, s0, i_ref, cmd_t, pedal, *self._kernel_args)
+            pedal = self.pedal_forces(s0, n)
+            kn.plant_advance(n, s0, i_ref, cmd_t, pedal, *self.kernel_args)
         else:
+            pedal = self.pedal_forces(s0, n + 1)  # and the force the sample sees
             block, i = noise
             kn.plant_tick(
-                n, s0, i_ref, cmd_t, pedal, block, i, *self._kernel_args, *self._sense_args
+                n,
+                s0,
+                i_ref,
+                cmd_t,
+                pedal,
+                block,
+                i,
+                self.ticks,
+                *self.kernel_args,
+                *self.sense_args,
             )
         self._steps = s0 + n
-        self.t = self._steps * dt
-        # The car and tyres are slow against the drive and hydraulics: a whole multiple of the
-        # step (implicit wheels keep it stable), with the newest wheel pressures; the kernel
-        # stepped the car after the step it was due at; here the other cars follow.
-        every = self._veh_every
-        vdt = dt * every
-        for due in range((s0 // every + 1) * every, self._steps + 1, every):
-            t_last = (due - 1) * dt  # the time at the start of the vehicle's last step
-            self.world.step(vdt, t_last - vdt + dt)
+        self.t = self._steps * self.dt
 
     def tick(self) -> TickOutput:
         """Advance one sensor period; return the sensor samples due and the truth."""
@@ -333,17 +335,38 @@ class Plant:
         return record(Samples, t=t, booster=booster, vehicle=vehicle, radar=radar)
 
     def _tick(self) -> tuple[float, BoosterSample, VehicleSample | None, RadarSample | None]:
-        while self._faults and self._faults[0][0] <= self.t:
-            self.inject_fault(self._faults.pop(0)[1])
-        noise = self._noise.draw(kn.SAMPLE_NOISE)
+        self.inject_due_faults()
+        noise = self.noise.draw(kn.SAMPLE_NOISE)
         self._advance(self.steps_per_tick, noise)
         self.ticks += 1
-        booster = self._booster_sample(noise)
+        return self.t, self.booster_sample(), *self.samples_due()
+
+    def inject_due_faults(self) -> None:
+        """Inject the scenario's faults due by now (what a tick does first)."""
+        while self._faults and self._faults[0][0] <= self.t:
+            self.inject_fault(self._faults.pop(0)[1])
+
+    @property
+    def next_fault_time(self) -> float:
+        """When the next of the scenario's faults is due [s] (inf: none left)."""
+        return self._faults[0][0] if self._faults else math.inf
+
+    def samples_due(self) -> tuple[VehicleSample | None, RadarSample | None]:
+        """The vehicle and radar samples due at the end of this tick (None: not due)."""
         vehicle = self._vehicle_sample() if self.ticks % self._vehicle_every == 0 else None
         radar = None
         if self.ticks % self._radar_every == 0:
             radar = self.world.radar(self.t, self.vehicle.x, self.vehicle.v)
-        return self.t, booster, vehicle, radar
+        return vehicle, radar
+
+    def advanced(self, ticks: int, current_ref: float, last_cmd_t: float) -> None:
+        """Book ``ticks`` sensor periods that a caller's compiled loop ran with
+        ``kernels.plant_tick`` on this plant's arrays (``kernel_args``, ``sense_args``, the
+        draws of ``noise``), and the last current command it gave and when [A, s]."""
+        self._steps += ticks * self.steps_per_tick
+        self.t = self._steps * self.dt
+        self.ticks += ticks
+        self.current_ref, self._last_cmd_t = current_ref, last_cmd_t
 
     def energy_account(self) -> EnergyAccount:
         """Every energy term of the actuator since the start [J] (see EnergyAccount)."""
@@ -366,61 +389,46 @@ class Plant:
         )
 
     # --- sensors ------------------------------------------------------------------------------
-    def _booster_sample(self, noise: tuple[NDArray[np.float64], int]) -> BoosterSample:
-        """The booster sample the kernel took (``_so``, with the draws ``noise``) with the
-        pedal travel, through the sensors' delay."""
-        so = self._so.tolist()
-        pedal = 0.0
-        if self.pedal is not None:
-            b, p_mc = self.booster, self.hyd.p_mc
-            f_in = self.pedal_force(self.t) * self.params.pedal.pedal_ratio
-            pedal = b.input_rod_travel(f_in, p_mc * self.hyd.area)
-            if pedal > 0.0:
-                draw = noise[0].item(noise[1] + kn.SAMPLE_NOISE - 1)
-                pedal += self.params.sensors.travel_noise * draw
-        sample = record(
+    def booster_sample(self) -> BoosterSample:
+        """The booster sample delivered at the end of this tick (the kernel's, through the
+        sensors' delay: ``delivered``)."""
+        so = self.delivered[-1].tolist()
+        return record(
             BoosterSample,
-            seq=self.ticks,
+            seq=int(so[kn.SO_SEQ]),
             motor_angle=so[kn.SO_ANGLE],
             motor_speed=so[kn.SO_SPEED],
             current_q=so[kn.SO_IQ],
             current_d=so[kn.SO_ID],
             rod_travel=so[kn.SO_ROD],
-            pedal_travel=pedal,
+            pedal_travel=so[kn.SO_PEDAL],
             mc_pressure=so[kn.SO_P],
             bus_voltage=self.params.motor.bus_voltage,
             drive_state=int(so[kn.SO_DRIVE_STATE]),
             abs_active=so[kn.SO_ABS] != 0.0,
             backup_active=so[kn.SO_BACKUP] != 0.0,
         )
-        return self._delay.push(sample)  # type: ignore[return-value]
 
     def _vehicle_sample(self) -> VehicleSample:
-        s = self.params.sensors
-        block, i = self._noise.draw(5)  # 4 wheels, the accelerometer
-        noise = block[i : i + 5].tolist()
-        veh = self.vehicle
-        ws = tuple(
-            max(0.0, w + s.wheel_speed_noise * e) if w > 0.05 else max(w, 0.0)
-            for w, e in zip(veh.w.tolist(), noise)
-        )
-        r = self.params.vehicle.wheel_radius
-        speed = sum(ws) / 4.0 * r
-        acc = veh.a + 9.80665 * math.sin(veh.grade) + s.accel_noise * noise[4]
+        block, i = self.noise.draw(kn.VEHICLE_NOISE)
+        veh, vo = self.vehicle, self._vo
+        kn.vehicle_sense(veh.s, veh.vp, self._sp, block, i, vo)
+        v = vo.tolist()
         return record(
             VehicleSample,
-            speed=speed,
-            acceleration=acc,
+            speed=v[kn.VO_SPEED],
+            acceleration=v[kn.VO_ACCEL],
             grade=veh.grade,
-            wheel_speed=ws,
+            wheel_speed=tuple(v[kn.VO_W : kn.VO_W + 4]),
             drive_torque=veh.drive,
-            standstill=all(w == 0.0 for w in ws),
+            standstill=v[kn.VO_STANDSTILL] != 0.0,
         )
 
     def truth(self) -> Truth:
         """The true state now (read from the kernels' state arrays in one copy each)."""
         veh, hyd, b, drv = self.vehicle, self.hyd, self.booster, self.drive
-        lead = self.world.lead(self.t, veh.x)
+        k = self.world.lead(self.t, veh.x)
+        lead_x = self.world.x.item(k) if k >= 0 else math.inf
         hs, hf, bs, ms = hyd.s.tolist(), hyd.f.tolist(), b.s.tolist(), drv.s.tolist()
         vs = veh.s.tolist()
         p_mc, i_q, v = hs[kn.H_PMC], ms[kn.M_IQ], bs[kn.B_V]
@@ -450,9 +458,9 @@ class Plant:
             vehicle_speed=vs[kn.V_V],
             vehicle_acceleration=vs[kn.V_A],
             vehicle_position=vs[kn.V_X],
-            lead_position=lead.position if lead else math.inf,
-            lead_speed=lead.speed(self.t) if lead else 0.0,
-            gap=lead.position - veh.x if lead else math.inf,
+            lead_position=lead_x,
+            lead_speed=self.world.vehicles[k].speed(self.t) if k >= 0 else 0.0,
+            gap=lead_x - veh.x,
             road_mu=vs[kn.V_MU],
             grade=vs[kn.V_GRADE],
             electrical_energy=self._acc.item(0),

@@ -1,13 +1,11 @@
-"""Sensor models: Gaussian noise and a sample delay, as the real parts have (the booster's
-sensors, with their quantisation, are ``kernels.booster_sense``).
+"""Sensor noise: Gaussian draws, as the real parts have (the booster's sensors, with their
+quantisation and delay, are ``kernels.booster_sense`` and ``kernels.sample_delay``).
 
 Noise comes from one seeded generator, drawn in blocks (a call per sample would cost more than
 the physics) that the compiled sample reads directly; the same seed gives the same noise.
 """
 
 from __future__ import annotations
-
-from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,16 +30,10 @@ class NoiseSource:
         self._i += n
         return self._buf, i
 
-
-class Delay:
-    """A FIFO of ``n`` samples: ``push`` returns the sample from ``n`` pushes ago."""
-
-    def __init__(self, n: int) -> None:
-        self._q: deque[object] = deque()
-        self._n = n
-
-    def push(self, sample: object) -> object:
-        self._q.append(sample)
-        if len(self._q) > self._n:
-            return self._q.popleft()
-        return self._q[0]
+    def reserve(self, n: int, count: int) -> tuple[NDArray[np.float64], int, int]:
+        """Up to ``count`` successive ``draw(n)`` at once, as many as the block holds (at least
+        one): (the block, where they start, how many)."""
+        block, i = self.draw(n)
+        k = min(count, 1 + (block.size - i - n) // n)
+        self._i = i + k * n
+        return block, i, k

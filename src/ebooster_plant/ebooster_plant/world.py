@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ebooster_plant import kernels as kn
 from ebooster_plant.params import SensorParams
 
 
 class Profile:
-    """Piecewise-linear function of time from ``[[t, value], ...]``, held at both ends."""
+    """Piecewise-linear function of time from ``[[t, value], ...]``, held at both ends (a jump
+    where two points share a time); evaluated by ``kernels.profile_at``."""
 
     def __init__(self, points: list[list[float]] | tuple[tuple[float, float], ...]) -> None:
         if not points:
@@ -22,26 +23,19 @@ class Profile:
             raise ValueError("profile times must not decrease")
         self.t = ts
         self.y = [float(p[1]) for p in points]
+        self.points = np.array(self.t + self.y)  # the times, then the values
 
     def __call__(self, t: float) -> float:
-        ts, ys = self.t, self.y
-        if t <= ts[0]:
-            return ys[0]
-        if t >= ts[-1]:
-            return ys[-1]
-        i = bisect.bisect_right(ts, t) - 1
-        t0, t1 = ts[i], ts[i + 1]
-        if t1 == t0:
-            return ys[i + 1]
-        return ys[i] + (ys[i + 1] - ys[i]) * (t - t0) / (t1 - t0)
+        return kn.profile_at(self.points, 0, len(self.t), t)
 
 
 @dataclass
 class OtherVehicle:
-    """A vehicle ahead: its rear position integrates its speed profile."""
+    """A vehicle ahead: its rear position (``World.x``, from ``start``) integrates its speed
+    profile."""
 
     track_id: int
-    position: float
+    start: float  # rear position at t = 0 [m]
     speed: Profile
     in_lane_from: float
     in_lane_until: float
@@ -63,30 +57,34 @@ class RadarSample:
 
 
 class World:
+    """The other vehicles and the radar. Their rear positions are the array ``x``, their lanes
+    and speed profiles the array ``wp`` (layout ``kernels.W_*``); ``kernels.world_step``
+    advances them (the plant does, after each vehicle step)."""
+
     def __init__(self, vehicles: list[OtherVehicle], sensors: SensorParams) -> None:
         self.vehicles = vehicles
         self.s = sensors
         self.rng = np.random.default_rng(sensors.seed + 1)
+        self.x = np.array([veh.start for veh in vehicles], dtype=np.float64)
+        header: list[float] = [float(len(vehicles))]
+        points: list[float] = []
+        first = 1 + kn.W_PER * len(vehicles)
+        for veh in vehicles:
+            n = len(veh.speed.t)
+            header += [veh.in_lane_from, veh.in_lane_until, first + len(points), n]
+            points += veh.speed.t + veh.speed.y
+        self.wp = np.array(header + points, dtype=np.float64)
 
-    def step(self, dt: float, t: float) -> None:
-        for veh in self.vehicles:
-            # Trapezoidal rule over the step: exact for piecewise-linear speed.
-            veh.position += 0.5 * dt * (veh.speed(t) + veh.speed(t + dt))
-
-    def lead(self, t: float, ego_front: float) -> OtherVehicle | None:
-        """The nearest in-lane vehicle ahead of the ego front bumper."""
-        best: OtherVehicle | None = None
-        for veh in self.vehicles:
-            if veh.in_lane(t) and veh.position > ego_front - 1.0:
-                if best is None or veh.position < best.position:
-                    best = veh
-        return best
+    def lead(self, t: float, ego_front: float) -> int:
+        """Index of the nearest in-lane vehicle ahead of the ego front bumper (-1: none)."""
+        return kn.world_lead(self.x, self.wp, t, ego_front)
 
     def radar(self, t: float, ego_front: float, ego_speed: float) -> RadarSample:
-        lead = self.lead(t, ego_front)
-        if lead is None or lead.hidden(t):
+        k = self.lead(t, ego_front)
+        if k < 0 or self.vehicles[k].hidden(t):
             return RadarSample(False, 0, 0.0, 0.0)
-        rng_true = lead.position - ego_front
+        lead = self.vehicles[k]
+        rng_true = self.x.item(k) - ego_front
         if rng_true > self.s.radar_max_range or rng_true < 0.0:
             return RadarSample(False, 0, 0.0, 0.0)
         if self.rng.random() < self.s.radar_dropout:
@@ -102,5 +100,7 @@ class World:
 
     def lead_gap(self, t: float, ego_front: float) -> tuple[float, float]:
         """(gap to the lead vehicle [m], inf without one; its speed [m/s], 0 without one)."""
-        lead = self.lead(t, ego_front)
-        return (math.inf, 0.0) if lead is None else (lead.position - ego_front, lead.speed(t))
+        k = self.lead(t, ego_front)
+        if k < 0:
+            return math.inf, 0.0
+        return self.x.item(k) - ego_front, self.vehicles[k].speed(t)

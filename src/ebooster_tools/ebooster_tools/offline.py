@@ -7,6 +7,12 @@ answer on its next tick (one sample of transport delay, as over DDS); the invers
 100 Hz, the ACC and the emergency brake at their ``rate`` on the newest vehicle state and radar
 samples, the open-loop commands at 50 Hz (as command_player).
 
+Speed: Python runs only at those events (and the vehicle and radar samples, the scenario's
+faults); the 1 kHz ticks between two of them (the controller's step, the plant's tick, the
+trace) run in one compiled call (``run_ticks``) on the plant's and the controller's own
+arrays, the same kernels the nodes call once per tick, in the same order: the trace is the one
+a tick-by-tick loop through the Python objects gives, bit for bit (tests/test_offline_blocks.py).
+
     python -m ebooster_tools.offline SCENARIO   (prints the figures and the limits' verdicts;
                                                 exit status 1 when a limit is broken)
 """
@@ -26,6 +32,10 @@ from acc_planner.emergency import EmergencyBrake, EmergencyParams
 from acc_planner.planner import AccParams, AccPlanner, Ego, Radar
 from ebooster_common import paramspec
 from ebooster_common import scenario as scenario_mod
+from ebooster_common.arrays import njit_calling
+from ebooster_common.records import record
+from ebooster_control import cascade_kernel as ck
+from ebooster_control import pid as pid_module
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
 from ebooster_control.inverse_model import (
     SOURCE_ACC,
@@ -36,7 +46,7 @@ from ebooster_control.inverse_model import (
 )
 from ebooster_plant import kernels as kn
 from ebooster_plant.params import PlantParams
-from ebooster_plant.plant import BoosterSample, Plant, record
+from ebooster_plant.plant import BoosterSample, Plant
 from ebooster_plant.world import Profile
 from ebooster_tools import acc_metrics
 
@@ -60,13 +70,106 @@ class Trace:
     decel_emergency: Array  # emergency request [m/s^2]
 
     @classmethod
-    def from_rows(cls, rows: list[tuple[float, ...]]) -> Trace:
-        """From one tuple per tick, its values in field order."""
+    def from_table(cls, table: Array) -> Trace:
+        """From one row per tick, its values in field order (``T_*``)."""
         names = [f.name for f in fields(cls)]
-        table = np.array(rows, dtype=np.float64).reshape(len(rows), len(names))
         cols: dict[str, Any] = dict(zip(names, np.ascontiguousarray(table.T)))
         cols["takeover"] = cols["takeover"] != 0.0
         return cls(**cols)
+
+
+# Columns of the trace table (Trace's fields in order).
+T_T, T_SPEED, T_ACCEL, T_GAP, T_LEAD_SPEED, T_P_TARGET, T_P_WHEEL, T_DECEL = range(8)
+T_POSITION, T_TAKEOVER, T_EMERGENCY = 8, 9, 10
+T_N = 11
+
+
+@njit_calling(kn, ck, pid_module)
+def run_ticks(
+    m: int,
+    row: int,
+    table: Array,
+    pending: float,
+    current_ref: float,
+    last_cmd_t: float,
+    steps: int,
+    ticks: int,
+    spt: int,
+    period: float,
+    target: float,
+    target_mode: int,
+    decel: float,
+    takeover: float,
+    decel_emergency: float,
+    pedal: Array,
+    noise: Array,
+    i: int,
+    cs: Array,
+    cp: Array,
+    co: Array,
+    hs: Array,
+    vs: Array,
+    wx: Array,
+    wp: Array,
+    plant_args: tuple[Any, ...],
+    sense_args: tuple[Any, ...],
+) -> tuple[float, float, float]:
+    """``m`` iterations of ``run``'s loop between two events, from trace row ``row``: the plant
+    takes the last answer (``pending``; it has ``current_ref``, given at ``last_cmd_t``), the
+    controller answers the sample delivered (``sense_args[3][-1]``), the plant ticks
+    (``kernels.plant_tick``, ``spt`` steps, from step ``steps`` and tick ``ticks``, with the
+    draws ``noise[i:]``, the input-rod forces ``pedal``: empty or ``m spt + 1``), the row is
+    written (from the hydraulics', the vehicle's and the other cars' states ``hs``, ``vs``,
+    ``wx``, ``wp``, also in ``plant_args``). Returns (the answer pending, the plant's current
+    and when it was given)."""
+    dt = plant_args[0]
+    sample = sense_args[3][-1]
+    for j in range(m):
+        if math.isfinite(pending):  # Plant.command_current
+            current_ref, last_cmd_t = pending, steps * dt
+        ck.controller_step(
+            cs,
+            cp,
+            period,
+            target,
+            target_mode,
+            sample[kn.SO_P],
+            sample[kn.SO_ANGLE],
+            sample[kn.SO_SPEED],
+            sample[kn.SO_PEDAL],
+            sample[kn.SO_ROD],
+            sample[kn.SO_ABS] != 0.0,
+            int(sample[kn.SO_DRIVE_STATE]),
+            co,
+        )
+        pending = co[ck.O_CURRENT_REF]
+        f_in = pedal[j * spt : (j + 1) * spt + 1] if pedal.size > 0 else pedal
+        kn.plant_tick(
+            spt,
+            steps,
+            current_ref,
+            last_cmd_t,
+            f_in,
+            noise,
+            i + j * kn.SAMPLE_NOISE,
+            ticks,
+            *plant_args,
+            *sense_args,
+        )
+        steps += spt
+        ticks += 1
+        t = steps * dt
+        x = vs[kn.V_X]
+        r = table[row + j]
+        r[T_T], r[T_SPEED], r[T_ACCEL] = t, vs[kn.V_V], vs[kn.V_A]
+        lead = kn.world_lead(wx, wp, t, x)
+        if lead < 0:
+            r[T_GAP], r[T_LEAD_SPEED] = math.inf, 0.0
+        else:
+            r[T_GAP], r[T_LEAD_SPEED] = wx[lead] - x, kn.vehicle_speed(wp, lead, t)
+        r[T_P_TARGET], r[T_P_WHEEL], r[T_DECEL] = target, hs[kn.H_PW], decel
+        r[T_POSITION], r[T_TAKEOVER], r[T_EMERGENCY] = x, takeover, decel_emergency
+    return pending, current_ref, last_cmd_t
 
 
 def controller_input(target: float, mode: int, b: BoosterSample) -> ControllerInput:
@@ -122,24 +225,37 @@ def run(
     acc_every = round(1.0 / ap.rate / period)
     aeb_every = round(1.0 / ep.rate / period)
     cmd_every = round(0.02 / period)
+    # The iterations that need Python (samples of the vehicle or radar, the periodic steps)
+    # are multiples of ``every``.
+    every = math.gcd(
+        inv_every,
+        round(pp.sim.vehicle_period / period),
+        round(pp.sim.radar_period / period),
+        acc_every if acc is not None else 0,
+        aeb_every if aeb is not None else 0,
+        cmd_every if cmds is not None else 0,
+    )
     decel = decel_aeb = p_target = 0.0
+    target_mode = 0
     takeover = False
     n = round(sc.duration / period)
-    rows: list[tuple[float, ...]] = [()] * n  # the trace, one tuple per tick
-    target = None
+    table = np.zeros((n, T_N))  # the trace, one row per tick
     ego: Ego | None = None
-    veh_s, hyd_s, world = plant.vehicle.s, plant.hyd.s, plant.world
+    spt = plant.steps_per_tick
+    arrays: tuple[Any, ...] = (ctrl.s, ctrl.pa, ctrl.o, plant.hyd.s, plant.vehicle.s)
+    arrays += (plant.world.x, plant.world.wp, plant.kernel_args, plant.sense_args)
     out = plant.tick_samples()
+    vehicle, radar = out.vehicle, out.radar
     pending = 0.0
-    for k in range(1, n + 1):
-        t = out.t
-        plant.command_current(pending)
-        if out.vehicle is not None:
-            v = out.vehicle
+    k = 1
+    while k <= n:
+        t = plant.t
+        if vehicle is not None:
+            v = vehicle
             ego = Ego(v.speed, v.acceleration, v.grade)
             inv.set_vehicle(v.speed, v.grade, v.acceleration, pp.sim.vehicle_period, v.wheel_speed)
-        if out.radar is not None:
-            r = out.radar
+        if radar is not None:
+            r = radar
             if acc is not None:
                 acc.observe(t, Radar(r.valid, r.track_id, r.range, r.range_rate))
             if aeb is not None:
@@ -163,30 +279,43 @@ def run(
                 decel = d_ext
         if k % inv_every == 0:
             target = inv.step(t, 0.01)
-            p_target = target.pressure
+            p_target, target_mode = target.pressure, target.mode
             plant.request_pressure(p_target if target.mode else 0.0)
-        o = ctrl.step(
-            period, controller_input(p_target, target.mode if target else 0, out.booster)
-        )
-        pending = o.current_ref
-        out = plant.tick_samples()
-        t = out.t
-        x = veh_s.item(kn.V_X)
-        gap, lead_speed = world.lead_gap(t, x)
-        rows[k - 1] = (
-            t,
-            veh_s.item(kn.V_V),
-            veh_s.item(kn.V_A),
-            gap,
-            lead_speed,
+        # The iterations up to the next event, the next fault (injected at the start of the
+        # tick it is due at) and the end of the noise block, in one compiled call.
+        plant.inject_due_faults()
+        m = min(every - k % every, n + 1 - k)
+        s0, fault_t = plant.steps, plant.next_fault_time
+        if (s0 + (m - 1) * spt) * plant.dt >= fault_t:
+            m = 1
+            while (s0 + m * spt) * plant.dt < fault_t:
+                m += 1
+        noise, i, m = plant.noise.reserve(kn.SAMPLE_NOISE, m)
+        pending, current_ref, last_cmd_t = run_ticks(
+            m,
+            k - 1,
+            table,
+            pending,
+            plant.current_ref,
+            plant.last_command_time,
+            s0,
+            plant.ticks,
+            spt,
+            period,
             p_target,
-            hyd_s.item(kn.H_PW),
+            target_mode,
             decel,
-            x,
-            takeover,
+            float(takeover),
             decel_aeb,
+            plant.pedal_forces(s0, m * spt + 1),
+            noise,
+            i,
+            *arrays,
         )
-    return Trace.from_rows(rows)
+        plant.advanced(m, current_ref, last_cmd_t)
+        k += m
+        vehicle, radar = plant.samples_due()
+    return Trace.from_table(table)
 
 
 def figures(sc: scenario_mod.Scenario, tr: Trace, config: Path) -> dict[str, acc_metrics.Figure]:

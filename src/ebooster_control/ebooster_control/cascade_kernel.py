@@ -1,0 +1,500 @@
+"""The pressure controller's step (cascade.py's algorithm), compiled with numba.
+
+``controller_step`` is the whole cascade of cascade.py's module docstring on two flat float
+arrays, the state ``s`` (``S_*``, with the pressure PID's and the speed PI's own arrays,
+pid.py, inside it) and the parameters ``p`` (``P_*``, the PV curve and the gain schedule at
+the end), so that a compiled loop (the offline runner) can step it without Python, and the
+node's step costs a few microseconds. ``PressureController`` (cascade.py) is its Python face:
+it fills ``p`` from the parameter set, keeps ``s`` and reads the output array ``o``
+(``O_*``). Without fastmath numba keeps Python's floating-point order: the same step run by
+the interpreter (``NUMBA_DISABLE_JIT=1``) gives the same bits
+(tests/test_controller_kernel.py checks the compiled step against recorded traces).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ebooster_common.arrays import njit_calling
+from ebooster_control import pid as pid_module
+from ebooster_control.pid import (
+    PI_HI,
+    PI_LO,
+    PI_N,
+    PI_SATURATED,
+    PID_HI,
+    PID_LO,
+    PID_N,
+    PID_OUTPUT,
+    pi_reset,
+    pi_step,
+    pid_reset,
+    pid_step,
+    profile_step,
+    rate_limit,
+)
+
+Arr = NDArray[np.float64]
+njit = njit_calling(pid_module)  # the kernels below call pid.py's
+
+MODE_IDLE, MODE_ACTIVE, MODE_PASSIVE, MODE_BLENDED, MODE_ABS, MODE_HOLD, MODE_FAULT = range(7)
+TARGET_RELEASE, TARGET_ACTIVE, TARGET_HOLD, TARGET_FALLBACK = range(4)
+DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
+
+# --- state s ---------------------------------------------------------------------------------
+# p_ref, its low-pass; the request stream's last value, last change, time since then and the
+# extrapolation (rate, horizon) of ``extrapolate``; the feed-forward trajectory (travel, rod
+# speed, motor speed, filtered acceleration); the travel held in ABS and whether one is held;
+# the PV curve's travel offset [m] and the take-over flag (PressureController.take_over);
+# the PV model's scale [-] and offset [m] (PressureController.set_pv_model).
+S_P_REF, S_P_FILT, S_REQ, S_REQ_INC, S_REQ_AGE, S_REQ_RATE, S_REQ_HORIZON = range(7)
+S_Y_FF, S_V_FF, S_W_FF, S_ALPHA_FF, S_Y_HOLD, S_HOLDING, S_TRAVEL_OFFSET, S_TAKEOVER = range(7, 15)
+S_PV_SCALE, S_PV_OFFSET = 15, 16
+S_PID = 17  # the pressure PID's array (pid.PID_*)
+S_PI = S_PID + PID_N  # the speed PI's array (pid.PI_*)
+S_N = S_PI + PI_N
+
+# --- parameters p ----------------------------------------------------------------------------
+P_RATIO, P_J_EQ, P_KT, P_AREA, P_COULOMB, P_LOAD_FRICTION, P_SPRING_RATE, P_PRELOAD = range(8)
+P_DEADBAND, P_PV_ADAPTATION, P_MAX_COMPLIANCE, P_BASELINE_PT, P_POSITION_KP = range(8, 13)
+P_CURRENT, P_SPEED, P_ACCELERATION, P_PORT_TRAVEL, P_PORT_SPEED, P_BUILD_ACC = range(13, 19)
+P_PORT_OPEN, P_PRESSURE_MAX, P_RATE_UP, P_RATE_DOWN, P_REST_CURRENT, P_REST_TRAVEL = range(19, 25)
+P_FRICTION_SPEED, P_REF_TAU, P_HOLD_MAX = range(25, 28)
+P_FEEDFORWARD, P_FRICTION_COMP, P_LOAD_COMP, P_INERTIA_COMP, P_SCHEDULING = range(28, 33)
+P_PEDAL_THRESHOLD, P_RELATIVE_GAIN, P_RELATIVE_TARGET, P_FEEDFORWARD_LEAD = range(33, 37)
+P_PV_N, P_SCHEDULE_N = 37, 38  # table lengths
+P_TABLES = 39  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
+
+
+def params_size(pv_points: int, schedule_points: int) -> int:
+    return P_TABLES + 2 * pv_points + 3 * schedule_points
+
+
+# --- output o --------------------------------------------------------------------------------
+O_CURRENT_REF, O_CURRENT_INERTIA, O_CURRENT_FEEDBACK, O_CURRENT_FRICTION = range(4)
+O_CURRENT_LOAD, O_PRESSURE_REF, O_POSITION_REF, O_POSITION_FF, O_SPEED_REF = range(4, 9)
+O_MODE, O_SATURATED, O_FAULT, O_STEP = 9, 10, 11, 12  # O_STEP: outputs written so far
+O_N = 13
+#: O_FAULT: none, a non-finite input (``-code - 1``: bit i set for ``INPUT_NAMES[i]``), the
+#: drive faulted.
+FAULT_NONE, FAULT_DRIVE = 0, 1
+INPUT_NAMES = (
+    "target_pressure",
+    "mc_pressure",
+    "motor_angle",
+    "motor_speed",
+    "pedal_travel",
+    "rod_travel",
+)
+
+
+# --- tables ----------------------------------------------------------------------------------
+@njit
+def _bisect_right(p: Arr, first: int, n: int, x: float) -> int:
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < p[first + mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit
+def table(p: Arr, xs: int, ys: int, n: int, x: float) -> float:
+    """Linear interpolation in the table ``p[xs : xs + n] -> p[ys : ys + n]``, held at the ends
+    (cascade.interp on the parameter array)."""
+    if x <= p[xs]:
+        return float(p[ys])
+    if x >= p[xs + n - 1]:
+        return float(p[ys + n - 1])
+    i = _bisect_right(p, xs, n, x) - 1
+    return float(
+        p[ys + i] + (p[ys + i + 1] - p[ys + i]) * (x - p[xs + i]) / (p[xs + i + 1] - p[xs + i])
+    )
+
+
+@njit
+def travel_for(s: Arr, p: Arr, pressure: float) -> float:
+    """Travel [m] of the adapted PV curve at ``pressure`` [Pa] (cascade.pv_travel: the
+    nominal curve stretched by the scale beyond its zero-pressure travel y_0, moved by the
+    offset)."""
+    n = int(p[P_PV_N])
+    y0 = p[P_TABLES]
+    nominal = table(p, P_TABLES + n, P_TABLES, n, pressure)
+    return float(y0 + s[S_PV_OFFSET] + s[S_PV_SCALE] * (nominal - y0))
+
+
+@njit
+def pressure_for(s: Arr, p: Arr, travel: float) -> float:
+    """Pressure [Pa] of the adapted PV curve at ``travel`` [m] (cascade.pv_pressure)."""
+    n = int(p[P_PV_N])
+    y0 = p[P_TABLES]
+    y_nominal = y0 + (travel - y0 - s[S_PV_OFFSET]) / s[S_PV_SCALE]
+    return table(p, P_TABLES, P_TABLES + n, n, y_nominal)
+
+
+@njit
+def compliance(s: Arr, p: Arr, pressure: float) -> float:
+    """dy/dp of the adapted PV curve at ``pressure`` [m/Pa] (piecewise linear)."""
+    n = int(p[P_PV_N])
+    ys, ps = P_TABLES, P_TABLES + n
+    i = _bisect_right(p, ps, n, pressure) - 1
+    if i < 0:
+        i = 0
+    if i > n - 2:
+        i = n - 2
+    dy, dp = p[ys + i + 1] - p[ys + i], p[ps + i + 1] - p[ps + i]
+    return float(s[S_PV_SCALE] * dy / dp)
+
+
+@njit
+def _schedule(p: Arr, pressure: float) -> tuple[float, float]:
+    if p[P_SCHEDULING] == 0.0:
+        return 1.0, 1.0
+    n, m = int(p[P_PV_N]), int(p[P_SCHEDULE_N])
+    sp = P_TABLES + 2 * n
+    return table(p, sp, sp + m, m, pressure), table(p, sp, sp + 2 * m, m, pressure)
+
+
+# --- pieces of the step ----------------------------------------------------------------------
+@njit
+def driver_demand(p: Arr, pedal_travel: float, rod_travel: float, p_meas: float) -> float:
+    """Pressure the driver asks for through the reaction disc [Pa]."""
+    if pedal_travel <= p[P_PEDAL_THRESHOLD]:
+        return 0.0
+    rel = pedal_travel - rod_travel - p[P_RELATIVE_TARGET]
+    d = p_meas + p[P_RELATIVE_GAIN] * rel
+    return float(d if d > 0.0 else 0.0)
+
+
+@njit
+def extrapolate(s: Arr, p: Arr, dt: float, req: float) -> float:
+    """The ADAS request [Pa] between the samples of its stream (100 Hz from the inverse
+    model, held here for 10 ms): a staircase would make the feed-forward trajectory
+    start and stop every sample (I* chatter) and lags by half a period. When the request
+    changes after a hold of at most ``target_hold_max`` and by at most twice its previous
+    change in the same direction (a ramp or a sine, not a step), it is continued at the
+    rate of that change for as long as the hold was (one first-order-hold extrapolation);
+    when no change follows within 1.5 holds, the stream has stopped and the request is
+    taken as it is again. Steps, the first change and slow streams pass unchanged."""
+    s[S_REQ_AGE] += dt
+    if req != s[S_REQ]:
+        inc = req - s[S_REQ]
+        age = s[S_REQ_AGE]
+        ramp = (
+            age <= p[P_HOLD_MAX]
+            and inc * s[S_REQ_INC] > 0.0
+            and abs(inc) <= 2.0 * abs(s[S_REQ_INC])
+        )
+        s[S_REQ_RATE] = inc / age if ramp else 0.0
+        s[S_REQ_HORIZON] = age
+        s[S_REQ] = req
+        s[S_REQ_INC] = inc
+        s[S_REQ_AGE] = 0.0
+    age, horizon = s[S_REQ_AGE], s[S_REQ_HORIZON]
+    if age > 1.5 * horizon:
+        return req
+    x = req + s[S_REQ_RATE] * (horizon if horizon < age else age)
+    return float(x if x > 0.0 else 0.0)
+
+
+@njit
+def outside_deadband(p: Arr, e: float) -> float:
+    """The pressure error beyond +-``pressure_deadband``, counted from its edge [Pa]."""
+    band = p[P_DEADBAND]
+    c = -band if -band > e else e
+    c = band if band < c else c
+    return e - c
+
+
+@njit
+def _output(
+    o: Arr,
+    current: float,
+    inertia: float,
+    feedback: float,
+    friction: float,
+    load: float,
+    pressure: float,
+    position: float,
+    position_ff: float,
+    speed: float,
+    mode: int,
+    saturated: bool,
+    fault: int,
+) -> None:
+    o[O_CURRENT_REF], o[O_CURRENT_INERTIA], o[O_CURRENT_FEEDBACK] = current, inertia, feedback
+    o[O_CURRENT_FRICTION], o[O_CURRENT_LOAD], o[O_PRESSURE_REF] = friction, load, pressure
+    o[O_POSITION_REF], o[O_POSITION_FF], o[O_SPEED_REF] = position, position_ff, speed
+    o[O_MODE], o[O_SATURATED], o[O_FAULT] = mode, 1.0 if saturated else 0.0, fault
+    o[O_STEP] += 1.0
+
+
+@njit
+def fault(s: Arr, o: Arr, code: int) -> None:
+    """Zero current, loops reset (PressureController's fault answer)."""
+    pid_reset(s[S_PID : S_PID + PID_N], 0.0)
+    pi_reset(s[S_PI : S_PI + PI_N], 0.0)
+    s[S_P_REF] = 0.0
+    s[S_P_FILT] = 0.0
+    _output(o, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_FAULT, False, code)
+
+
+@njit
+def controller_step(
+    s: Arr,
+    p: Arr,
+    dt: float,
+    target_pressure: float,
+    target_mode: int,
+    mc_pressure: float,
+    motor_angle: float,
+    motor_speed: float,
+    pedal_travel: float,
+    rod_travel: float,
+    abs_active: bool,
+    drive_state: int,
+    o: Arr,
+) -> None:
+    """One step of the cascade (PressureController.step, ``dt`` > 0) into ``o``."""
+    bad = 0
+    inputs = (target_pressure, mc_pressure, motor_angle, motor_speed, pedal_travel, rod_travel)
+    for k in range(6):
+        if not math.isfinite(inputs[k]):
+            bad |= 1 << k
+    if bad:
+        fault(s, o, -bad - 1)
+        return
+    if drive_state == DRIVE_FAULT:
+        fault(s, o, FAULT_DRIVE)
+        return
+    pid = s[S_PID : S_PID + PID_N]
+    pi = s[S_PI : S_PI + PI_N]
+    n = p[P_RATIO]
+    ff_on = p[P_FEEDFORWARD] != 0.0
+    y = motor_angle / n
+    w = motor_speed
+    p_meas = mc_pressure
+    p_max = p[P_PRESSURE_MAX]
+    # Requests: ADAS target, driver's boost demand; the stronger wins (driver override).
+    p_adas = 0.0
+    if target_mode != TARGET_RELEASE:
+        p_adas = p_max if p_max < target_pressure else target_pressure
+    p_drv = driver_demand(p, pedal_travel, rod_travel, mc_pressure)
+    p_drv = p_max if p_max < p_drv else p_drv
+    p_target = extrapolate(s, p, dt, p_adas)
+    if p_drv > p_target:
+        p_target = p_drv
+    if 0.0 > p_target:
+        p_target = 0.0
+    if p_drv > 0.0 and p_adas > 0.0:
+        mode = MODE_BLENDED
+    elif p_drv > 0.0:
+        mode = MODE_PASSIVE
+    elif target_mode == TARGET_HOLD and p_adas > 0.0:
+        mode = MODE_HOLD
+    elif p_adas > 0.0:
+        mode = MODE_ACTIVE
+    else:
+        mode = MODE_IDLE
+    # Optional smoothing of the request before rate limiting (``reference_time_constant``;
+    # the feed-forward trajectory below already bounds speed and acceleration, so the
+    # shipped configuration uses one sample: every millisecond of lag costs tracking).
+    k_filt = dt / p[P_REF_TAU]
+    s[S_P_FILT] += (1.0 if 1.0 < k_filt else k_filt) * (p_target - s[S_P_FILT])
+    p_last = s[S_P_REF]
+    s[S_P_REF] = rate_limit(s[S_P_REF], s[S_P_FILT], p[P_RATE_UP], p[P_RATE_DOWN], dt)
+    p_ref = s[S_P_REF]
+    p_lead = p_ref + p[P_FEEDFORWARD_LEAD] * (p_ref - p_last) / dt
+    p_lead = p_lead if p_lead > 0.0 else 0.0
+    if mode == MODE_IDLE and p_ref <= 0.0 and y < p[P_REST_TRAVEL]:
+        # Released and at rest: hold the rod on its stop, keep the loops unwound.
+        pid_reset(pid, 0.0)
+        pi_reset(pi, 0.0)
+        s[S_Y_FF] = s[S_V_FF] = s[S_W_FF] = s[S_ALPHA_FF] = 0.0
+        s[S_HOLDING] = 0.0
+        i = -p[P_REST_CURRENT]
+        _output(o, i, 0.0, i, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, MODE_IDLE, False, FAULT_NONE)
+        return
+    offset = s[S_TRAVEL_OFFSET]
+    takeover = s[S_TAKEOVER] != 0.0
+    pv_first = p[P_TABLES]
+    # Pressure -> position.
+    # Feed-forward travel: a trajectory the rod can follow (90 % of the speed limit, the
+    # acceleration limit), so the speed feed-forward and the inertia term stay bounded.
+    y_ff = 0.0
+    v_new = 0.0
+    y_prev = s[S_Y_FF]
+    if ff_on:
+        v_ff = 0.9 * p[P_SPEED] / n
+        # No request: retract to the rest stop (the ports open, the wheels release).
+        # With fluid left by the HCU backup (travel_offset < 0) the same pressure needs
+        # less travel; never behind the ports while braking (they would vent the wheels).
+        y_goal = 0.0
+        if p_ref > 0.0:
+            y_goal = travel_for(s, p, p_lead) + offset
+            if pv_first > y_goal:
+                y_goal = pv_first
+        # Through the compensation ports slowly: a fast approach traps extra fluid in the
+        # circuits (the ports throttle it), which then shows as overshoot.
+        # Wide open (up to port_open_travel) they vent the fluid at any speed, and it flows
+        # back out of the wheels once the rod slows: fast there, braking so that it is at
+        # port_speed by port_open_travel.
+        # Not after a take-over from the HCU backup (wheels it filled, fluid it left in the
+        # circuit): the rod meets them on the way, slow (hand-back overshoot).
+        fast = not takeover and offset >= 0.0
+        if y_prev < p[P_PORT_TRAVEL] and y_goal > y_prev:
+            v_port = p[P_PORT_SPEED] / n
+            to_window = 0.0
+            if fast:
+                to_window = p[P_PORT_OPEN] - y_prev
+                if 0.0 > to_window:
+                    to_window = 0.0
+            v_lim = math.sqrt(v_port**2 + 2.0 * p[P_ACCELERATION] / n * to_window)
+            if v_lim < v_ff:
+                v_ff = v_lim
+        a_up = (p[P_BUILD_ACC] if fast else p[P_ACCELERATION]) / n
+        y_ff, v_new = profile_step(
+            y_prev, s[S_V_FF], y_goal, v_ff, p[P_ACCELERATION] / n, dt, a_up
+        )
+        # The pressure the nominal model expects at the feed-forward travel: comparing the
+        # sensor with it (not with the step) makes the PID see model error, not lag.
+        if abs(y_goal - y_ff) > 1e-9:
+            p_ref = pressure_for(s, p, y_ff - offset)
+    c_pt = p_ref if p[P_SCHEDULING] != 0.0 else p[P_BASELINE_PT]
+    comp = compliance(s, p, c_pt)
+    if abs_active:
+        mode = MODE_ABS
+        if s[S_HOLDING] == 0.0:
+            s[S_Y_HOLD] = y
+            s[S_HOLDING] = 1.0
+        # Hold the travel, but follow a falling request down (release is always allowed).
+        y_hold = s[S_Y_HOLD]
+        y_ref = y_ff + pid[PID_OUTPUT]
+        if not y_ref < y_hold:
+            y_ref = y_hold
+        if y_hold < y_ff:
+            y_ff = y_hold
+    else:
+        s[S_HOLDING] = 0.0
+        # Conditional integration: while the rod lags its reference the pressure error
+        # says nothing about the model, so the PID's P term is held. While the rod is
+        # behind a reference it moves to (a build), the integral learns the PV curve's
+        # offset where the rod really is instead: the pressure the trimmed nominal curve
+        # gives at the measured travel minus the measured one (a softer or stiffer plant
+        # is corrected during the build, not after it). Past its reference (overshoot,
+        # release) nothing is learned.
+        lag = y_ff + pid[PID_OUTPUT] - y
+        lagging = ff_on and abs(lag) > 3e-4
+        if takeover:  # the feed-forward alone places the rod (take_over)
+            pid[PID_OUTPUT] = 0.0
+            lagging = True
+        e_p = outside_deadband(p, p_ref - p_meas)
+        e_y = 0.0
+        if lagging and lag > 0.0:
+            e_y = outside_deadband(p, pressure_for(s, p, y - pid[PID_OUTPUT] - offset) - p_meas)
+        # The compliance schedules the gain, not the error: in the velocity form a
+        # scaled error would kick the output by (C(n) - C(n-1)) e each time the
+        # operating point crosses a PV segment (a step of C, up to +0.8 mm).
+        c_max = p[P_MAX_COMPLIANCE]
+        trim = pid_step(
+            pid, dt, e_p, c_max if c_max < comp else comp, lagging, p[P_PV_ADAPTATION] * e_y
+        )
+        y_ref = y_ff + trim
+    # With backup fluid in the circuit the ports vent it: not behind them while braking.
+    y_min = pv_first if offset < 0.0 and s[S_P_REF] > 0.0 else 0.0
+    if y_min > y_ref:
+        y_ref = y_min
+    y_top = p[P_TABLES + int(p[P_PV_N]) - 1]
+    if y_top < y_ref:
+        y_ref = y_top
+    # Position -> speed (P with speed feed-forward from the feed-forward travel).
+    ky_scale, kw_scale = _schedule(p, p_ref)
+    w_ff_new = n * (y_ff - y_prev) / dt if ff_on else 0.0
+    s[S_Y_FF] = y_ff
+    s[S_V_FF] = v_new
+    a_ff = (w_ff_new - s[S_W_FF]) / dt
+    k_acc = dt / 0.005
+    s[S_ALPHA_FF] += (1.0 if 1.0 < k_acc else k_acc) * (a_ff - s[S_ALPHA_FF])
+    s[S_W_FF] = w_ff_new
+    w_ref = n * p[P_POSITION_KP] * ky_scale * (y_ref - y) + w_ff_new
+    w_lim = p[P_SPEED]
+    if -w_lim > w_ref:
+        w_ref = -w_lim
+    if w_lim < w_ref:
+        w_ref = w_lim
+    # Compensations.
+    kt = p[P_KT]
+    kt_n = kt * n
+    load_force = (0.0 if 0.0 > p_meas else p_meas) * p[P_AREA]
+    i_load = 0.0
+    if p[P_LOAD_COMP] != 0.0:
+        i_load = (load_force + p[P_PRELOAD] + p[P_SPRING_RATE] * y) / kt_n
+    i_fric = 0.0
+    if p[P_FRICTION_COMP] != 0.0:
+        i_fric = (
+            math.tanh(w_ref / p[P_FRICTION_SPEED])
+            * (p[P_COULOMB] + p[P_LOAD_FRICTION] * load_force)
+            / kt_n
+        )
+    i_in = p[P_J_EQ] * s[S_ALPHA_FF] / kt if p[P_INERTIA_COMP] != 0.0 else 0.0
+    ff = i_load + i_fric + i_in
+    # Speed -> current: the PI sees the saturation of the total I* (anti-windup).
+    pi[PI_LO], pi[PI_HI] = -p[P_CURRENT], p[P_CURRENT]
+    total = pi_step(pi, dt, w_ref - w, kw_scale, ff)
+    i_fb = total - ff
+    _output(
+        o,
+        total,
+        i_in,
+        i_fb,
+        i_fric,
+        i_load,
+        p_ref,
+        y_ref,
+        y_ff,
+        w_ref,
+        mode,
+        pi[PI_SATURATED] != 0.0,
+        FAULT_NONE,
+    )
+
+
+@njit
+def set_travel_offset(s: Arr, p: Arr, offset: float, learning: bool) -> None:
+    """PressureController.set_travel_offset on the arrays."""
+    grew = offset < s[S_TRAVEL_OFFSET]
+    s[S_TRAVEL_OFFSET] = offset
+    s[S_TAKEOVER] = 1.0 if (s[S_TAKEOVER] != 0.0 and learning) else 0.0
+    if grew and s[S_P_REF] > 0.0:
+        goal = travel_for(s, p, s[S_P_REF]) + offset
+        if p[P_TABLES] > goal:
+            goal = p[P_TABLES]
+        if s[S_Y_FF] > goal:
+            s[S_Y_FF] = goal
+            v = s[S_V_FF]
+            s[S_V_FF] = 0.0 if 0.0 < v else v
+
+
+@njit
+def set_pv_model(s: Arr, p: Arr, scale: float, offset: float) -> None:
+    """PressureController.set_pv_model on the arrays (scale > 0 and both finite: checked by
+    the caller)."""
+    before = travel_for(s, p, s[S_P_REF])
+    s[S_PV_SCALE] = scale
+    s[S_PV_OFFSET] = offset
+    if s[S_P_REF] > 0.0 and p[P_FEEDFORWARD] != 0.0:
+        shift = travel_for(s, p, s[S_P_REF]) - before
+        s[S_Y_FF] += shift
+        pid = s[S_PID : S_PID + PID_N]
+        u = pid[PID_OUTPUT] - shift
+        if pid[PID_LO] > u:
+            u = pid[PID_LO]
+        if pid[PID_HI] < u:
+            u = pid[PID_HI]
+        pid[PID_OUTPUT] = u
