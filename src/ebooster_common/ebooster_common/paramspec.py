@@ -11,6 +11,7 @@ names the key, never a silent fallback.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -60,8 +61,14 @@ def _kind(tp: Any) -> type:
     raise TypeError(f"unsupported parameter type {tp!r}")
 
 
-def field_specs(cls: type, prefix: str = "") -> list[FieldSpec]:
-    """All parameters of ``cls`` (recursing into nested sets) with dotted names."""
+def field_specs(cls: type, prefix: str = "") -> tuple[FieldSpec, ...]:
+    """All parameters of ``cls`` (recursing into nested sets) with dotted names (computed once
+    per class: the type hints' evaluation is most of a config load's cost)."""
+    return _field_specs(cls, prefix)
+
+
+@functools.cache
+def _field_specs(cls: Any, prefix: str) -> tuple[FieldSpec, ...]:
     out: list[FieldSpec] = []
     hints = get_type_hints(cls)
     for f in dataclasses.fields(cls):
@@ -76,7 +83,7 @@ def field_specs(cls: type, prefix: str = "") -> list[FieldSpec]:
         out.append(
             FieldSpec(name, _kind(tp), md["unit"], md["description"], md["lo"], md["hi"], md["ro"])
         )
-    return out
+    return tuple(out)
 
 
 def _coerce(spec: FieldSpec, value: Any) -> Any:
@@ -170,7 +177,9 @@ def to_flat(obj: Any, prefix: str = "") -> dict[str, Any]:
 
 def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
     """The flat parameters of ``node_name`` in a ROS 2 params file (``/**`` merged first)."""
-    data = yaml.safe_load(Path(path).read_text())
+    # libyaml's parser where the yaml package has it (~10 x faster than the pure-Python one).
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    data = yaml.load(Path(path).read_text(), Loader=loader)
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: not a ROS 2 params file")
     flat: dict[str, Any] = {}
