@@ -1,7 +1,9 @@
 """Real-time figures of the node graph at 1 kHz on this machine (issue #8), while recording.
 
-1. A bare rclpy ping-pong (benchmarks/pingpong.py) with the loop's message types and QoS:
-   the floor that DDS + rclpy put under any Python node pair here.
+1. A bare rclpy ping-pong (benchmarks/pingpong.py) with the loop's message types and QoS, at
+   the loop's scheduling (SCHED_FIFO where allowed): the floor that DDS + rclpy put under any
+   Python node pair here, once with rclpy's executor on both sides and once with the lean
+   loop (node_tools.LeanSpinner) the graph's nodes use.
 2. The whole graph in real time (scripts/start_graph.sh, recorder on) on a scenario: the
    latency from each /ebooster/state sample to the /ebooster/motor_cmd that answers it, measured
    by the plant (publication -> answer taken, wall clock), the answers later than 2 ms, the
@@ -29,6 +31,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ("plant", "pressure_controller", "inverse_model", "acc_planner", "recorder")
 TICK_S = os.sysconf("SC_CLK_TCK")
+#: benchmarks/pingpong.py's two modes, run back to back.
+PING_MODES = ("executor", "lean")
+
+
+def _loads(load: tuple[float, float, float]) -> str:
+    return " ".join(f"{x:.2f}" for x in load)
+
+
+def _latency(result: dict[str, object]) -> dict[str, float]:
+    lat = result["latency_ms"]
+    assert isinstance(lat, dict)
+    return lat
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -39,12 +53,22 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / TICK_S  # utime + stime
 
 
-def run_pingpong(seconds: float, env: dict[str, str]) -> dict[str, object]:
+def rt_prefix(env: dict[str, str]) -> list[str]:
+    """``chrt -f N``: the scheduling start_graph.sh gives the graph's 1 kHz loop, where the user
+    may (EBOOSTER_RT_PRIORITY, default 20; 0 or no right: normal scheduling)."""
+    prio = env.get("EBOOSTER_RT_PRIORITY", "20")
+    if prio in ("", "0") or subprocess.run(["chrt", "-f", prio, "true"]).returncode != 0:
+        return []
+    return ["chrt", "-f", prio]
+
+
+def run_pingpong(seconds: float, env: dict[str, str], mode: str) -> dict[str, object]:
     script = str(ROOT / "benchmarks/pingpong.py")
-    pong = subprocess.Popen([sys.executable, script, "pong"], env=env)
+    pre = rt_prefix(env)  # the same scheduling as the graph's loop: a fair floor
+    pong = subprocess.Popen([*pre, sys.executable, script, "pong", mode], env=env)
     try:
         out = subprocess.run(
-            [sys.executable, script, "ping", str(seconds)],
+            [*pre, sys.executable, script, "ping", str(seconds), mode],
             env=env,
             check=True,
             capture_output=True,
@@ -107,35 +131,41 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="full_speed_acc")
     ap.add_argument("--ping-seconds", type=float, default=10.0)
+    ap.add_argument(
+        "--domain",
+        type=int,
+        default=int(os.environ.get("EBOOSTER_GRAPH_DOMAIN", "0")),
+        help="ROS domain of the runs (default: EBOOSTER_GRAPH_DOMAIN, else a random 160-200)",
+    )
     ns = ap.parse_args(argv)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(160, 200)))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ns.domain or random.randint(160, 200)))
+    load0 = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="ebooster-latency-") as d:
-        pp = run_pingpong(ns.ping_seconds, env)
+        pps = {m: run_pingpong(ns.ping_seconds, env, m) for m in PING_MODES}
         g = run_graph(ns.scenario, env, Path(d))
-    lat_pp, lat_g = pp["latency_ms"], g["latency_ms"]
-    assert isinstance(lat_pp, dict) and isinstance(lat_g, dict)
+    load1 = os.getloadavg()
+    cols = [*(pps[m] for m in PING_MODES), g]
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, "
-        f"Python {platform.python_version()}"
+        f"Python {platform.python_version()}; load average (1, 5, 15 min) "
+        f"{_loads(load0)} before, {_loads(load1)} after"
     )
     print(f"graph: {ns.scenario}, {g['sim_time_s']:.0f} s of sim time in {g['wall_time_s']:.1f} s")
     print()
-    print("| figure | bare ping-pong | graph (state -> motor_cmd) | goal |")
-    print("|---|---|---|---|")
+    print(
+        "| figure | ping-pong, rclpy executor | ping-pong, lean loop "
+        "| graph (state -> motor_cmd) | goal |"
+    )
+    print("|---|---|---|---|---|")
     for q in ("p50", "p99", "max"):
-        print(
-            f"| latency {q} [ms] | {lat_pp[q]:.3f} | {lat_g[q]:.3f} | "
-            f"{'<= 1' if q == 'p99' else '-'} |"
-        )
+        vals = " | ".join(f"{_latency(c)[q]:.3f}" for c in cols)
+        print(f"| latency {q} [ms] | {vals} | {'<= 1' if q == 'p99' else '-'} |")
+    vals = " | ".join(f"{c['answers_later_than_2ms']} of {c['answered']}" for c in cols)
+    print(f"| answers later than 2 ms | {vals} | 0 |")
+    vals = " | ".join(str(int(pps[m]["sent"]) - int(pps[m]["answered"])) for m in PING_MODES)
+    print(f"| unanswered samples | {vals} | {g['unanswered']} | 0 |")
     print(
-        f"| answers later than 2 ms | {pp['answers_later_than_2ms']} of {pp['answered']} | "
-        f"{g['answers_later_than_2ms']} of {g['answered']} | 0 |"
-    )
-    print(
-        f"| unanswered samples | {int(pp['sent']) - int(pp['answered'])} | {g['unanswered']} | 0 |"
-    )
-    print(
-        f"| plant ticks later than one period | - | {g['late_ticks']} "
+        f"| plant ticks later than one period | - | - | {g['late_ticks']} "
         f"(worst {g['worst_tick_lag_ms']:.2f} ms) | 0 |"
     )
     cpu = g["cpu_percent"]

@@ -17,8 +17,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def graph_env(run_dir: Path, domain: int = 0) -> dict[str, str]:
     """The environment of a graph run: its run directory (PID files, logs) and a ROS domain
-    (``domain``, or a random one in 102-119)."""
+    (``domain``, else ``EBOOSTER_GRAPH_DOMAIN`` if set, else a random one in 102-119)."""
     env = dict(os.environ)
+    domain = domain or int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0)
     env["ROS_DOMAIN_ID"] = str(domain or random.randint(102, 119))
     env["EBOOSTER_RUN_DIR"] = str(run_dir)
     return env

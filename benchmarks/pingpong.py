@@ -1,8 +1,12 @@
 """Bare rclpy ping-pong with the real loop's message types and QoS: the floor under the
 graph's state -> motor command latency on this machine (benchmarks/bench_latency.py).
 
-    python benchmarks/pingpong.py pong            # echoes each BoosterState as a MotorCommand
-    python benchmarks/pingpong.py ping SECONDS    # 1 kHz pings; prints the round trips as JSON
+    python benchmarks/pingpong.py pong MODE           # echoes each BoosterState as a MotorCommand
+    python benchmarks/pingpong.py ping SECONDS MODE   # 1 kHz pings; prints the round trips as JSON
+
+MODE ``executor``: both sides on rclpy's SingleThreadedExecutor (``spin`` / ``spin_once``);
+``lean``: both on ebooster_common.node_tools.LeanSpinner (one reused wait set, messages taken
+directly), as the graph's controller and recorder run.
 """
 
 from __future__ import annotations
@@ -17,12 +21,18 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from ebooster_common.node_tools import QOS_SENSOR, lean_publisher, lean_subscription
+from ebooster_common.node_tools import (
+    QOS_SENSOR,
+    LeanSpinner,
+    dispatch_waiting,
+    lean_publisher,
+    lean_subscription,
+)
 
 QOS_CMD = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def pong() -> None:
+def pong(mode: str) -> None:
     node = Node("pingpong_pong")
     pub = lean_publisher(node, MotorCommand, "/bench/cmd", QOS_CMD)
 
@@ -35,10 +45,13 @@ def pong() -> None:
     lean_subscription(node, BoosterState, "/bench/state", on_state, QOS_SENSOR)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    ex.spin()
+    if mode == "lean":
+        LeanSpinner(node, ex, slow_period=0.1).spin()
+    else:
+        ex.spin()
 
 
-def ping(seconds: float) -> None:
+def ping(seconds: float, mode: str) -> None:
     node = Node("pingpong_ping")
     pub = lean_publisher(node, BoosterState, "/bench/state", QOS_SENSOR)
     sent: dict[int, int] = {}
@@ -52,6 +65,7 @@ def ping(seconds: float) -> None:
     lean_subscription(node, MotorCommand, "/bench/cmd", on_cmd, QOS_CMD)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
+    lean = LeanSpinner(node, ex, slow_period=0.1) if mode == "lean" else None
     t_end = time.monotonic() + 3.0  # discovery
     while time.monotonic() < t_end:
         ex.spin_once(timeout_sec=0.05)
@@ -67,7 +81,10 @@ def ping(seconds: float) -> None:
             rest = deadline - time.monotonic()
             if rest <= 0.0:
                 break
-            ex.spin_once(timeout_sec=min(rest, 0.0005))
+            if lean is not None:
+                dispatch_waiting(lean.wait(round(rest * 1e9)))
+            else:
+                ex.spin_once(timeout_sec=min(rest, 0.0005))
     lat = sorted(rtt)
 
     def pct(q: float) -> float:
@@ -76,6 +93,7 @@ def ping(seconds: float) -> None:
     print(
         json.dumps(
             {
+                "mode": mode,
                 "sent": n,
                 "answered": len(lat),
                 "latency_ms": {"p50": pct(0.5), "p99": pct(0.99), "max": pct(1.0)},
@@ -89,9 +107,9 @@ def main() -> int:
     rclpy.init(args=sys.argv)
     try:
         if sys.argv[1] == "pong":
-            pong()
+            pong(sys.argv[2])
         else:
-            ping(float(sys.argv[2]))
+            ping(float(sys.argv[2]), sys.argv[3])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

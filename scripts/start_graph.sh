@@ -42,15 +42,18 @@ start() {  # start NODE [program args]: with its lockstep flag when asked
 }
 if (( record )); then start recorder --ros-args -p "recorder:output:=$bag"; fi
 # Real-time runs: the 1 kHz loop (plant, controller) at SCHED_FIFO priority 20 where allowed
-# (EBOOSTER_RT_PRIORITY=0 turns it off); lockstep runs need no priority.
+# (EBOOSTER_RT_PRIORITY=0 turns it off), the 100 Hz / 50 Hz chain above it (inverse model,
+# ACC planner, emergency brake) at 10 below that: on a loaded machine it kept its rate only
+# so. The recorder and the command player stay at normal priority; lockstep runs need none.
 rt="${EBOOSTER_RT_PRIORITY-20}"; (( lockstep )) && rt=0
+chain=$(( rt > 10 ? rt - 10 : rt ))
 EBOOSTER_RT_PRIORITY="$rt" start pressure_controller
-start inverse_model
+EBOOSTER_RT_PRIORITY="$chain" start inverse_model
 if (( acc )); then
-  start acc_planner --ros-args -p "acc_planner:set_speed:=$set_speed" \
-    -p "acc_planner:time_gap:=$time_gap"
+  EBOOSTER_RT_PRIORITY="$chain" start acc_planner --ros-args \
+    -p "acc_planner:set_speed:=$set_speed" -p "acc_planner:time_gap:=$time_gap"
 fi
-if (( emergency )); then start emergency_brake; fi
+if (( emergency )); then EBOOSTER_RT_PRIORITY="$chain" start emergency_brake; fi
 if (( cmds )); then start command_player --scenario "$scenario"; fi
 plant_args=(-p "plant:scenario:=$scenario" "${plant_extra[@]}")
 if (( lockstep )); then

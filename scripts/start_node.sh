@@ -33,7 +33,8 @@ export EBOOSTER_CONFIG="$ROOT/config"
 cd "$ROOT"
 # EBOOSTER_RT_PRIORITY=N (1-99): run the node under SCHED_FIFO priority N, as a real-time
 # deployment would (needs the right to: root or CAP_SYS_NICE; otherwise the node runs normally
-# and this says so). start_graph.sh sets it for the plant and the controller in real-time runs.
+# and this says so). start_graph.sh sets it in real-time runs: 20 for the plant and the
+# controller, 10 for the inverse model, the ACC planner and the emergency brake.
 sched=()
 if [[ -n "${EBOOSTER_RT_PRIORITY:-}" && "${EBOOSTER_RT_PRIORITY}" != 0 ]]; then
   if chrt -f "$EBOOSTER_RT_PRIORITY" true 2>/dev/null; then

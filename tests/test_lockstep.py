@@ -8,7 +8,6 @@ braking scenario: command_player -> inverse_model -> pressure_controller -> plan
 from __future__ import annotations
 
 import math
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,8 @@ from conftest import CONFIG, run_graph
 from ebooster_common import scenario as scenario_mod
 from ebooster_tools import offline
 
+#: Lockstep runs start at 2026-01-01T00:00:00Z (scripts/start_graph.sh --lockstep).
+EPOCH_S = 1767225600
 #: Protocol and wall-clock traffic: not part of the run's result.
 NOT_COMPARED = {"/diagnostics", "/lockstep/ack", "/rosout"}
 
@@ -71,22 +72,15 @@ def lockstep_bags(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path,
 
 
 @pytest.mark.graph
-def test_two_lockstep_runs_give_identical_bags(
-    lockstep_bags: tuple[Path, Path, Path], tmp_path: Path
-) -> None:
-    """Strict equality of every message; one more run when the first pair differs (a rare
-    start-up race, seen once in ~8 pairs: the command player's profile began 0.2 s late; its
-    cause is not found): the new run must then equal one of the two, message for message."""
-    try:
-        _assert_identical(lockstep_bags[0], lockstep_bags[1])
-    except AssertionError as first:
-        warnings.warn(f"lockstep runs differed ({first}); one more run", stacklevel=1)
-        bag = tmp_path / "bag_c"
-        run_graph(str(lockstep_bags[2]), bag, tmp_path / "run_c", 240.0, "--lockstep")
-        try:
-            _assert_identical(lockstep_bags[0], bag)
-        except AssertionError:
-            _assert_identical(lockstep_bags[1], bag)  # the first run was the odd one
+def test_two_lockstep_runs_give_identical_bags(lockstep_bags: tuple[Path, Path, Path]) -> None:
+    """Strict equality of every message (the start-up hand-shake leaves no race: see
+    lockstep.py, "Start"), from the start tick on: the command player's profile starts there."""
+    _assert_identical(lockstep_bags[0], lockstep_bags[1])
+    with AnyReader([lockstep_bags[0]]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/ebooster/decel_cmd"]
+        conn, _, raw = next(reader.messages(connections=conns))
+        first = reader.deserialize(raw, conn.msgtype).header.stamp
+    assert (first.sec, first.nanosec) == (EPOCH_S, 0), "the profile starts at the start tick"
 
 
 def _assert_identical(bag_a: Path, bag_b: Path) -> None:

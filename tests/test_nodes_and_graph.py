@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import random
 import subprocess
 import time
@@ -15,6 +16,11 @@ from rclpy.node import Node
 from rosbags.highlevel import AnyReader
 
 from conftest import CONFIG, ROOT, run_graph
+
+
+def _domain(lo: int, hi: int) -> int:
+    """``EBOOSTER_GRAPH_DOMAIN`` if set (a user's own domain), else a random one in lo-hi."""
+    return int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(lo, hi)
 
 
 def test_messages_build_and_carry_units() -> None:
@@ -36,7 +42,7 @@ def test_pressure_controller_node_answers_each_state_sample() -> None:
     from ebooster_control.pressure_controller_node import PressureControllerNode
 
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=random.randint(120, 160))
+    rclpy.init(context=ctx, domain_id=_domain(120, 160))
     try:
         flat = read_params_file(CONFIG / "pressure_controller.yaml", "pressure_controller")
         overrides = [
@@ -89,6 +95,49 @@ def test_pressure_controller_node_answers_each_state_sample() -> None:
         )
         assert parts == pytest.approx(last.current_ref, abs=1e-9)
         assert last.state_seq == got[-2].state_seq + 1 or last.state_seq > got[-2].state_seq
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_lean_spinner_serves_subscriptions_in_creation_order_and_timers() -> None:
+    """The controller's and the recorder's loop (node_tools.LeanSpinner): messages waiting on
+    several subscriptions are served subscription by subscription in creation order (as
+    rclpy's executor serves them: a target before a state), a burst is drained before
+    ``after_burst``, and timers still run."""
+    from std_msgs.msg import Int32
+
+    from ebooster_common.node_tools import LeanSpinner
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=_domain(120, 160))
+    try:
+        node = Node("lean", context=ctx)
+        log: list[str] = []
+        node.create_subscription(Int32, "/lean/first", lambda m: log.append(f"a{m.data}"), 10)
+        node.create_subscription(Int32, "/lean/second", lambda m: log.append(f"b{m.data}"), 10)
+        node.create_timer(0.02, lambda: log.append("timer"))
+        pub_a = node.create_publisher(Int32, "/lean/first", 10)
+        pub_b = node.create_publisher(Int32, "/lean/second", 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        spinner = LeanSpinner(node, ex, slow_period=0.1)
+        deadline = time.monotonic() + 5.0
+        while len(spinner.wait(0)) < 2 and time.monotonic() < deadline:
+            for k in range(3):  # the second topic first: the order served must not follow it
+                pub_b.publish(Int32(data=k))
+                pub_a.publish(Int32(data=k))
+            time.sleep(0.1)
+        bursts: list[int] = []
+        spinner.spin(
+            until=lambda: "timer" in log or time.monotonic() > deadline,
+            after_burst=lambda: bursts.append(len(log)),
+        )
+        messages = [e for e in log if e != "timer"]
+        firsts = [e for e in messages if e.startswith("a")]
+        assert firsts and len(firsts) < len(messages)
+        assert messages == firsts + [e for e in messages if e.startswith("b")]
+        assert "timer" in log, "timers run (through rclpy's executor)"
+        assert bursts and bursts[0] >= len(messages), "the whole burst before after_burst"
     finally:
         rclpy.shutdown(context=ctx)
 

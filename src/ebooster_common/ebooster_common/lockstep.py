@@ -13,6 +13,11 @@ The mechanism (both sides live here, so that it is in one place):
   sender's answer, and the plant's next tick sent after all answers, each node sees the same
   inputs at the same sim time in every run: the bag's contents repeat exactly (the
   /diagnostics values that report wall-clock figures excepted).
+* Start: the plant repeats a pre-roll tick (one tick before the start) until every peer has
+  answered it, so every peer sees that time first (:meth:`LockstepPeer.pre_roll`) and its
+  subscriptions are matched; then 2 s without /clock for discovery to settle; then the start
+  tick. A peer answers each repetition (an answer sent before the plant's subscription
+  matched is lost), and what arrives during the pre-roll is not part of the run.
 * Cost: one round trip per tick (plant -> controller -> plant) plus the answers; on the
   project's 2-core machine a lockstep run takes about twice its sim time (see README).
 
@@ -23,21 +28,29 @@ node publishes no answers.
 from __future__ import annotations
 
 import heapq
-import time
 from collections.abc import Callable
 from typing import Any
 
-import rclpy
 from ebooster_msgs.msg import LockstepAck
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
-from rclpy.executors import ShutdownException, SingleThreadedExecutor, TimeoutException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ebooster_common.node_tools import lean_publisher, lean_subscription, ns_to_stamp, stamp_to_ns
+from ebooster_common.node_tools import (
+    LeanSpinner,
+    dispatch_waiting,
+    lean_publisher,
+    lean_subscription,
+    ns_to_stamp,
+    stamp_to_ns,
+)
 
 ACK_TOPIC = "/lockstep/ack"
+#: Lean spin (node_tools.LeanSpinner): QoS event handlers are served this often [s of wall
+#: time] (timers and services as soon as they are ready).
+SLOW_PERIOD = 0.1
 #: ``next_due`` of a node that has left the run: the largest stamp a message carries
 #: (builtin_interfaces/Time.sec is int32: 2038-01-19; a later value wrapped to a negative
 #: time, and the plant waited ``lockstep_timeout`` for every node that had left).
@@ -87,7 +100,9 @@ class LockstepPeer:
         self._periodic: list[list[Any]] = []  # [period ns, next due ns, step]
         self._acked = -1
         self._announced = 0  # the next_due last sent: the plant does not wait before it
-        self._first_ns: int | None = None
+        self._first_ns: int | None = None  # the plant's pre-roll tick
+        self._started = False  # past the pre-roll
+        self._clock_sub: Any = None  # the time source's /clock subscription
         self._pub = lean_publisher(node, LockstepAck, ACK_TOPIC, QOS_ACK) if self.enabled else None
 
     def now_ns(self) -> int:
@@ -96,14 +111,31 @@ class LockstepPeer:
         return int(self.node.get_clock().now().nanoseconds)
 
     def pre_roll(self) -> bool:
-        """True in lockstep until the plant's start tick (while the clock is unset or still at
-        the first value seen, the plant's pre-roll), when discovery may still be racing."""
-        if not self.enabled:
+        """True in lockstep until the plant's start tick: while the clock is unset or still at
+        the first value this node saw, the plant's pre-roll tick (which every peer answers
+        before the plant starts, so no peer sees a later time first).
+
+        Each subscription gets its own copy of a message: a message of the start tick (the
+        recorder's own /clock subscription, say) may be served while the start tick's /clock
+        still waits on the time source's subscription. So before answering True, that
+        subscription is served; without it the recorder left out the start tick's /clock in
+        1 of 24 runs."""
+        if not self.enabled or self._started:
             return False
         now = self.now_ns()
         if self._first_ns is None and now:
             self._first_ns = now
-        return self._first_ns is None or now <= self._first_ns
+        if self._first_ns is not None and now > self._first_ns:
+            self._started = True
+            return False
+        if self._clock_sub is None:
+            self._clock_sub = next(
+                (s for s in self.node.subscriptions if s.topic_name == "/clock" and not s.raw),
+                None,
+            )
+        if self._clock_sub is not None and dispatch_waiting([self._clock_sub]):
+            return self.pre_roll()
+        return True
 
     def gate(self, stamp_ns: int, key: str, fn: Callable[[], None]) -> None:
         """Run ``fn`` now, or in lockstep once the node's time is past ``stamp_ns`` (a zero stamp
@@ -158,14 +190,20 @@ class LockstepPeer:
         return min(dues) if dues else 0
 
     def _answer(self) -> None:
+        pre_roll = self.pre_roll()  # the first time seen is the pre-roll tick (see there)
         now = self.now_ns()
         if now:
             self._run_periodic(now)
         for fn in self._idle:
             fn()
         now = self.now_ns()  # the idle work may have moved it (the controller's sample time)
-        # Answer when the plant waits for this node: every tick, or from the announced due on.
-        if now > self._acked and now >= self._announced and self._pub is not None:
+        # Answer when the plant waits for this node: every tick, or from the announced due on;
+        # in the pre-roll, at each repetition of its tick (an answer sent before the plant's
+        # subscription matched this node's publisher is lost, and the plant repeats the tick
+        # only while it waits for an answer).
+        fresh = now > self._acked and now >= self._announced
+        again = pre_roll and now != 0 and now == self._acked
+        if (fresh or again) and self._pub is not None:
             m = LockstepAck()
             m.header.stamp = ns_to_stamp(now)
             m.node = self.node.get_name()
@@ -176,8 +214,9 @@ class LockstepPeer:
             self._announced = due
 
     def leave(self) -> None:
-        """Tell the plant not to wait for this node any more (it has no further work)."""
-        if self._pub is not None:
+        """Tell the plant not to wait for this node any more (it has no further work); nothing
+        to tell once the node has been shut down (the graph is stopping)."""
+        if self._pub is not None and self.node.context.ok():
             m = LockstepAck()
             now = self.now_ns()
             m.header.stamp = ns_to_stamp(now)
@@ -195,30 +234,15 @@ class LockstepPeer:
         until: Callable[[], bool] = lambda: False,
         batch: float = 0.0,
     ) -> None:
-        """Spin the node (until ``until()``); in lockstep, answer after each drained burst.
+        """Spin the node (until ``until()``) with :class:`~ebooster_common.node_tools.
+        LeanSpinner` (one reused wait set, messages taken directly, rclpy's executor only for
+        ready timers and services); in lockstep, answer after each drained burst.
 
         ``batch`` [s]: after a drained burst, sleep this long so that the next wake-up takes
-        many messages at once (rclpy builds its wait set once per wake-up, the main cost of a
-        busy Python node); for a node whose latency does not matter, e.g. the recorder."""
-        busy = False
-        while rclpy.ok() and not until():
-            try:
-                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0 if busy else 0.2)
-            except TimeoutException:
-                if busy:
-                    if self.enabled:
-                        self._answer()
-                    if batch > 0.0:
-                        time.sleep(batch)
-                busy = False
-                continue
-            except ShutdownException:
-                return
-            handler()
-            exc = handler.exception()
-            if exc is not None:
-                raise exc
-            busy = True
+        many messages at once; for a node whose latency does not matter, e.g. the recorder."""
+        LeanSpinner(self.node, executor, SLOW_PERIOD).spin(
+            until, self._answer if self.enabled else None, batch
+        )
 
 
 class LockstepBarrier:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
+import time
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 import rclpy
@@ -19,7 +21,13 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -27,6 +35,7 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.subscription import Subscription
 
 from ebooster_common.paramspec import ConfigError, FieldSpec, field_specs, from_flat, to_flat
 
@@ -350,6 +359,144 @@ def take_waiting(sub: Any) -> Iterator[tuple[Any, Any]]:
         yield got
 
 
+def dispatch_waiting(subs: Iterable[Subscription], per_sub: int = 0) -> int:
+    """Take every message waiting on ``subs`` (at most ``per_sub`` from each, if given) and run
+    its callback, subscription by subscription in the order given (a node's creation order, as
+    rclpy's executor serves them). Returns the number of messages."""
+    n = 0
+    for sub in subs:
+        message_only = sub._callback_type is Subscription.CallbackType.MessageOnly  # noqa: SLF001
+        for k, (msg, info) in enumerate(take_waiting(sub), 1):
+            if message_only:
+                sub.callback(msg)
+            else:
+                sub.callback(msg, info)
+            n += 1
+            if k == per_sub:
+                break
+    return n
+
+
+def serve_executor(executor: SingleThreadedExecutor) -> int:
+    """Run every callback the executor has ready now (timers, services, subscriptions), without
+    waiting. Returns the number run."""
+    n = 0
+    while True:
+        try:
+            handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
+        except TimeoutException:
+            return n
+        handler()
+        exc = handler.exception()
+        if exc is not None:
+            raise exc
+        n += 1
+
+
+#: LeanSpinner: messages taken from one subscription before the others, the timers and the
+#: services get their turn (a flood on one topic must not starve them; what is left is taken
+#: in the same burst).
+PER_WAKE = 20
+
+
+class LeanSpinner:
+    """A node served from one reused rcl wait set: messages taken and their callbacks run
+    directly; rclpy's executor only when a timer or a service is ready, and at least every
+    ``slow_period`` [s] of wall time for what is not in the wait set (QoS event handlers).
+
+    rclpy's executor builds a new wait set from every entity of the node at each wake-up and
+    runs each callback as a task: ~0.1-0.4 ms of Python per wake-up on this machine, the
+    largest cost of a 1 kHz node pair. Here a wake-up costs the wait and the takes. Order as
+    the executor's between subscriptions: the ready ones in creation order (up to
+    :data:`PER_WAKE` messages each, then the ready timers and services, and again); what
+    arrives meanwhile is taken in the same burst, before ``after_burst``."""
+
+    def __init__(self, node: Node, executor: SingleThreadedExecutor, slow_period: float) -> None:
+        self._node = node
+        self._executor = executor
+        self._slow_ns = round(slow_period * 1e9)
+        self._entities: tuple[list[Any], list[Any], list[Any]] = ([], [], [])
+        self._ws: Any = None
+        self._others = False  # a timer or a service was ready in a wait since the last serve
+
+    def _wait_set(self) -> Any:
+        n = self._node
+        entities = (list(n.subscriptions), list(n.timers), list(n.services))
+        if self._ws is None or entities != self._entities:  # the recorder adds topics
+            self._entities = entities
+            subs, timers, services = entities
+            self._ws = _rclpy.WaitSet(
+                len(subs), 0, len(timers), 0, len(services), 0, n.context.handle
+            )
+        return self._ws
+
+    def wait(self, timeout_ns: int) -> list[Subscription]:
+        """The subscriptions with messages, in creation order, after waiting up to
+        ``timeout_ns`` (0: just look) for a message, a timer or a service request."""
+        ws = self._wait_set()
+        subs, timers, services = self._entities
+        ws.clear_entities()
+        for sub in subs:
+            ws.add_subscription(sub.handle)
+        for tmr in timers:
+            ws.add_timer(tmr.handle)
+        for srv in services:
+            ws.add_service(srv.handle)
+        ws.wait(timeout_ns)
+        if ws.get_ready_entities("timer") or ws.get_ready_entities("service"):
+            self._others = True
+        ready = ws.get_ready_entities("subscription")
+        if not ready:
+            return []
+        return [s for s in subs if s.handle.pointer in ready]
+
+    def poll(self, timeout_ns: int = 0) -> int:
+        """Wait up to ``timeout_ns`` (0: just look), run the callbacks of every message waiting
+        and, when a timer or a service is ready, the executor's. Returns the number run."""
+        n = dispatch_waiting(self.wait(timeout_ns), PER_WAKE)
+        if self._others:
+            self._others = False
+            n += serve_executor(self._executor)
+        return n
+
+    def spin(
+        self,
+        until: Callable[[], bool] = lambda: False,
+        after_burst: Callable[[], None] | None = None,
+        batch: float = 0.0,
+    ) -> None:
+        """Serve the node until ``until()`` or shutdown. ``after_burst`` runs when a burst of
+        messages (or executor callbacks) has been drained; ``batch`` [s]: sleep this long after
+        a burst (see :meth:`LockstepPeer.spin`)."""
+        next_slow = 0
+        context = self._node.context
+        while context.ok() and not until():
+            try:
+                ready = self.wait(self._slow_ns)
+                n = 0
+                while True:
+                    n += dispatch_waiting(ready, PER_WAKE)  # first: the executor takes them too
+                    if self._others:  # within the burst: a flood must not starve the timers
+                        self._others = False
+                        n += serve_executor(self._executor)
+                    if not ready:
+                        break
+                    ready = self.wait(0)
+                now = time.monotonic_ns()
+                if now >= next_slow:
+                    n += serve_executor(self._executor)
+                    next_slow = now + self._slow_ns
+            except (ShutdownException, _rclpy.RCLError):
+                if context.ok():
+                    raise
+                return  # shut down (Ctrl-C, SIGTERM) while waiting
+            if n:
+                if after_burst is not None:
+                    after_burst()
+                if batch > 0.0:
+                    time.sleep(batch)
+
+
 def spin_node(
     factory: Callable[[], Node],
     args: list[str] | None = None,
@@ -363,6 +510,11 @@ def spin_node(
     node = None
     try:
         node = factory()
+        # Everything built so far (modules, numba kernels, the node) lives as long as the
+        # process: frozen, the garbage collector no longer scans it. Unfrozen, a full
+        # collection in the plant took up to 35 ms, a stall in a 1 kHz loop.
+        gc.collect()
+        gc.freeze()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         peer = getattr(node, "lockstep", None)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import rclpy.time
 from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -80,6 +79,7 @@ class PressureControllerNode(Node):
         self._target_ns = 0
         self._last_ns: int | None = None
         self._last_seq = -1
+        self._cmd = MotorCommand()
         self.type_guard = guard_subscriptions(self, self.diag)
 
     def _apply(self, p: ControllerParams) -> None:
@@ -146,8 +146,8 @@ class PressureControllerNode(Node):
             self.diag.values["monitor.detected_at"] = f"{now * 1e-9:.3f}"
         if out.fault:
             self.diag.count("faults", out.fault)
-        cmd = MotorCommand()
-        cmd.header.stamp = rclpy.time.Time(nanoseconds=now).to_msg()
+        cmd = self._cmd  # one message, refilled: publish() serialises it before returning
+        cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(now, 1_000_000_000)
         cmd.state_stamp = msg.header.stamp
         cmd.state_seq = msg.seq
         cmd.current_ref = out.current_ref

@@ -30,7 +30,6 @@ from rclpy.executors import (
 )
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 
 from ebooster_common import scenario as scenario_mod
@@ -38,6 +37,7 @@ from ebooster_common.lockstep import LockstepBarrier, declare_lockstep
 from ebooster_common.node_tools import (
     QOS_COMMAND,
     Diagnostics,
+    LeanSpinner,
     declare_params,
     fatal,
     guard_subscriptions,
@@ -46,7 +46,6 @@ from ebooster_common.node_tools import (
     ns_to_stamp,
     spin_node,
     stamp_to_ns,
-    take_waiting,
 )
 from ebooster_common.paramspec import param
 from ebooster_plant.params import PlantParams
@@ -76,6 +75,8 @@ class PlantNodeOptions:
 #: Sensor streams out: best effort (a late sample is worthless to a controller, whose reader
 #: keeps the newest only), but a deep writer history, so that a reader that takes in batches
 #: (the recorder) finds every sample: Fast DDS delivers from the writer's history on one host.
+#: Lockstep: the longest wait for an answer before the plant looks at the barrier again [ns].
+WAIT_NS = 1_000_000
 QOS_SENSOR_OUT = QoSProfile(
     depth=500, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
 )
@@ -132,6 +133,12 @@ class PlantNode(Node):
         self._sent_seq = 0
         self.latency_ns: list[int] = []
         self._drive_state = BoosterState.DRIVE_OK
+        # One message per topic, refilled every tick (publish() serialises before returning;
+        # building a PlantTruth costs ~35 us).
+        self._st, self._tr = BoosterState(), PlantTruth()
+        self._vs, self._rt = VehicleState(), RadarTarget()
+        for m in (self._st, self._vs, self._rt):
+            m.header.frame_id = "base_link"
         self.type_guard = guard_subscriptions(self, self.diag)
         self.get_logger().info(
             f"scenario {self.scenario.name!r}: {self.scenario.duration:.1f} s, step "
@@ -194,9 +201,8 @@ class PlantNode(Node):
         """The tick's samples, then /clock (last: a node that sees the clock has the data)."""
         stamp = ns_to_stamp(self.now_ns())
         b = out.booster
-        st = BoosterState()
+        st = self._st
         st.header.stamp = stamp
-        st.header.frame_id = "base_link"
         st.seq = b.seq
         st.motor_angle = b.motor_angle
         st.motor_speed = b.motor_speed
@@ -215,7 +221,7 @@ class PlantNode(Node):
         self._sent_seq = b.seq + 1
         self.pub_state.publish(st)
         t = out.truth
-        tr = PlantTruth()
+        tr = self._tr
         tr.header.stamp = stamp
         tr.wheel_pressure = list(t.wheel_pressure)
         tr.mc_pressure = t.mc_pressure
@@ -243,18 +249,16 @@ class PlantNode(Node):
         self.pub_truth.publish(tr)
         if out.vehicle is not None:
             v = out.vehicle
-            vs = VehicleState()
+            vs = self._vs
             vs.header.stamp = stamp
-            vs.header.frame_id = "base_link"
             vs.speed, vs.acceleration, vs.grade = v.speed, v.acceleration, v.grade
             vs.wheel_speed = list(v.wheel_speed)
             vs.drive_torque, vs.standstill = v.drive_torque, v.standstill
             self.pub_vehicle.publish(vs)
         if out.radar is not None:
             r = out.radar
-            rt = RadarTarget()
+            rt = self._rt
             rt.header.stamp = stamp
-            rt.header.frame_id = "base_link"
             rt.valid, rt.track_id, rt.range, rt.range_rate = (
                 r.valid,
                 r.track_id,
@@ -275,29 +279,14 @@ def main(args: list[str] | None = None) -> int:
     return spin_node(PlantNode, args, run=run)
 
 
-def poll(node: PlantNode) -> int:
-    """Take every message waiting on the plant's subscriptions and run its callback, without
-    an rclpy wait set: the plant's loop is time-driven, and building a wait set (~0.3 ms of
-    Python here) costs more than a whole plant tick. Returns the number of messages."""
-    n = 0
-    for sub in node.subscriptions:
-        for got in take_waiting(sub):
-            if sub._callback_type is Subscription.CallbackType.MessageOnly:  # noqa: SLF001
-                sub.callback(got[0])
-            else:
-                sub.callback(*got)
-            n += 1
-    return n
-
-
-def await_peers(node: PlantNode, ex: SingleThreadedExecutor, t_ns: int, timeout: float) -> bool:
+def await_peers(node: PlantNode, lean: LeanSpinner, t_ns: int, timeout: float) -> bool:
     """Serve callbacks until every lockstep peer has answered ``t_ns``; drop the silent ones."""
     barrier = node.barrier
     deadline = time.monotonic() + timeout
     while rclpy.ok():
         waiting = barrier.waiting_for(t_ns)
         if not waiting:
-            poll(node)  # the peers' outputs arrived before their answers
+            lean.poll()  # the peers' outputs arrived before their answers
             return True
         if time.monotonic() > deadline:
             for name in waiting:
@@ -305,53 +294,61 @@ def await_peers(node: PlantNode, ex: SingleThreadedExecutor, t_ns: int, timeout:
                 node.diag.count("lockstep_peers_lost", f"lockstep peer {name} stopped answering")
                 node.diag.set_fault(f"lockstep peer(s) lost: {', '.join(waiting)}")
             return False
-        if poll(node) == 0:
-            time.sleep(0.0001)
+        lean.poll(WAIT_NS)  # wakes on the next answer
     return False
 
 
-def start_lockstep(node: PlantNode, ex: SingleThreadedExecutor) -> None:
-    """Hand-shake in two steps. Pre-roll: hold /clock one tick before the start until every
-    peer answers, then let discovery settle (the recorder finds topics every 0.5 s; it leaves
-    out what arrives during pre-roll). Then the start tick, answered by all, with every
+def start_lockstep(node: PlantNode, lean: LeanSpinner) -> None:
+    """Hand-shake in two steps. Pre-roll: /clock one tick before the start, repeated until
+    every peer has answered it (a peer whose subscription matched late gets it again), then
+    2 s without /clock to let discovery settle (the recorder finds topics every 0.5 s; it
+    leaves out what arrives during pre-roll; no repetition of the pre-roll tick is then in
+    flight when the start tick comes). Then the start tick, answered by all, with every
     subscription matched: from here on each run is the same."""
     t0 = node.now_ns()
     pre = Clock(clock=ns_to_stamp(t0 - round(node.plant.params.sim.state_period * 1e9)))
+    pre_ns = stamp_to_ns(pre.clock)
     deadline = time.monotonic() + max(30.0, node.opts.lockstep_timeout)
     settle_until: float | None = None
+    next_pre = 0.0
     while rclpy.ok():
-        node.pub_clock.publish(pre)
-        ex.spin_once(timeout_sec=0.1)
         now = time.monotonic()
-        if not node.barrier.waiting_for(stamp_to_ns(pre.clock)):
+        if not node.barrier.waiting_for(pre_ns):
             settle_until = settle_until or now + 2.0
             if now >= settle_until:
                 break
         elif now > deadline:
-            await_peers(node, ex, stamp_to_ns(pre.clock), 0.0)  # drops and reports them
+            await_peers(node, lean, pre_ns, 0.0)  # drops and reports them
             break
+        elif now >= next_pre:  # every 0.1 s: each peer answers each repetition
+            node.pub_clock.publish(pre)
+            next_pre = now + 0.1
+        lean.poll(100_000_000)
     node.pub_clock.publish(Clock(clock=ns_to_stamp(t0)))
-    await_peers(node, ex, t0, node.opts.lockstep_timeout)
+    await_peers(node, lean, t0, node.opts.lockstep_timeout)
     node.get_logger().info(f"lockstep with {', '.join(node.barrier.peers) or 'no peers'}")
 
 
 def run(node: PlantNode, ex: SingleThreadedExecutor) -> None:
+    # Subscriptions, timers and services from one reused wait set (node_tools.LeanSpinner):
+    # an rclpy executor pass (~0.3 ms of Python here) costs more than a whole plant tick.
+    lean = LeanSpinner(node, ex, slow_period=0.1)
     if node.lockstep:
-        run_lockstep(node, ex)
+        run_lockstep(node, lean)
     else:
-        run_real_time(node, ex)
+        run_real_time(node, lean)
 
 
-def run_lockstep(node: PlantNode, ex: SingleThreadedExecutor) -> None:
+def run_lockstep(node: PlantNode, lean: LeanSpinner) -> None:
     """Advance sim time tick by tick, each when the peers have answered the last one."""
     plant = node.plant
     n_end = round(node.scenario.duration / plant.params.sim.state_period)
-    start_lockstep(node, ex)
+    start_lockstep(node, lean)
     start = time.monotonic()
     while rclpy.ok():
         out = plant.tick()
         node.publish(out)
-        await_peers(node, ex, node.now_ns(), node.opts.lockstep_timeout)
+        await_peers(node, lean, node.now_ns(), node.opts.lockstep_timeout)
         if plant.ticks % 1000 == 0:
             node.diag.values["sim_time"] = f"{plant.t:.1f}"
             elapsed = time.monotonic() - start
@@ -366,7 +363,7 @@ def run_lockstep(node: PlantNode, ex: SingleThreadedExecutor) -> None:
             break
 
 
-def run_real_time(node: PlantNode, ex: SingleThreadedExecutor) -> None:
+def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
     plant, opts = node.plant, node.opts
     period = plant.params.sim.state_period
     wall_period = period / opts.real_time_factor
@@ -374,11 +371,9 @@ def run_real_time(node: PlantNode, ex: SingleThreadedExecutor) -> None:
     start = time.monotonic()
     worst = 0.0
     while rclpy.ok():
-        poll(node)  # the commands that arrived during the last period act from this tick
+        lean.poll()  # the commands that arrived during the last period act from this tick
         out = plant.tick()
         node.publish(out)
-        if plant.ticks % 100 == 0:
-            ex.spin_once(timeout_sec=0.0)  # timers (diagnostics) and services
         if opts.real_time:
             deadline = start + plant.ticks * wall_period
             lag = time.monotonic() - deadline
