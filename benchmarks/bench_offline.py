@@ -35,7 +35,13 @@ on the three shorter scenarios: the set-up is 0.19-0.22 s CPU, 0.17 s of it pars
 parameter files (pure-Python YAML and ``typing.get_type_hints`` per parameter class in
 paramspec); with libyaml's loader and the field specs cached it is 0.016 s and the ratio 53-63
 x on all four. The trace is bit for bit the one of the tick-by-tick loop before
-(tests/test_offline_blocks.py; all 13 library scenarios compared in full).
+(tests/test_offline_blocks.py; all 13 library scenarios compared in full). With the PV-model
+adaptation stepped in the compiled ticks as the node's ``supervised_step`` steps it
+(pv_adaptation.py compiled: ~40-50 ns a tick with the model's hand-over to the cascade), load
+average 2.3-3.2, runs alternated with the tree before it: ``full_speed_acc`` 16.3-16.5 us,
+60.7-61.2 x without set-up, 59.7-60.0 x per call (before: 16.2-16.3 us, 61.2-61.7 x,
+60.2-60.7 x), the three shorter scenarios 57-62 x per call (before 57-63): the same within the
+noise; the set-up stays 0.016 s (the controller's file read once for both parameter sets).
 
     python benchmarks/bench_offline.py [--scenarios NAME ...] [--seconds S] [--repeat N]
 """

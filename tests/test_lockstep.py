@@ -102,7 +102,9 @@ def test_lockstep_graph_agrees_with_offline_run(lockstep_bags: tuple[Path, Path,
     """Offline and graph wire the same cores; the graph adds transport delay (an input is used
     from the tick after its stamp: ~10 ms more from command to target than offline).
     Tolerances: wheel pressure within 1.5 bar RMS (peak ~25 bar), speed within 0.1 m/s at
-    every sample and within 0.03 m/s at the end (measured: 0.06 and 0.01 m/s)."""
+    every sample and within 0.06 m/s at the end: the ~10 ms of extra transport at ~3 m/s^2 is
+    0.03 m/s by itself, the bound allows twice that (measured: 0.81 bar, 0.032 and
+    0.030 m/s)."""
     g = _truth(lockstep_bags[0])
     sc = scenario_mod.load(lockstep_bags[2])
     tr = offline.run(sc, CONFIG)
@@ -113,5 +115,5 @@ def test_lockstep_graph_agrees_with_offline_run(lockstep_bags: tuple[Path, Path,
     rms = math.sqrt(float(np.mean((g["p"] - p_off) ** 2)))
     assert rms < 1.5e5, f"pressure RMS difference {rms / 1e5:.2f} bar"
     assert float(np.max(np.abs(g["speed"] - v_off))) < 0.1
-    assert abs(g["speed"][-1] - v_off[-1]) < 0.03
+    assert abs(g["speed"][-1] - v_off[-1]) < 0.06
     assert g["speed"][-1] < 15.0 - 1.5  # ~1.4 s at ~3 m/s^2 took more than 1.5 m/s off

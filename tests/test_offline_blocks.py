@@ -1,9 +1,13 @@
-"""The offline runner's compiled blocks (``offline.run_ticks``: controller step, plant tick and
-trace row for all the ticks between two events in one call) give the trace of a tick-by-tick
-loop through the Python objects (``Plant.tick_samples``, ``PressureController.step``, the
-world's lead), bit for bit, also where the library's scenarios do not go: the driver's pedal,
-faults due between two events, the noise block running out (every ~12 s), the emergency
-brake and the commands of another stack next to the ACC."""
+"""The offline runner's compiled blocks (``offline.run_ticks``: PV-model adaptation and
+controller step, plant tick and trace row for all the ticks between two events in one call)
+give the trace of a tick-by-tick loop through the Python objects (``Plant.tick_samples``,
+``PvAdaptation.step`` with ``PressureController.set_pv_model``, ``PressureController.step``,
+the world's lead), bit for bit, also where the library's scenarios do not go: the driver's
+pedal, faults due between two events, the noise block running out (every ~12 s), the
+emergency brake and the commands of another stack next to the ACC. Without faults they give
+the trace of the node's step, ``monitor.supervised_step`` with a real plausibility monitor,
+bit for bit (offline leaves the monitor out: with faults the node's monitor stops the
+adaptation, degrades the cascade's input or takes over from the backup, offline does not)."""
 
 from __future__ import annotations
 
@@ -16,21 +20,28 @@ from acc_planner.planner import AccPlanner, Ego, Radar
 from conftest import CONFIG, make_scenario
 from ebooster_common import paramspec
 from ebooster_common.scenario import Scenario
-from ebooster_control.cascade import PressureController
+from ebooster_control.cascade import DRIVE_OK, PressureController
 from ebooster_control.inverse_model import (
     SOURCE_ACC,
     SOURCE_EMERGENCY,
     SOURCE_EXTERNAL,
     BrakeRequestManager,
 )
+from ebooster_control.monitor import OK, MonitorConfig, PlausibilityMonitor, supervised_step
 from ebooster_plant.plant import Plant
 from ebooster_plant.world import Profile
 from ebooster_tools import offline
 
 
-def tick_by_tick(sc: Scenario) -> offline.Trace:
-    """``offline.run`` as one Python iteration per tick (the loop before the compiled blocks)."""
-    pp, cp, ip, ap = offline.load_configs(CONFIG)
+def tick_by_tick(sc: Scenario, monitor: bool) -> tuple[offline.Trace, PlausibilityMonitor]:
+    """``offline.run`` as one Python iteration per tick (the loop before the compiled blocks):
+    the adaptation's and the controller's steps as offline takes them (``monitor`` False) or
+    as the node does, ``supervised_step``. Returns the trace and the monitor (with the
+    adaptation)."""
+    pp, cp, ip, ap, _ = offline.load_configs(CONFIG)
+    mp = paramspec.load(MonitorConfig, CONFIG / "pressure_controller.yaml", "pressure_controller")
+    mon = PlausibilityMonitor(mp.monitor, cp.nominal)
+    pv = mon.adaptation
     ap = paramspec.replace_flat(ap, {"set_speed": sc.set_speed, "time_gap": sc.time_gap})
     ep = paramspec.load(EmergencyParams, CONFIG / "emergency_brake.yaml", "emergency_brake")
     plant, ctrl, inv = Plant(pp, sc), PressureController(cp), BrakeRequestManager(ip)
@@ -70,14 +81,22 @@ def tick_by_tick(sc: Scenario) -> offline.Trace:
             target = inv.step(t, 0.01)
             p_target, mode = target.pressure, target.mode
             plant.request_pressure(p_target if target.mode else 0.0)
-        u = offline.controller_input(p_target, mode, out.booster)
-        pending = ctrl.step(period, u).current_ref
+        b = out.booster
+        u = offline.controller_input(p_target, mode, b)
+        if monitor:
+            pending = supervised_step(ctrl, mon, period, u, b.current_q, t)[0].current_ref
+        else:
+            busy = u.abs_active or u.drive_state != DRIVE_OK
+            pv.step(period, u.rod_travel, u.mc_pressure, u.motor_speed, busy, True)
+            if (pv.scale, pv.offset) != (ctrl.pv_scale, ctrl.pv_offset):
+                ctrl.set_pv_model(pv.scale, pv.offset)
+            pending = ctrl.step(period, u).current_ref
         out = plant.tick_samples()
         gap, lead_speed = plant.world.lead_gap(out.t, plant.vehicle.x)
         veh = plant.vehicle
         row = (out.t, veh.v, veh.a, gap, lead_speed, p_target, plant.hyd.p_w[0], decel)
         rows.append((*row, veh.x, float(takeover), decel_aeb))
-    return offline.Trace.from_table(np.array(rows))
+    return offline.Trace.from_table(np.array(rows)), mon
 
 
 def test_compiled_blocks_equal_the_tick_by_tick_loop() -> None:
@@ -94,11 +113,43 @@ def test_compiled_blocks_equal_the_tick_by_tick_loop() -> None:
             {"t": 8.5012, "fault": "phase_loss"},
         ],
     )
-    ref = tick_by_tick(sc)
+    ref, mon = tick_by_tick(sc, monitor=False)
     new = offline.run(sc, CONFIG)
+    _assert_equal(ref, new)
+    # The run goes where it is meant to: braking behind the lead, the driver, the commands,
+    # the PV model learned.
+    assert new.p_wheel.max() > 20e5 and np.isfinite(new.gap).any()
+    assert np.ptp(new.decel_cmd) > 1.0
+    assert mon.adaptation.updates > 5 and mon.adaptation.scale != 1.0
+
+
+def test_compiled_blocks_equal_the_nodes_supervised_step_without_faults() -> None:
+    """ACC behind a lead that brakes twice, an external brake, the driver: quasi-static
+    braking for the adaptation to learn the nominal plant's PV model (scale ~0.93)."""
+    sc = make_scenario(
+        duration=14.0,
+        ego={"speed": 20.0},
+        acc={"enabled": True, "set_speed": 20.0, "time_gap": 1.8},
+        emergency={"enabled": True},
+        vehicles=[
+            {
+                "id": 1,
+                "gap": 45.0,
+                "speed": [[0, 20.0], [2, 20.0], [4, 12.0], [6, 12.0], [8, 4.0], [14, 4.0]],
+            }
+        ],
+        commands=[[0.0, 0.0], [10.0, 0.0], [10.5, 3.0], [11.5, 3.0], [12.0, 0.0]],
+        pedal=[[0.0, 0.0], [12.5, 0.0], [12.8, 100.0], [13.3, 100.0], [13.6, 0.0]],
+    )
+    ref, mon = tick_by_tick(sc, monitor=True)
+    new = offline.run(sc, CONFIG)
+    assert mon.level == OK and not mon.reason, mon.reason  # no fault seen
+    _assert_equal(ref, new)
+    a = mon.adaptation
+    assert a.updates > 100 and abs(a.scale - 1.0) > 0.02, (a.updates, a.scale)
+
+
+def _assert_equal(ref: offline.Trace, new: offline.Trace) -> None:
     for f in dataclasses.fields(offline.Trace):
         a, b = getattr(ref, f.name), getattr(new, f.name)
         assert np.array_equal(a, b), f"{f.name}: first difference at tick {np.argmax(a != b)}"
-    # The run goes where it is meant to: braking behind the lead, the driver, the commands.
-    assert new.p_wheel.max() > 20e5 and np.isfinite(new.gap).any()
-    assert np.ptp(new.decel_cmd) > 1.0

@@ -30,6 +30,12 @@ Start-up: the last learned values (``initial_scale``, ``initial_offset``: what t
 non-volatile memory holds; 1, 0 after an end-of-line or service reset, ``reset``), learned
 quickly at first (the prior uncertainty ``scale_sigma``, ``offset_sigma``), then slowly
 (``scale_drift``, ``offset_drift``: how fast the true curve may wander).
+
+The step is compiled (``adaptation_step``, numba, on the flat arrays ``s``, ``A_*``, and
+``p``, ``AP_*``, the nominal curve at the end), so that a compiled loop (the offline runner,
+offline.py) steps the same filter as the node; ``PvAdaptation`` is its Python face. Without
+fastmath numba keeps Python's floating-point order: it gives the bits of the pure-Python
+filter it replaced (tests/test_pv_adaptation_kernel.py, recorded traces).
 """
 
 from __future__ import annotations
@@ -37,8 +43,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
+
+from ebooster_common.arrays import FloatSlot, njit_calling
 from ebooster_common.paramspec import ConfigError, param
-from ebooster_control.cascade import interp
+from ebooster_control import cascade_kernel as ck
+
+Arr = NDArray[np.float64]
+njit = njit_calling(ck)  # the step reads the nominal curve with cascade_kernel.table
 
 
 @dataclass(frozen=True)
@@ -80,27 +93,153 @@ class PvAdaptationParams:
             raise ConfigError("adaptation.initial_offset must be within +-offset_max")
 
 
+# --- state s: the model, its covariance [[p_ss, p_so], [p_so, p_oo]], the time since the last
+# update [s], since the valves were last busy [s], whether the rod was behind the ports since
+# the last update (0/1), the number of updates.
+A_SCALE, A_OFFSET, A_PSS, A_PSO, A_POO, A_SINCE, A_QUIET, A_VENTED, A_UPDATES = range(9)
+A_N = 9
+
+# --- parameters p (PvAdaptationParams' fields, then the nominal curve: travel, pressure).
+AP_ENABLED, AP_PERIOD, AP_MIN_PRESSURE, AP_QUASI_STATIC_SPEED, AP_SETTLE_TIME = range(5)
+AP_TRAVEL_NOISE, AP_SCALE_SIGMA, AP_OFFSET_SIGMA, AP_OFFSET_BRAKE_SIGMA = range(5, 9)
+AP_SCALE_DRIFT, AP_OFFSET_DRIFT, AP_GATE, AP_SCALE_MIN, AP_SCALE_MAX = range(9, 14)
+AP_OFFSET_MAX, AP_PV_N = 14, 15
+AP_TABLES = 16  # pv_travel, pv_pressure (AP_PV_N each)
+
+
+@njit
+def _lower(a: float, b: float) -> float:
+    """Python's ``min(a, b)``."""
+    return b if b < a else a
+
+
+@njit
+def _higher(a: float, b: float) -> float:
+    """Python's ``max(a, b)``."""
+    return b if b > a else a
+
+
+@njit
+def adaptation_reset(s: Arr, p: Arr) -> None:
+    """PvAdaptation.reset on the arrays."""
+    s[A_SCALE], s[A_OFFSET] = 1.0, 0.0
+    s[A_PSS], s[A_PSO], s[A_POO] = p[AP_SCALE_SIGMA] ** 2, 0.0, p[AP_OFFSET_SIGMA] ** 2
+    s[A_UPDATES] = 0.0
+
+
+@njit
+def adaptation_step(
+    s: Arr,
+    p: Arr,
+    dt: float,
+    rod_travel: float,
+    pressure: float,
+    motor_speed: float,
+    valves_busy: bool,
+    trusted: bool,
+) -> bool:
+    """PvAdaptation.step on the arrays."""
+    s[A_QUIET] = 0.0 if valves_busy else s[A_QUIET] + dt
+    s[A_SINCE] += dt
+    y0 = p[AP_TABLES]
+    if rod_travel < y0:
+        s[A_VENTED] = 1.0
+    period = p[AP_PERIOD]
+    if p[AP_ENABLED] == 0.0 or s[A_SINCE] < period - 1e-9:
+        return False
+    finite = math.isfinite(rod_travel) and math.isfinite(pressure) and math.isfinite(motor_speed)
+    if not (
+        finite
+        and trusted
+        and s[A_QUIET] >= p[AP_SETTLE_TIME]
+        and pressure >= p[AP_MIN_PRESSURE]
+        and abs(motor_speed) < p[AP_QUASI_STATIC_SPEED]
+    ):
+        return False
+    s[A_SINCE] = 0.0
+    n = int(p[AP_PV_N])
+    x = ck.table(p, AP_TABLES + n, AP_TABLES, n, pressure) - y0
+    z = rod_travel - y0
+    # Predict: a random walk over one period, and a new brake's offset (the fluid the ports
+    # trapped on the way in), the uncertainty never above start-up's.
+    q_o = p[AP_OFFSET_DRIFT] ** 2 * period + (
+        p[AP_OFFSET_BRAKE_SIGMA] ** 2 if s[A_VENTED] != 0.0 else 0.0
+    )
+    s[A_VENTED] = 0.0
+    pss = _lower(s[A_PSS] + p[AP_SCALE_DRIFT] ** 2 * period, p[AP_SCALE_SIGMA] ** 2)
+    poo = _lower(s[A_POO] + q_o, p[AP_OFFSET_SIGMA] ** 2)
+    lim = math.sqrt(pss * poo)
+    pso = _lower(_higher(s[A_PSO], -lim), lim)
+    # Update with H = (x, 1).
+    ph_s, ph_o = pss * x + pso, pso * x + poo  # P H^T
+    sv = x * ph_s + ph_o + p[AP_TRAVEL_NOISE] ** 2
+    k_s, k_o = ph_s / sv, ph_o / sv
+    nu = z - (s[A_OFFSET] + s[A_SCALE] * x)
+    if nu * nu > p[AP_GATE] ** 2 * sv:  # not the curve: a transient or a fault (the monitor's)
+        s[A_PSS], s[A_PSO], s[A_POO] = pss, pso, poo
+        return False
+    s[A_PSS], s[A_PSO], s[A_POO] = pss - k_s * ph_s, pso - k_s * ph_o, poo - k_o * ph_o
+    scale = s[A_SCALE] + k_s * nu
+    bounded = _lower(_higher(scale, p[AP_SCALE_MIN]), p[AP_SCALE_MAX])
+    # A bounded scale takes the offset that fits the data best with it (the estimate's mean
+    # given the scale), not the one that went with the unbounded scale.
+    offset = s[A_OFFSET] + k_o * nu + s[A_PSO] / s[A_PSS] * (bounded - scale)
+    s[A_SCALE] = bounded
+    s[A_OFFSET] = _lower(_higher(offset, -p[AP_OFFSET_MAX]), p[AP_OFFSET_MAX])
+    s[A_UPDATES] += 1.0
+    return True
+
+
 class PvAdaptation:
-    """The estimator of the module docstring; ``scale`` [-] and ``offset`` [m] are its model."""
+    """The estimator of the module docstring; ``scale`` [-] and ``offset`` [m] are its model.
+    ``step`` runs the compiled ``adaptation_step`` on this object's arrays, the state ``s``
+    (``A_*``) and the parameters ``pa`` (``AP_*``); a compiled loop may step the same arrays
+    (the offline runner)."""
+
+    scale = FloatSlot("s", A_SCALE, "the PV model's travel scale [-]")
+    offset = FloatSlot("s", A_OFFSET, "the PV model's travel offset [m]")
+    p_ss = FloatSlot("s", A_PSS, "variance of the scale [-]")
+    p_so = FloatSlot("s", A_PSO, "covariance of scale and offset [m]")
+    p_oo = FloatSlot("s", A_POO, "variance of the offset [m^2]")
 
     def __init__(
         self, p: PvAdaptationParams, pv_travel: tuple[float, ...], pv_pressure: tuple[float, ...]
     ) -> None:
         self.p = p
-        self._pv_y, self._pv_p = pv_travel, pv_pressure
-        self.scale, self.offset = (p.initial_scale, p.initial_offset) if p.enabled else (1.0, 0.0)
-        # Covariance of (scale, offset): [[p_ss, p_so], [p_so, p_oo]].
-        self.p_ss, self.p_so, self.p_oo = p.scale_sigma**2, 0.0, p.offset_sigma**2
-        self._since = 0.0  # time since the last update [s]
-        self._quiet = p.settle_time  # time since the valves were last busy [s]
-        self._vented = False  # the rod was behind the ports since the last update
-        self.updates = 0
+        n = len(pv_travel)
+        pa = np.zeros(AP_TABLES + 2 * n)
+        pa[AP_ENABLED], pa[AP_PERIOD], pa[AP_MIN_PRESSURE] = p.enabled, p.period, p.min_pressure
+        pa[AP_QUASI_STATIC_SPEED], pa[AP_SETTLE_TIME] = p.quasi_static_speed, p.settle_time
+        pa[AP_TRAVEL_NOISE], pa[AP_SCALE_SIGMA] = p.travel_noise, p.scale_sigma
+        pa[AP_OFFSET_SIGMA], pa[AP_OFFSET_BRAKE_SIGMA] = p.offset_sigma, p.offset_brake_sigma
+        pa[AP_SCALE_DRIFT], pa[AP_OFFSET_DRIFT], pa[AP_GATE] = (
+            p.scale_drift,
+            p.offset_drift,
+            p.gate,
+        )
+        pa[AP_SCALE_MIN], pa[AP_SCALE_MAX], pa[AP_OFFSET_MAX] = (
+            p.scale_min,
+            p.scale_max,
+            p.offset_max,
+        )
+        pa[AP_PV_N] = n
+        pa[AP_TABLES:] = pv_travel + pv_pressure
+        self.pa = pa
+        self.s = np.zeros(A_N)
+        adaptation_reset(self.s, pa)
+        if p.enabled:
+            self.scale, self.offset = p.initial_scale, p.initial_offset
+        self.s[A_QUIET] = p.settle_time  # as if the valves had been quiet long enough
+        adaptation_step(self.s.copy(), pa, 0.0, 0.0, 0.0, 0.0, False, True)  # load the kernel
+
+    @property
+    def updates(self) -> int:
+        """The number of updates since start-up or ``reset``."""
+        return int(self.s[A_UPDATES])
 
     def reset(self) -> None:
         """Back to the nominal curve with the start-up uncertainty (service, new calipers)."""
-        self.scale, self.offset = 1.0, 0.0
-        self.p_ss, self.p_so, self.p_oo = self.p.scale_sigma**2, 0.0, self.p.offset_sigma**2
-        self.updates = 0
+        adaptation_reset(self.s, self.pa)
 
     def step(
         self,
@@ -114,47 +253,15 @@ class PvAdaptation:
         """One sample: ``valves_busy`` while ABS, the HCU backup or a take-over acts on the
         circuit; ``trusted``: the monitor trusts the pressure and the booster. True when the
         model changed."""
-        p = self.p
-        self._quiet = 0.0 if valves_busy else self._quiet + dt
-        self._since += dt
-        y0 = self._pv_y[0]
-        self._vented = self._vented or rod_travel < y0
-        if not p.enabled or self._since < p.period - 1e-9:
-            return False
-        finite = all(math.isfinite(v) for v in (rod_travel, pressure, motor_speed))
-        if not (
-            finite
-            and trusted
-            and self._quiet >= p.settle_time
-            and pressure >= p.min_pressure
-            and abs(motor_speed) < p.quasi_static_speed
-        ):
-            return False
-        self._since = 0.0
-        x = interp(pressure, self._pv_p, self._pv_y) - y0
-        z = rod_travel - y0
-        # Predict: a random walk over one period, and a new brake's offset (the fluid the
-        # ports trapped on the way in), the uncertainty never above start-up's.
-        q_o = p.offset_drift**2 * p.period + (p.offset_brake_sigma**2 if self._vented else 0.0)
-        self._vented = False
-        pss = min(self.p_ss + p.scale_drift**2 * p.period, p.scale_sigma**2)
-        poo = min(self.p_oo + q_o, p.offset_sigma**2)
-        lim = math.sqrt(pss * poo)
-        pso = min(max(self.p_so, -lim), lim)
-        # Update with H = (x, 1).
-        ph_s, ph_o = pss * x + pso, pso * x + poo  # P H^T
-        s = x * ph_s + ph_o + p.travel_noise**2
-        k_s, k_o = ph_s / s, ph_o / s
-        nu = z - (self.offset + self.scale * x)
-        if nu * nu > p.gate**2 * s:  # not the curve: a transient or a fault (the monitor's)
-            self.p_ss, self.p_so, self.p_oo = pss, pso, poo
-            return False
-        self.p_ss, self.p_so, self.p_oo = pss - k_s * ph_s, pso - k_s * ph_o, poo - k_o * ph_o
-        scale = self.scale + k_s * nu
-        bounded = min(max(scale, p.scale_min), p.scale_max)
-        # A bounded scale takes the offset that fits the data best with it (the estimate's
-        # mean given the scale), not the one that went with the unbounded scale.
-        offset = self.offset + k_o * nu + self.p_so / self.p_ss * (bounded - scale)
-        self.scale, self.offset = bounded, min(max(offset, -p.offset_max), p.offset_max)
-        self.updates += 1
-        return True
+        return bool(
+            adaptation_step(
+                self.s,
+                self.pa,
+                float(dt),
+                float(rod_travel),
+                float(pressure),
+                float(motor_speed),
+                bool(valves_busy),
+                bool(trusted),
+            )
+        )

@@ -7,11 +7,22 @@ answer on its next tick (one sample of transport delay, as over DDS); the invers
 100 Hz, the ACC and the emergency brake at their ``rate`` on the newest vehicle state and radar
 samples, the open-loop commands at 50 Hz (as command_player).
 
+The controller learns its PV model as in the node (``monitor.supervised_step``: the online
+adaptation, pv_adaptation.py, stepped on each sample before the cascade, its model handed over
+with ``set_pv_model``), but without the plausibility monitor: the sensors are always trusted
+and there is no take-over from the HCU backup (nor its travel offset), so the adaptation holds
+only while ABS or the backup works the valves (and ``settle_time`` after). On a run without
+faults that is what the node does: the trace equals a tick-by-tick loop through
+``supervised_step``, bit for bit (tests/test_offline_blocks.py). With a fault the node's
+monitor would catch, offline goes on learning from the faulty reading (within the filter's
+gate) and its cascade sees the raw sensors.
+
 Speed: Python runs only at those events (and the vehicle and radar samples, the scenario's
-faults); the 1 kHz ticks between two of them (the controller's step, the plant's tick, the
-trace) run in one compiled call (``run_ticks``) on the plant's and the controller's own
-arrays, the same kernels the nodes call once per tick, in the same order: the trace is the one
-a tick-by-tick loop through the Python objects gives, bit for bit (tests/test_offline_blocks.py).
+faults); the 1 kHz ticks between two of them (the adaptation's and the controller's steps, the
+plant's tick, the trace) run in one compiled call (``run_ticks``) on the plant's, the
+adaptation's and the controller's own arrays, the same kernels the nodes call once per tick,
+in the same order: the trace is the one a tick-by-tick loop through the Python objects gives,
+bit for bit (tests/test_offline_blocks.py).
 
     python -m ebooster_tools.offline SCENARIO   (prints the figures and the limits' verdicts;
                                                 exit status 1 when a limit is broken)
@@ -36,6 +47,7 @@ from ebooster_common.arrays import njit_calling
 from ebooster_common.records import record
 from ebooster_control import cascade_kernel as ck
 from ebooster_control import pid as pid_module
+from ebooster_control import pv_adaptation as pva
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
 from ebooster_control.inverse_model import (
     SOURCE_ACC,
@@ -44,6 +56,7 @@ from ebooster_control.inverse_model import (
     BrakeRequestManager,
     InverseModelParams,
 )
+from ebooster_control.pv_adaptation import PvAdaptation, PvAdaptationParams
 from ebooster_plant import kernels as kn
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import BoosterSample, Plant
@@ -84,7 +97,7 @@ T_POSITION, T_TAKEOVER, T_EMERGENCY = 8, 9, 10
 T_N = 11
 
 
-@njit_calling(kn, ck, pid_module)
+@njit_calling(kn, ck, pid_module, pva)
 def run_ticks(
     m: int,
     row: int,
@@ -104,6 +117,8 @@ def run_ticks(
     pedal: Array,
     noise: Array,
     i: int,
+    a_s: Array,
+    a_p: Array,
     cs: Array,
     cp: Array,
     co: Array,
@@ -116,7 +131,9 @@ def run_ticks(
 ) -> tuple[float, float, float]:
     """``m`` iterations of ``run``'s loop between two events, from trace row ``row``: the plant
     takes the last answer (``pending``; it has ``current_ref``, given at ``last_cmd_t``), the
-    controller answers the sample delivered (``sense_args[3][-1]``), the plant ticks
+    adaptation (``a_s``, ``a_p``) and the controller (``cs``, ``cp``, ``co``) answer the sample
+    delivered (``sense_args[3][-1]``) as ``monitor.supervised_step`` does with a monitor that
+    trusts the sensors and never takes over, the plant ticks
     (``kernels.plant_tick``, ``spt`` steps, from step ``steps`` and tick ``ticks``, with the
     draws ``noise[i:]``, the input-rod forces ``pedal``: empty or ``m spt + 1``), the row is
     written (from the hydraulics', the vehicle's and the other cars' states ``hs``, ``vs``,
@@ -127,6 +144,18 @@ def run_ticks(
     for j in range(m):
         if math.isfinite(pending):  # Plant.command_current
             current_ref, last_cmd_t = pending, steps * dt
+        abs_active = sample[kn.SO_ABS] != 0.0
+        drive_state = int(sample[kn.SO_DRIVE_STATE])
+        busy = (
+            abs_active
+            or drive_state != ck.DRIVE_OK
+            or cs[ck.S_TAKEOVER] != 0.0
+            or cs[ck.S_TRAVEL_OFFSET] != 0.0
+        )
+        rod, p_mc = sample[kn.SO_ROD], sample[kn.SO_P]
+        pva.adaptation_step(a_s, a_p, period, rod, p_mc, sample[kn.SO_SPEED], busy, True)
+        if a_s[pva.A_SCALE] != cs[ck.S_PV_SCALE] or a_s[pva.A_OFFSET] != cs[ck.S_PV_OFFSET]:
+            ck.set_pv_model(cs, cp, a_s[pva.A_SCALE], a_s[pva.A_OFFSET])
         ck.controller_step(
             cs,
             cp,
@@ -137,9 +166,9 @@ def run_ticks(
             sample[kn.SO_ANGLE],
             sample[kn.SO_SPEED],
             sample[kn.SO_PEDAL],
-            sample[kn.SO_ROD],
-            sample[kn.SO_ABS] != 0.0,
-            int(sample[kn.SO_DRIVE_STATE]),
+            rod,
+            abs_active,
+            drive_state,
             co,
         )
         pending = co[ck.O_CURRENT_REF]
@@ -191,14 +220,16 @@ def controller_input(target: float, mode: int, b: BoosterSample) -> ControllerIn
 
 def load_configs(
     config: Path,
-) -> tuple[PlantParams, ControllerParams, InverseModelParams, AccParams]:
+) -> tuple[PlantParams, ControllerParams, InverseModelParams, AccParams, PvAdaptationParams]:
+    """The parameter sets; the PV-model adaptation's is in the monitor's section of the
+    controller's file (read once for both)."""
+    ctrl = paramspec.read_params_file(config / "pressure_controller.yaml", "pressure_controller")
     return (
         paramspec.load(PlantParams, config / "plant.yaml", "plant"),
-        paramspec.load(
-            ControllerParams, config / "pressure_controller.yaml", "pressure_controller"
-        ),
+        paramspec.from_flat(ControllerParams, ctrl),
         paramspec.load(InverseModelParams, config / "inverse_model.yaml", "inverse_model"),
         paramspec.load(AccParams, config / "acc_planner.yaml", "acc_planner"),
+        paramspec.from_flat(PvAdaptationParams, ctrl, "monitor.adaptation."),
     )
 
 
@@ -208,13 +239,14 @@ def run(
     plant_params: PlantParams | None = None,
     ctrl_params: ControllerParams | None = None,
 ) -> Trace:
-    pp, cp, ip, ap = load_configs(config)
+    pp, cp, ip, ap, adaptation = load_configs(config)
     pp = plant_params or pp
     cp = ctrl_params or cp
     if sc.acc_enabled:
         ap = paramspec.replace_flat(ap, {"set_speed": sc.set_speed, "time_gap": sc.time_gap})
     plant = Plant(pp, sc)
     ctrl = PressureController(cp)
+    pv_model = PvAdaptation(adaptation, cp.nominal.pv_travel, cp.nominal.pv_pressure)
     inv = BrakeRequestManager(ip)
     acc = AccPlanner(ap) if sc.acc_enabled else None
     ep = paramspec.load(EmergencyParams, config / "emergency_brake.yaml", "emergency_brake")
@@ -242,7 +274,8 @@ def run(
     table = np.zeros((n, T_N))  # the trace, one row per tick
     ego: Ego | None = None
     spt = plant.steps_per_tick
-    arrays: tuple[Any, ...] = (ctrl.s, ctrl.pa, ctrl.o, plant.hyd.s, plant.vehicle.s)
+    arrays: tuple[Any, ...] = (pv_model.s, pv_model.pa, ctrl.s, ctrl.pa, ctrl.o)
+    arrays += (plant.hyd.s, plant.vehicle.s)
     arrays += (plant.world.x, plant.world.wp, plant.kernel_args, plant.sense_args)
     out = plant.tick_samples()
     vehicle, radar = out.vehicle, out.radar
