@@ -721,7 +721,7 @@ def source_start(
     recorded targets (a step edge or a sine fixes it); among equal fits the earliest start
     (the source is a lockstep peer: it ticks from the sim's start on, ~0.01 s)."""
     best_k, best_err = 0, math.inf
-    for k in range(int((stamps[0] - 0.5 * TARGET_PERIOD) / TARGET_PERIOD) + 1):
+    for k in range(round(stamps[0] / TARGET_PERIOD) + 1):  # starts at or after t = 0
         start = stamps[0] - k * TARGET_PERIOD
         err = float(np.max(np.abs(pressure - np.array([prof(t - start) for t in stamps]))))
         if err <= best_err + 1.0:  # [Pa]: equal fits -> the earliest start
@@ -1102,9 +1102,11 @@ def markdown(res: Results, corners: Sequence[Spread], command: str) -> str:
         + ", ".join(f"{k} scale {v:.4f}" for k, v in res.learned.items())
         + ". *First brake*: the first brake after an adaptation reset (the nominal curve, "
         "learned during the test). The baseline runs without the adaptation. The Fig. 10 rows "
-        "run `ebooster_tools.offline.run`, which steps the cascade without the monitor, so "
-        "without the adaptation (nominal PV curve), in every column. Floors of the spread "
-        "check (`noise_floors`, from config/plant.yaml's sensors): a pressure figure is judged "
+        "run `ebooster_tools.offline.run`, which learns the PV model during the run from the "
+        "nominal curve as the node does (compiled with the cascade; no monitor: sensors "
+        "trusted), and the inverse model's brake-effectiveness estimate from theta = 1. "
+        "Floors of the spread check (`noise_floors`, from config/plant.yaml's sensors): "
+        "a pressure figure is judged "
         f"against at least {res.floors.get('pressure', 0.0):.3f} bar (3 sigma of one reading: "
         "noise and 12-bit quantisation), a time against one sample, a phase against one "
         "sample's phase (0.36 deg at 1 Hz): spread <= 2 x max(nominal, floor).",

@@ -19,7 +19,8 @@ inverse_model:
       dead_band: 0.02           # [m/s^2] soft: errors below it integrate at |e|/(|e|+0.02) of k_I
     estimation:                 # brake effectiveness theta (decel per bar / nominal), inverse_model.py
       enabled: true
-      prior_std: 0.3            # [-] payload +40 % and pad mu +-20 % [B]: theta 0.57-1.2
+      prior_std: 0.15           # [-] payload +40 % and pad mu +-20 % [B]: theta 0.57-1.2, ~3 sigma (0.3: the first
+                                #     samples of the first build, still lagging, pulled the target 2 bar up and back)
       measurement_std: 0.05     # [m/s^2] accelerometer ~0.02 (sensor class) + road-load and lag model error
       lag_uncertainty: 0.03     # [s] the 30 ms lag is right to about its own size (60 ms on spread plants)
       forgetting_time: 30.0     # [s] [L] of valid braking: mass is constant while driving, pad mu fades over stops

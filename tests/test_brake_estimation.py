@@ -68,10 +68,12 @@ def test_converges_on_a_synthetic_car_and_uses_the_estimate(inv_params: Any) -> 
         car = SyntheticCar(m, theta)
         car.run(2.0, est.onset_time)  # the first build is never learned
         assert m.estimator.theta == 1.0 and m.estimator.samples == 0
-        out = car.run(2.0, 0.5)
-        # Measured: within 0.1 % 0.5 s after the onset gate opened (the car has the model's
-        # exact structure; what is left is the one-sample delay of the accelerometer).
-        assert out.effectiveness == pytest.approx(theta, rel=0.01)
+        out = car.run(2.0, 1.0)
+        # Measured (prior_std 0.15): within 0.4 % 0.5 s after the onset gate opened, 0.05 %
+        # after 1 s (the car has the model's exact structure; what is left is the one-sample
+        # delay of the accelerometer); the feedback trim that bridged the first 0.5 s
+        # (-0.04 m/s^2) is gone by then.
+        assert out.effectiveness == pytest.approx(theta, rel=0.005)
         # The pressure above the push-out is the nominal eq. (12) one over theta (by hand),
         # and the estimate, not the feedback trim, did the work.
         v = inv_params.vehicle
@@ -79,8 +81,8 @@ def test_converges_on_a_synthetic_car_and_uses_the_estimate(inv_params: Any) -> 
         p_est = im.pressure_for_deceleration(v, 2.0, car.speed, 0.0, out.effectiveness)[0]
         p0 = v.pushout_pressure
         assert p_est - p0 == pytest.approx((p_nom - p0) / out.effectiveness, rel=1e-12)
-        assert out.pressure == pytest.approx(p_est, rel=0.02)
-        assert abs(out.correction) < 0.05  # [m/s^2]
+        assert out.pressure == pytest.approx(p_est, rel=0.005)
+        assert abs(out.correction) < 0.01  # [m/s^2]
 
 
 def test_holds_under_abs_slip_standstill_poor_excitation_and_bad_input(inv_params: Any) -> None:
