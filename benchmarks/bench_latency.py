@@ -22,6 +22,7 @@ import json
 import os
 import platform
 import random
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -137,12 +138,18 @@ def main(argv: list[str] | None = None) -> int:
         default=int(os.environ.get("EBOOSTER_GRAPH_DOMAIN", "0")),
         help="ROS domain of the runs (default: EBOOSTER_GRAPH_DOMAIN, else a random 160-200)",
     )
+    ap.add_argument("--stats-out", type=Path, help="also keep the plant's timing JSON here")
+    ap.add_argument("--logs-out", type=Path, help="also keep the graph's node logs here")
     ns = ap.parse_args(argv)
     env = dict(os.environ, ROS_DOMAIN_ID=str(ns.domain or random.randint(160, 200)))
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="ebooster-latency-") as d:
         pps = {m: run_pingpong(ns.ping_seconds, env, m) for m in PING_MODES}
         g = run_graph(ns.scenario, env, Path(d))
+        if ns.logs_out:
+            shutil.copytree(Path(d) / "run/logs", ns.logs_out, dirs_exist_ok=True)
+    if ns.stats_out:
+        ns.stats_out.write_text(json.dumps(g, indent=1))
     load1 = os.getloadavg()
     cols = [*(pps[m] for m in PING_MODES), g]
     print(
@@ -168,6 +175,11 @@ def main(argv: list[str] | None = None) -> int:
         f"| plant ticks later than one period | - | - | {g['late_ticks']} "
         f"(worst {g['worst_tick_lag_ms']:.2f} ms) | 0 |"
     )
+    for what, key in (("late answers", "late_answers_at_s"), ("late ticks", "late_ticks_at_s")):
+        at = g.get(key) or []
+        assert isinstance(at, list)
+        shown = ", ".join(f"{t:.3f}" for t in at[:20]) + (" ..." if len(at) > 20 else "")
+        print(f"\n{what} at [s from the start]: {shown or 'none'}")
     cpu = g["cpu_percent"]
     assert isinstance(cpu, dict)
     print()

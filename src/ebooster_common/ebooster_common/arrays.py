@@ -6,6 +6,11 @@ the module on the first call and loaded from there by later processes (``njit_ca
 a kernel that calls kernels of other files). Without fastmath
 numba keeps Python's floating-point order, so a kernel gives the same bits as the same code
 run by the interpreter (``NUMBA_DISABLE_JIT=1``).
+
+``load_compiled``: numba loads cached machine code lazily, at a kernel's first call: the first
+call of any kernel in a process costs ~0.5 s (numba's own start-up), each further kernel ~5-20
+ms. A node calls it before its loop starts (ebooster_common.node_tools.spin_node), so neither
+its first ticks nor a rare path (the HCU backup, ABS) pay that inside a 1 kHz loop.
 """
 
 from __future__ import annotations
@@ -21,10 +26,19 @@ import numba  # type: ignore[import-untyped]
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 
+#: Every kernel made by ``njit`` / ``njit_calling`` in this process (for ``load_compiled``).
+KERNELS: list[Any] = []
+
+
+def _kernel(fn: _F) -> Any:
+    kernel = numba.njit(cache=True)(fn)
+    KERNELS.append(kernel)
+    return kernel
+
 
 def njit(fn: _F) -> _F:
     """``numba.njit(cache=True)`` that keeps the function's type for mypy."""
-    return cast(_F, numba.njit(cache=True)(fn))
+    return cast(_F, _kernel(fn))
 
 
 def njit_calling(*modules: ModuleType) -> Callable[[_F], _F]:
@@ -36,7 +50,7 @@ def njit_calling(*modules: ModuleType) -> Callable[[_F], _F]:
     deps = tuple(hashlib.sha256(Path(str(m.__file__)).read_bytes()).hexdigest() for m in modules)
 
     def deco(fn: _F) -> _F:
-        kernel = numba.njit(cache=True)(fn)
+        kernel = _kernel(fn)
         cache = getattr(kernel, "_cache", None)  # None with NUMBA_DISABLE_JIT=1
         if cache is not None:
             index = cache._cache_file  # numba.core.caching.IndexDataCacheFile
@@ -44,6 +58,30 @@ def njit_calling(*modules: ModuleType) -> Callable[[_F], _F]:
         return cast(_F, kernel)
 
     return deco
+
+
+def load_compiled() -> int:
+    """Load every overload the disk cache holds, for this machine and the current source, of
+    every kernel made so far; returns how many. A kernel that has no cached code (never called
+    on this machine, or its source changed) is left to compile on its first call, as numba
+    does. Uses numba's cache index (numba.core.caching, as ``njit_calling`` does): if that is
+    not there (another numba), nothing is loaded and the kernels load lazily as before."""
+    loaded = 0
+    for kernel in KERNELS:
+        cache = getattr(kernel, "_cache", None)  # None with NUMBA_DISABLE_JIT=1
+        if cache is None:
+            continue
+        try:
+            index = cache._cache_file._load_index()
+            codegen = kernel.targetctx.codegen()
+        except AttributeError:
+            return loaded
+        for key in index:
+            sig = key[0]
+            if sig not in kernel.overloads and cache._index_key(sig, codegen) == key:
+                kernel.compile(sig)
+                loaded += 1
+    return loaded
 
 
 class FloatSlot:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import inspect
 import math
 import sys
 import time
@@ -21,6 +22,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
     ExternalShutdownException,
     ShutdownException,
@@ -37,6 +39,7 @@ from rclpy.qos import (
 )
 from rclpy.subscription import Subscription
 
+from ebooster_common.arrays import load_compiled
 from ebooster_common.paramspec import ConfigError, FieldSpec, field_specs, from_flat, to_flat
 
 T = TypeVar("T")
@@ -400,9 +403,11 @@ PER_WAKE = 20
 
 
 class LeanSpinner:
-    """A node served from one reused rcl wait set: messages taken and their callbacks run
-    directly; rclpy's executor only when a timer or a service is ready, and at least every
-    ``slow_period`` [s] of wall time for what is not in the wait set (QoS event handlers).
+    """A node served from one reused rcl wait set: messages taken and timers called, their
+    callbacks run directly; rclpy's executor only when a service is ready, and at least every
+    ``slow_period`` [s] of wall time for what is not in the wait set (QoS event handlers). An
+    executor pass for the 1 Hz diagnostics timers took 1-1.8 ms of the controller's 1 kHz
+    thread once a second; calling the two timers directly takes ~0.25 ms.
 
     rclpy's executor builds a new wait set from every entity of the node at each wake-up and
     runs each callback as a task: ~0.1-0.4 ms of Python per wake-up on this machine, the
@@ -417,7 +422,8 @@ class LeanSpinner:
         self._slow_ns = round(slow_period * 1e9)
         self._entities: tuple[list[Any], list[Any], list[Any]] = ([], [], [])
         self._ws: Any = None
-        self._others = False  # a timer or a service was ready in a wait since the last serve
+        self._others = False  # a service was ready in a wait since the last serve
+        self._timers: list[Any] = []  # the timers ready in the last wait, not yet called
 
     def _wait_set(self) -> Any:
         n = self._node
@@ -443,21 +449,44 @@ class LeanSpinner:
         for srv in services:
             ws.add_service(srv.handle)
         ws.wait(timeout_ns)
-        if ws.get_ready_entities("timer") or ws.get_ready_entities("service"):
+        if ws.get_ready_entities("service"):
             self._others = True
+        due = ws.get_ready_entities("timer")
+        if due:
+            self._timers = [t for t in timers if t.handle.pointer in due]
         ready = ws.get_ready_entities("subscription")
         if not ready:
             return []
         return [s for s in subs if s.handle.pointer in ready]
 
-    def poll(self, timeout_ns: int = 0) -> int:
-        """Wait up to ``timeout_ns`` (0: just look), run the callbacks of every message waiting
-        and, when a timer or a service is ready, the executor's. Returns the number run."""
-        n = dispatch_waiting(self.wait(timeout_ns), PER_WAKE)
+    def _serve_others(self) -> int:
+        """Call the timers found ready (a coroutine callback through the executor) and, when
+        a service was ready, run the executor. Returns the number of callbacks run."""
+        n = 0
+        timers, self._timers = self._timers, []
+        for tmr in timers:
+            if inspect.iscoroutinefunction(tmr.callback):
+                self._others = True
+                continue
+            try:
+                with tmr.handle:
+                    if not tmr.handle.is_timer_ready():
+                        continue  # cancelled, or called by the executor meanwhile
+                    tmr.handle.call_timer()
+            except InvalidHandle:
+                continue  # destroyed since the wait
+            tmr.callback()
+            n += 1
         if self._others:
             self._others = False
             n += serve_executor(self._executor)
         return n
+
+    def poll(self, timeout_ns: int = 0) -> int:
+        """Wait up to ``timeout_ns`` (0: just look), run the callbacks of every message waiting
+        and of the timers and services ready. Returns the number run."""
+        n = dispatch_waiting(self.wait(timeout_ns), PER_WAKE)
+        return n + self._serve_others()
 
     def spin(
         self,
@@ -476,9 +505,8 @@ class LeanSpinner:
                 n = 0
                 while True:
                     n += dispatch_waiting(ready, PER_WAKE)  # first: the executor takes them too
-                    if self._others:  # within the burst: a flood must not starve the timers
-                        self._others = False
-                        n += serve_executor(self._executor)
+                    # Within the burst: a flood must not starve the timers and services.
+                    n += self._serve_others()
                     if not ready:
                         break
                     ready = self.wait(0)
@@ -510,6 +538,14 @@ def spin_node(
     node = None
     try:
         node = factory()
+        # The compiled kernels' machine code, loaded now and not at their first call in the
+        # loop (ebooster_common.arrays.load_compiled: ~0.5 s for the first, then ms each).
+        t0 = time.monotonic()
+        loaded = load_compiled()
+        if loaded:
+            node.get_logger().info(
+                f"loaded {loaded} compiled kernels in {time.monotonic() - t0:.2f} s"
+            )
         # Everything built so far (modules, numba kernels, the node) lives as long as the
         # process: frozen, the garbage collector no longer scans it. Unfrozen, a full
         # collection in the plant took up to 35 ms, a stall in a 1 kHz loop.

@@ -77,6 +77,8 @@ class PlantNodeOptions:
 #: (the recorder) finds every sample: Fast DDS delivers from the writer's history on one host.
 #: Lockstep: the longest wait for an answer before the plant looks at the barrier again [ns].
 WAIT_NS = 1_000_000
+#: The latency goal of issue #8 [ns]: an answer later than this counts as late.
+LATE_ANSWER_NS = 2_000_000
 QOS_SENSOR_OUT = QoSProfile(
     depth=500, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
 )
@@ -132,6 +134,10 @@ class PlantNode(Node):
         self._sent_ns = [0] * 4096  # wall time each state sample was sent, by seq
         self._sent_seq = 0
         self.latency_ns: list[int] = []
+        # When each late answer's sample was sent and each late tick's deadline fell (wall clock
+        # [ns]), for the stats file: a benchmark can tell a start-up transient from a stall.
+        self.late_answer_ns: list[int] = []
+        self.late_tick_ns: list[int] = []
         self._drive_state = BoosterState.DRIVE_OK
         # One message per topic, refilled every tick (publish() serialises before returning;
         # building a PlantTruth costs ~35 us).
@@ -153,7 +159,10 @@ class PlantNode(Node):
             # Round trip from this state sample's publication to the answer's arrival (DDS
             # reception time, system clock) [ns]; kept only when asked (a list that grows).
             got = int(info["received_timestamp"]) or time.time_ns()
-            self.latency_ns.append(got - self._sent_ns[msg.state_seq % 4096])
+            sent = self._sent_ns[msg.state_seq % 4096]
+            self.latency_ns.append(got - sent)
+            if got - sent > LATE_ANSWER_NS:
+                self.late_answer_ns.append(sent)
         if msg.mode == MotorCommand.MODE_FAULT:
             # The controller releases the drive: a fault command is no watchdog refresh, so
             # the drive zeroes its current and the HCU backup brakes (docs/reliability.md).
@@ -369,6 +378,7 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
     wall_period = period / opts.real_time_factor
     n_end = round(node.scenario.duration / period)
     start = time.monotonic()
+    start_ns = time.time_ns()
     worst = 0.0
     while rclpy.ok():
         lean.poll()  # the commands that arrived during the last period act from this tick
@@ -380,6 +390,8 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
             if lag > 0.0:
                 if lag > wall_period:
                     node.late_ticks += 1
+                    if opts.stats_file:
+                        node.late_tick_ns.append(time.time_ns() - round(lag * 1e9))
                 worst = max(worst, lag)
             else:
                 time.sleep(-lag)
@@ -396,12 +408,15 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
             )
             node.diag.publish()
             if opts.stats_file:
-                write_stats(node, time.monotonic() - start, worst)
+                write_stats(node, time.monotonic() - start, worst, start_ns)
             break
 
 
-def write_stats(node: PlantNode, elapsed: float, worst_lag: float) -> None:
-    """The run's timing figures as JSON (benchmarks/bench_latency.py reads them)."""
+def write_stats(node: PlantNode, elapsed: float, worst_lag: float, start_ns: int) -> None:
+    """The run's timing figures as JSON (benchmarks/bench_latency.py reads them). The late
+    answers and ticks are also listed by when they happened [s from the start of the run], and
+    with the wall-clock start and the system - monotonic clock offset [ns], to find them in a
+    system trace (perf sched record -k CLOCK_MONOTONIC)."""
     lat = sorted(node.latency_ns)
     ticks = node.plant.ticks
 
@@ -414,10 +429,14 @@ def write_stats(node: PlantNode, elapsed: float, worst_lag: float) -> None:
         "wall_time_s": elapsed,
         "answered": len(lat),
         "latency_ms": {"p50": pct(0.5), "p99": pct(0.99), "max": lat[-1] * 1e-6 if lat else None},
-        "answers_later_than_2ms": sum(1 for x in lat if x > 2_000_000),
+        "answers_later_than_2ms": sum(1 for x in lat if x > LATE_ANSWER_NS),
         "unanswered": ticks - len(lat),
         "late_ticks": node.late_ticks,
         "worst_tick_lag_ms": worst_lag * 1e3,
+        "late_answers_at_s": [(t - start_ns) * 1e-9 for t in node.late_answer_ns],
+        "late_ticks_at_s": [(t - start_ns) * 1e-9 for t in node.late_tick_ns],
+        "start_ns": start_ns,
+        "system_minus_monotonic_ns": time.time_ns() - time.monotonic_ns(),
     }
     with open(node.opts.stats_file, "w", encoding="utf-8") as f:
         json.dump(stats, f, indent=1)
