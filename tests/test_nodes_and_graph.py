@@ -103,7 +103,7 @@ def test_lean_spinner_serves_subscriptions_in_creation_order_and_timers() -> Non
     """The controller's and the recorder's loop (node_tools.LeanSpinner): messages waiting on
     several subscriptions are served subscription by subscription in creation order (as
     rclpy's executor serves them: a target before a state), a burst is drained before
-    ``after_burst``, and timers still run."""
+    ``after_burst``, and timers are called from the same wait set, once per period."""
     from std_msgs.msg import Int32
 
     from ebooster_common.node_tools import LeanSpinner
@@ -136,8 +136,14 @@ def test_lean_spinner_serves_subscriptions_in_creation_order_and_timers() -> Non
         firsts = [e for e in messages if e.startswith("a")]
         assert firsts and len(firsts) < len(messages)
         assert messages == firsts + [e for e in messages if e.startswith("b")]
-        assert "timer" in log, "timers run (through rclpy's executor)"
+        assert "timer" in log, "timers run"
         assert bursts and bursts[0] >= len(messages), "the whole burst before after_burst"
+        # Called directly, each due timer once (not again by the executor's periodic pass).
+        log.clear()
+        t0 = time.monotonic()
+        spinner.spin(until=lambda: log.count("timer") >= 10 or time.monotonic() > deadline)
+        assert log.count("timer") == 10
+        assert log.count("timer") <= (time.monotonic() - t0) / 0.02 + 1.0
     finally:
         rclpy.shutdown(context=ctx)
 
