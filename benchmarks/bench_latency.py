@@ -10,6 +10,7 @@
    plant's late ticks, and the CPU use of every node process.
 
     python benchmarks/bench_latency.py [--scenario full_speed_acc] [--ping-seconds 10]
+    EBOOSTER_LOOP_CPUS=1 python benchmarks/bench_latency.py    (the pair pinned, start_graph.sh)
 
 Prints a markdown table (record it in the README with the machine). Takes the scenario's
 duration plus about 30 s.
@@ -158,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{_loads(load0)} before, {_loads(load1)} after"
     )
     print(f"graph: {ns.scenario}, {g['sim_time_s']:.0f} s of sim time in {g['wall_time_s']:.1f} s")
+    pinned = env.get("EBOOSTER_LOOP_CPUS", "")
+    print(f"1 kHz pair on CPUs {pinned}, the other nodes on the rest" if pinned else "no pinning")
     print()
     print(
         "| figure | ping-pong, rclpy executor | ping-pong, lean loop "

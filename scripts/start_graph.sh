@@ -40,6 +40,27 @@ start() {  # start NODE [program args]: with its lockstep flag when asked
   peers+=("$node")
   "$S/start_node.sh" "$node" "${prog[@]}" --ros-args "${ros[@]}"
 }
+# EBOOSTER_LOOP_CPUS=LIST (e.g. 1): the 1 kHz pair on those CPUs, every other node on the rest,
+# so that no other process's kernel work (this kernel does not preempt it) runs under the loop.
+loop_cpus="${EBOOSTER_LOOP_CPUS:-}"; rest_cpus=""
+if [[ -n "$loop_cpus" ]]; then
+  rest_cpus="$(python - "$loop_cpus" <<'PY'
+import os, sys
+def cpus(spec):
+    out = set()
+    for part in spec.split(","):
+        lo, _, hi = part.partition("-")
+        out.update(range(int(lo), int(hi or lo) + 1))
+    return out
+try:
+    loop = cpus(sys.argv[1])
+except ValueError:
+    sys.exit(f"[start_graph] EBOOSTER_LOOP_CPUS={sys.argv[1]!r}: not a CPU list (e.g. 1 or 0,2-3)")
+print(",".join(str(c) for c in sorted(os.sched_getaffinity(0) - loop)))
+PY
+)" || exit 2
+fi
+export EBOOSTER_CPUS="$rest_cpus"
 if (( record )); then start recorder --ros-args -p "recorder:output:=$bag"; fi
 # Real-time runs: the 1 kHz loop (plant, controller) at SCHED_FIFO priority 20 where allowed
 # (EBOOSTER_RT_PRIORITY=0 turns it off), the 100 Hz / 50 Hz chain above it (inverse model,
@@ -47,7 +68,7 @@ if (( record )); then start recorder --ros-args -p "recorder:output:=$bag"; fi
 # so. The recorder and the command player stay at normal priority; lockstep runs need none.
 rt="${EBOOSTER_RT_PRIORITY-20}"; (( lockstep )) && rt=0
 chain=$(( rt > 10 ? rt - 10 : rt ))
-EBOOSTER_RT_PRIORITY="$rt" start pressure_controller
+EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" start pressure_controller
 EBOOSTER_RT_PRIORITY="$chain" start inverse_model
 if (( acc )); then
   EBOOSTER_RT_PRIORITY="$chain" start acc_planner --ros-args \
@@ -64,4 +85,5 @@ if (( lockstep )); then
 else
   sleep 2  # let discovery settle before the clock starts
 fi
-EBOOSTER_RT_PRIORITY="$rt" "$S/start_node.sh" plant --ros-args "${plant_args[@]}"
+EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" "$S/start_node.sh" plant --ros-args \
+  "${plant_args[@]}"

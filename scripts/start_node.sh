@@ -43,6 +43,13 @@ if [[ -n "${EBOOSTER_RT_PRIORITY:-}" && "${EBOOSTER_RT_PRIORITY}" != 0 ]]; then
     echo "[start_node] $node: no right to SCHED_FIFO here; normal scheduling" >&2
   fi
 fi
+# EBOOSTER_CPUS=LIST (taskset syntax, e.g. 1 or 0,2-3): keep the node (all its threads) on
+# those CPUs; start_graph.sh sets it from EBOOSTER_LOOP_CPUS.
+if [[ -n "${EBOOSTER_CPUS:-}" ]]; then
+  taskset -c "$EBOOSTER_CPUS" true 2>/dev/null \
+    || { echo "[start_node] $node: cannot run on CPUs '$EBOOSTER_CPUS'" >&2; exit 2; }
+  sched=(taskset -c "$EBOOSTER_CPUS" "${sched[@]}")
+fi
 nohup "${sched[@]}" "$exe_path" "${prog_args[@]}" --ros-args -p use_sim_time:=true \
   "${params[@]}" "${ros_args[@]}" > "$RUN/logs/$node.log" 2>&1 &
 echo $! > "$pidf"
