@@ -105,3 +105,20 @@ if [[ ! -f install/setup.bash || "$(cat install/.build-stamp 2>/dev/null)" != "$
 else
   say "workspace up to date"
 fi
+
+# --- 4. compiled kernels ------------------------------------------------------------------------
+# numba compiles a kernel at its first call: done here (ebooster_tools.precompile) when a Python
+# source changed, so that no node compiles inside its loop (the first real-time run on a fresh
+# clone would otherwise: ~20 s for the plant's tick alone).
+kernel_hash="$(find src -type f -name '*.py' -not -path '*/__pycache__/*' -print0 | sort -z \
+  | xargs -0 cat | sha256sum | cut -d' ' -f1)"
+if [[ "$(cat build/.kernel-stamp 2>/dev/null)" != "$kernel_hash" ]]; then
+  say "compiling the numba kernels (about a minute after a change, a few seconds when cached)"
+  (
+    set +u
+    # shellcheck disable=SC1091
+    source "$ROOT/scripts/env.sh"
+    python -m ebooster_tools.precompile --config "$ROOT/config"
+  ) || die "compiling the kernels failed (python -m ebooster_tools.precompile)"
+  echo "$kernel_hash" > build/.kernel-stamp
+fi

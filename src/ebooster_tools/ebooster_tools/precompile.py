@@ -1,0 +1,67 @@
+"""Compile the numba kernels ahead of the first run (scripts/setup.sh runs this when a source
+file changed), so that no node compiles inside its loop.
+
+numba compiles a kernel at its first call and caches the machine code in ``__pycache__``; a
+node then loads it before its loop (ebooster_common.arrays.load_compiled). On a fresh clone
+nothing is cached: the plant's first tick took ~20 s to compile, and in a real-time run the
+controller would compile while the plant's clock runs (the drive's watchdog trips and the HCU
+brakes). This calls every kernel the way the nodes and the offline runner do: the node's path
+(``Plant.tick``, ``monitor.supervised_step``) for a few ticks, and ``offline.run`` on the
+first half second of every scenario of the library.
+
+    python -m ebooster_tools.precompile [--config config]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+from ebooster_common import arrays, paramspec
+from ebooster_common import scenario as scenario_mod
+from ebooster_control.cascade import PressureController
+from ebooster_control.monitor import MonitorConfig, PlausibilityMonitor, supervised_step
+from ebooster_plant.plant import Plant
+from ebooster_tools import offline
+
+#: Sim time of each scenario run [s]: long enough for every periodic step to run.
+SPAN = 0.5
+
+
+def node_path(config: Path, sc: scenario_mod.Scenario, ticks: int = 50) -> None:
+    """The plant node's tick and the controller node's step, as the nodes call them."""
+    pp, cp, *_ = offline.load_configs(config)
+    mp = paramspec.load(MonitorConfig, config / "pressure_controller.yaml", "pressure_controller")
+    plant, ctrl = Plant(pp, sc), PressureController(cp)
+    mon = PlausibilityMonitor(mp.monitor, cp.nominal)
+    period = pp.sim.state_period
+    for _ in range(ticks):
+        out = plant.tick()
+        u = offline.controller_input(5e5, 1, out.booster)
+        cmd, _ = supervised_step(ctrl, mon, period, u, out.booster.current_q, out.t)
+        plant.command_current(cmd.current_ref)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=Path("config"))
+    ns = ap.parse_args(argv)
+    t0 = time.monotonic()
+    names = scenario_mod.names(ns.config)
+    scenarios = [scenario_mod.load(scenario_mod.find(n, ns.config)) for n in names]
+    node_path(ns.config, scenarios[0])
+    for sc in scenarios:
+        offline.run(dataclasses.replace(sc, duration=min(sc.duration, SPAN)), ns.config)
+    called = sum(len(k.overloads) for k in arrays.KERNELS)
+    print(
+        f"[precompile] {called} kernel entry points compiled or loaded from the cache in "
+        f"{time.monotonic() - t0:.1f} s ({len(scenarios)} scenarios and the nodes' path)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
