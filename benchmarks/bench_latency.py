@@ -178,7 +178,11 @@ def main(argv: list[str] | None = None) -> int:
         f"| plant ticks later than one period | - | - | {g['late_ticks']} "
         f"(worst {g['worst_tick_lag_ms']:.2f} ms) | 0 |"
     )
-    for what, key in (("late answers", "late_answers_at_s"), ("late ticks", "late_ticks_at_s")):
+    for what, key in (
+        ("late answers", "late_answers_at_s"),
+        ("unanswered samples", "unanswered_at_s"),
+        ("late ticks", "late_ticks_at_s"),
+    ):
         at = g.get(key) or []
         assert isinstance(at, list)
         shown = ", ".join(f"{t:.3f}" for t in at[:20]) + (" ..." if len(at) > 20 else "")

@@ -137,6 +137,7 @@ class PlantNode(Node):
         # When each late answer's sample was sent and each late tick's deadline fell (wall clock
         # [ns]), for the stats file: a benchmark can tell a start-up transient from a stall.
         self.late_answer_ns: list[int] = []
+        self.unanswered_ns: dict[int, int] = {}  # seq -> sent, until its answer comes
         self.late_tick_ns: list[int] = []
         self._drive_state = BoosterState.DRIVE_OK
         # One message per topic, refilled every tick (publish() serialises before returning;
@@ -161,6 +162,7 @@ class PlantNode(Node):
             got = int(info["received_timestamp"]) or time.time_ns()
             sent = self._sent_ns[msg.state_seq % 4096]
             self.latency_ns.append(got - sent)
+            self.unanswered_ns.pop(msg.state_seq, None)
             if got - sent > LATE_ANSWER_NS:
                 self.late_answer_ns.append(sent)
         if msg.mode == MotorCommand.MODE_FAULT:
@@ -226,8 +228,10 @@ class PlantNode(Node):
             self._report_drive(b.drive_state, b.backup_active)
         st.abs_active = b.abs_active
         st.backup_active = b.backup_active
-        self._sent_ns[b.seq % 4096] = time.time_ns()
+        self._sent_ns[b.seq % 4096] = now_ns = time.time_ns()
         self._sent_seq = b.seq + 1
+        if self.opts.stats_file:
+            self.unanswered_ns[b.seq] = now_ns
         self.pub_state.publish(st)
         t = out.truth
         tr = self._tr
@@ -435,6 +439,7 @@ def write_stats(node: PlantNode, elapsed: float, worst_lag: float, start_ns: int
         "worst_tick_lag_ms": worst_lag * 1e3,
         "late_answers_at_s": [(t - start_ns) * 1e-9 for t in node.late_answer_ns],
         "late_ticks_at_s": [(t - start_ns) * 1e-9 for t in node.late_tick_ns],
+        "unanswered_at_s": sorted((t - start_ns) * 1e-9 for t in node.unanswered_ns.values()),
         "start_ns": start_ns,
         "system_minus_monotonic_ns": time.time_ns() - time.monotonic_ns(),
     }
