@@ -35,6 +35,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import CONFIG  # noqa: E402
 from ebooster_common import paramspec  # noqa: E402
+from ebooster_control import cascade_kernel as ck  # noqa: E402
 from ebooster_control.cascade import (  # noqa: E402
     DRIVE_FAULT,
     DRIVE_OK,
@@ -52,8 +53,6 @@ from ebooster_control.cascade import (  # noqa: E402
     ControllerParams,
     PressureController,
     interp,
-    pv_pressure,
-    pv_travel,
 )
 
 REFERENCE = ROOT / "tests" / "data" / "controller_reference.npz"
@@ -260,20 +259,33 @@ def test_compiled_controller_matches_the_python_reference(ctrl_params, name) -> 
     assert ref[:, COLUMNS.index("pressure_ref")].max() > 20e5
 
 
-def test_the_python_pv_lookups_equal_the_compiled_ones(ctrl_params) -> None:  # type: ignore[no-untyped-def]
-    """The monitor's PV lookups (cascade.pv_travel, pv_pressure, on the tuples) and the
-    controller's compiled ones (cascade_kernel.travel_for, pressure_for) are the same curve,
-    bit for bit, nominal and adapted, inside and beyond the table."""
+def test_the_pv_model_is_the_nominal_curve_scaled_beyond_the_ports(ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    """The PV model (cascade_kernel.curve_travel, curve_pressure): through the table's points
+    nominal; adapted, the port point moves by the offset and the travel beyond it scales;
+    held beyond the table; the pressure inverts the travel; on a table of its own
+    (cascade_kernel.pv_travel, pv_pressure: the plausibility monitor's) the same curve."""
     n = ctrl_params.nominal
+    ys, ps = n.pv_travel, n.pv_pressure
+    own = np.array(ys + ps)
     ctrl = PressureController(ctrl_params)
-    for scale, offset in ((1.0, 0.0), (1.12, 0.3e-3), (0.9, -0.2e-3)):
+    for y, p in zip(ys, ps):
+        assert ctrl.travel_for(p) == y and ctrl.pressure_for(y) == p
+    inside = np.linspace(ps[0], ps[-1], 97)[1:-1]
+    nominal = [ctrl.travel_for(p) for p in inside]
+    for scale, offset in ((1.12, 0.3e-3), (0.9, -0.2e-3)):
         ctrl.set_pv_model(scale, offset)
-        for p in np.linspace(-5e5, 1.2 * n.pv_pressure[-1], 97):
-            assert ctrl.travel_for(p) == pv_travel(p, n.pv_pressure, n.pv_travel, scale, offset)
-        for y in np.linspace(-1e-3, 1.2 * n.pv_travel[-1], 97):
-            assert ctrl.pressure_for(y) == pv_pressure(
-                y, n.pv_pressure, n.pv_travel, scale, offset
-            )
+        port = ys[0] + offset
+        for p, y_nom in zip(inside, nominal):
+            y = ctrl.travel_for(p)
+            assert y - port == pytest.approx(scale * (y_nom - ys[0]), rel=1e-12)
+            assert ctrl.pressure_for(y) == pytest.approx(p, rel=1e-9)
+            assert y == ck.pv_travel(own, scale, offset, p)
+            assert ctrl.pressure_for(y) == ck.pv_pressure(own, scale, offset, y)
+        assert ctrl.travel_for(ps[0] - 5e5) == ctrl.travel_for(ps[0]) == port
+        top = ctrl.travel_for(ps[-1])
+        assert ctrl.travel_for(1.2 * ps[-1]) == top
+        assert top == pytest.approx(port + scale * (ys[-1] - ys[0]), rel=1e-12)
+        assert ctrl.pressure_for(port - 1e-3) == ps[0] and ctrl.pressure_for(top + 1e-3) == ps[-1]
 
 
 def main() -> int:

@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ebooster_common import tables
 from ebooster_common.arrays import njit_calling
 from ebooster_control import pid as pid_module
 from ebooster_control.pid import (
@@ -25,10 +26,9 @@ from ebooster_control.pid import (
     PI_LO,
     PI_N,
     PI_SATURATED,
-    PID_HI,
-    PID_LO,
     PID_N,
     PID_OUTPUT,
+    clamp_output,
     pi_reset,
     pi_step,
     pid_reset,
@@ -38,7 +38,7 @@ from ebooster_control.pid import (
 )
 
 Arr = NDArray[np.float64]
-njit = njit_calling(pid_module)  # the kernels below call pid.py's
+njit = njit_calling(pid_module, tables)  # the kernels below call pid.py's and the tables'
 
 MODE_IDLE, MODE_ACTIVE, MODE_PASSIVE, MODE_BLENDED, MODE_ABS, MODE_HOLD, MODE_FAULT = range(7)
 TARGET_RELEASE, TARGET_ACTIVE, TARGET_HOLD, TARGET_FALLBACK = range(4)
@@ -91,51 +91,62 @@ INPUT_NAMES = (
 )
 
 
-# --- tables ----------------------------------------------------------------------------------
+# --- tables: the PV curve, the gain schedule (ebooster_common.tables) ------------------------
 @njit
-def _bisect_right(p: Arr, first: int, n: int, x: float) -> int:
-    lo, hi = 0, n
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if x < p[first + mid]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo
+def curve_travel(
+    p: Arr, first: int, n: int, scale: float, offset: float, pressure: float
+) -> float:
+    """Travel [m] of the adapted PV curve at ``pressure`` [Pa]: the nominal curve in ``p`` (its
+    ``n`` travel points from ``first``, then the pressure at each) stretched by ``scale``
+    beyond its zero-pressure travel y_0 and moved by ``offset``:
+    y_0 + offset + scale (PV_nom^-1(p) - y_0) (pv_adaptation.py)."""
+    y0 = p[first]
+    return float(y0 + offset + scale * (tables.table(p, first + n, first, n, pressure) - y0))
 
 
 @njit
-def table(p: Arr, xs: int, ys: int, n: int, x: float) -> float:
-    """Linear interpolation in the table ``p[xs : xs + n] -> p[ys : ys + n]``, held at the ends
-    (cascade.interp on the parameter array)."""
-    if x <= p[xs]:
-        return float(p[ys])
-    if x >= p[xs + n - 1]:
-        return float(p[ys + n - 1])
-    i = _bisect_right(p, xs, n, x) - 1
-    return float(
-        p[ys + i] + (p[ys + i + 1] - p[ys + i]) * (x - p[xs + i]) / (p[xs + i + 1] - p[xs + i])
-    )
+def curve_pressure(
+    p: Arr, first: int, n: int, scale: float, offset: float, travel: float
+) -> float:
+    """Pressure [Pa] of the adapted PV curve at ``travel`` [m] (the inverse of
+    ``curve_travel``)."""
+    y0 = p[first]
+    return tables.table(p, first, first + n, n, y0 + (travel - y0 - offset) / scale)
+
+
+@njit
+def pv_travel(pv: Arr, scale: float, offset: float, pressure: float) -> float:
+    """``curve_travel`` on a table of its own, ``pv``: the travel points, then the pressures
+    (fewer arguments: for Python callers)."""
+    return curve_travel(pv, 0, pv.size // 2, scale, offset, pressure)
+
+
+@njit
+def pv_pressure(pv: Arr, scale: float, offset: float, travel: float) -> float:
+    """``curve_pressure`` on a table of its own (``pv_travel``)."""
+    return curve_pressure(pv, 0, pv.size // 2, scale, offset, travel)
 
 
 @njit
 def travel_for(s: Arr, p: Arr, pressure: float) -> float:
-    """Travel [m] of the adapted PV curve at ``pressure`` [Pa] (cascade.pv_travel: the
-    nominal curve stretched by the scale beyond its zero-pressure travel y_0, moved by the
-    offset)."""
-    n = int(p[P_PV_N])
-    y0 = p[P_TABLES]
-    nominal = table(p, P_TABLES + n, P_TABLES, n, pressure)
-    return float(y0 + s[S_PV_OFFSET] + s[S_PV_SCALE] * (nominal - y0))
+    """Travel [m] of the controller's PV model at ``pressure`` [Pa] (``curve_travel``)."""
+    return curve_travel(p, P_TABLES, int(p[P_PV_N]), s[S_PV_SCALE], s[S_PV_OFFSET], pressure)
 
 
 @njit
 def pressure_for(s: Arr, p: Arr, travel: float) -> float:
-    """Pressure [Pa] of the adapted PV curve at ``travel`` [m] (cascade.pv_pressure)."""
-    n = int(p[P_PV_N])
-    y0 = p[P_TABLES]
-    y_nominal = y0 + (travel - y0 - s[S_PV_OFFSET]) / s[S_PV_SCALE]
-    return table(p, P_TABLES, P_TABLES + n, n, y_nominal)
+    """Pressure [Pa] of the controller's PV model at ``travel`` [m] (``curve_pressure``)."""
+    return curve_pressure(p, P_TABLES, int(p[P_PV_N]), s[S_PV_SCALE], s[S_PV_OFFSET], travel)
+
+
+@njit
+def feedforward_goal(s: Arr, p: Arr, pressure: float) -> float:
+    """Where the feed-forward travel goes for ``pressure`` [Pa]: the PV model's travel plus the
+    travel offset (with fluid left by the HCU backup, offset < 0, the same pressure needs less
+    travel), never behind the ports (they would vent the wheels)."""
+    goal = travel_for(s, p, pressure) + s[S_TRAVEL_OFFSET]
+    first = p[P_TABLES]
+    return float(first if first > goal else goal)
 
 
 @njit
@@ -143,7 +154,7 @@ def compliance(s: Arr, p: Arr, pressure: float) -> float:
     """dy/dp of the adapted PV curve at ``pressure`` [m/Pa] (piecewise linear)."""
     n = int(p[P_PV_N])
     ys, ps = P_TABLES, P_TABLES + n
-    i = _bisect_right(p, ps, n, pressure) - 1
+    i = tables.bisect_right(p, ps, n, pressure) - 1
     if i < 0:
         i = 0
     if i > n - 2:
@@ -158,7 +169,7 @@ def _schedule(p: Arr, pressure: float) -> tuple[float, float]:
         return 1.0, 1.0
     n, m = int(p[P_PV_N]), int(p[P_SCHEDULE_N])
     sp = P_TABLES + 2 * n
-    return table(p, sp, sp + m, m, pressure), table(p, sp, sp + 2 * m, m, pressure)
+    return tables.table(p, sp, sp + m, m, pressure), tables.table(p, sp, sp + 2 * m, m, pressure)
 
 
 # --- pieces of the step ----------------------------------------------------------------------
@@ -333,13 +344,7 @@ def controller_step(
     if ff_on:
         v_ff = 0.9 * p[P_SPEED] / n
         # No request: retract to the rest stop (the ports open, the wheels release).
-        # With fluid left by the HCU backup (travel_offset < 0) the same pressure needs
-        # less travel; never behind the ports while braking (they would vent the wheels).
-        y_goal = 0.0
-        if p_ref > 0.0:
-            y_goal = travel_for(s, p, p_lead) + offset
-            if pv_first > y_goal:
-                y_goal = pv_first
+        y_goal = feedforward_goal(s, p, p_lead) if p_ref > 0.0 else 0.0
         # Through the compensation ports slowly: a fast approach traps extra fluid in the
         # circuits (the ports throttle it), which then shows as overshoot.
         # Wide open (up to port_open_travel) they vent the fluid at any speed, and it flows
@@ -472,9 +477,7 @@ def set_travel_offset(s: Arr, p: Arr, offset: float, learning: bool) -> None:
     s[S_TRAVEL_OFFSET] = offset
     s[S_TAKEOVER] = 1.0 if (s[S_TAKEOVER] != 0.0 and learning) else 0.0
     if grew and s[S_P_REF] > 0.0:
-        goal = travel_for(s, p, s[S_P_REF]) + offset
-        if p[P_TABLES] > goal:
-            goal = p[P_TABLES]
+        goal = feedforward_goal(s, p, s[S_P_REF])
         if s[S_Y_FF] > goal:
             s[S_Y_FF] = goal
             v = s[S_V_FF]
@@ -492,9 +495,4 @@ def set_pv_model(s: Arr, p: Arr, scale: float, offset: float) -> None:
         shift = travel_for(s, p, s[S_P_REF]) - before
         s[S_Y_FF] += shift
         pid = s[S_PID : S_PID + PID_N]
-        u = pid[PID_OUTPUT] - shift
-        if pid[PID_LO] > u:
-            u = pid[PID_LO]
-        if pid[PID_HI] < u:
-            u = pid[PID_HI]
-        pid[PID_OUTPUT] = u
+        clamp_output(pid, pid[PID_OUTPUT] - shift)

@@ -64,7 +64,8 @@ def pi_reset(pi: Arr, integral: float) -> None:
 
 
 @njit
-def _clamp_output(pid: Arr, u: float) -> float:
+def clamp_output(pid: Arr, u: float) -> float:
+    """The PID's output set to ``u`` clamped to [lo, hi]; returns it."""
     if pid[PID_LO] > u:
         u = pid[PID_LO]
     if pid[PID_HI] < u:
@@ -85,12 +86,12 @@ def pid_step(
         pid[PID_E2] = pid[PID_E1]
         pid[PID_E1] = error
         du = pid[PID_KP] * gain_scale * dt / pid[PID_TI] * hold_error
-        return _clamp_output(pid, pid[PID_OUTPUT] + du)
+        return clamp_output(pid, pid[PID_OUTPUT] + du)
     kp = pid[PID_KP] * gain_scale
     e1, e2 = pid[PID_E1], pid[PID_E2]
     du = kp * (error - e1) + kp * dt / pid[PID_TI] * error
     du += kp * pid[PID_TD] / dt * (error - 2.0 * e1 + e2)
-    out = _clamp_output(pid, pid[PID_OUTPUT] + du)
+    out = clamp_output(pid, pid[PID_OUTPUT] + du)
     pid[PID_E2] = e1
     pid[PID_E1] = error
     return out

@@ -46,12 +46,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ebooster_common import tables
 from ebooster_common.arrays import FloatSlot, njit_calling
 from ebooster_common.paramspec import ConfigError, param
-from ebooster_control import cascade_kernel as ck
 
 Arr = NDArray[np.float64]
-njit = njit_calling(ck)  # the step reads the nominal curve with cascade_kernel.table
+njit = njit_calling(tables)  # the step reads the nominal curve with tables.table
 
 
 @dataclass(frozen=True)
@@ -158,7 +158,7 @@ def adaptation_step(
         return False
     s[A_SINCE] = 0.0
     n = int(p[AP_PV_N])
-    x = ck.table(p, AP_TABLES + n, AP_TABLES, n, pressure) - y0
+    x = tables.table(p, AP_TABLES + n, AP_TABLES, n, pressure) - y0
     z = rod_travel - y0
     # Predict: a random walk over one period, and a new brake's offset (the fluid the ports
     # trapped on the way in), the uncertainty never above start-up's.

@@ -12,7 +12,8 @@ compiled loop (the offline runner). The arithmetic is written in the same order 
 pure-Python code it replaced (numba does not reassociate floating point without ``fastmath``,
 which is off), so results agree bit for bit (tests/test_plant_kernels.py).
 
-Compiled with ``cache=True`` (ebooster_common.arrays.njit): the first call in a fresh checkout
+Compiled with ``cache=True`` (ebooster_common.arrays.njit_calling: the cache also knows the
+tables of ebooster_common.tables that ``profile_at`` reads): the first call in a fresh checkout
 compiles (~13 s CPU on this 2-core machine, loaded) and writes the machine code to
 ``__pycache__`` next to this file; later processes load it (~0.5 s). The kernels do not
 bounds-check: the Python wrappers check the shapes of what callers pass in.
@@ -33,11 +34,15 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ebooster_common import tables
+
 # The classes keep their state in the kernels' arrays through these views (re-exported).
 from ebooster_common.arrays import FlagSlot as FlagSlot
 from ebooster_common.arrays import FloatSlot as FloatSlot
-from ebooster_common.arrays import njit as _njit
+from ebooster_common.arrays import njit_calling
 from ebooster_common.arrays import view as view
+
+_njit = njit_calling(tables)  # profile_at reads the other cars' profiles with tables.table
 
 Arr = NDArray[np.float64]
 Flags = NDArray[np.bool_]
@@ -612,23 +617,7 @@ W_PER = 4
 @_njit
 def profile_at(a: Arr, first: int, count: int, t: float) -> float:
     """world.Profile at ``t``: the times ``a[first : first + count]``, then the values."""
-    ys = first + count
-    if t <= a[first]:
-        return float(a[ys])
-    if t >= a[ys - 1]:
-        return float(a[ys + count - 1])
-    lo, hi = 0, count  # bisect_right
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if t < a[first + mid]:
-            hi = mid
-        else:
-            lo = mid + 1
-    i = lo - 1
-    t0, t1 = a[first + i], a[first + i + 1]
-    if t1 == t0:
-        return float(a[ys + i + 1])
-    return float(a[ys + i] + (a[ys + i + 1] - a[ys + i]) * (t - t0) / (t1 - t0))
+    return tables.table(a, first, first + count, count, t)
 
 
 @_njit

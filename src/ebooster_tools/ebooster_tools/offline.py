@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from acc_planner.emergency import EmergencyBrake, EmergencyParams
 from acc_planner.planner import AccParams, AccPlanner, Ego, Radar
-from ebooster_common import paramspec
+from ebooster_common import paramspec, tables
 from ebooster_common import scenario as scenario_mod
 from ebooster_common.arrays import njit_calling
 from ebooster_common.records import record
@@ -97,7 +97,7 @@ T_POSITION, T_TAKEOVER, T_EMERGENCY = 8, 9, 10
 T_N = 11
 
 
-@njit_calling(kn, ck, pid_module, pva)
+@njit_calling(kn, ck, pid_module, pva, tables)
 def run_ticks(
     m: int,
     row: int,
