@@ -3,8 +3,8 @@
 # to bags/<scenario>-<time>/, and write the analysis (metrics + plots) to reports/<same name>/.
 #   ./run.sh [--real-time] [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
 # By default the graph runs in lockstep (deterministic, as fast as the machine allows: on a
-# 2-core machine ~0.5 x real time); --real-time paces it to the wall clock, as another ADAS
-# stack publishing in real time needs (README, "Real time" and "Lockstep runs").
+# 2-core machine ~0.8 x real time); --real-time paces it to the wall clock, as another ADAS
+# stack publishing in real time needs (README, "Run modes").
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 cd "$ROOT"

@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from ebooster_common import scenario as scenario_mod
+
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ("plant", "pressure_controller", "inverse_model", "acc_planner", "recorder")
 TICK_S = os.sysconf("SC_CLK_TCK")
@@ -66,7 +68,7 @@ def rt_prefix(env: dict[str, str]) -> list[str]:
 
 def run_pingpong(seconds: float, env: dict[str, str], mode: str) -> dict[str, object]:
     script = str(ROOT / "benchmarks/pingpong.py")
-    pre = rt_prefix(env)  # the same scheduling as the graph's loop: a fair floor
+    pre = rt_prefix(env)  # the graph loop's priority (not its pinning): a fair floor
     pong = subprocess.Popen([*pre, sys.executable, script, "pong", mode], env=env)
     try:
         out = subprocess.run(
@@ -83,25 +85,46 @@ def run_pingpong(seconds: float, env: dict[str, str], mode: str) -> dict[str, ob
     return dict(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
+def start_probes(seconds: float, env: dict[str, str], tmp: Path) -> list[subprocess.Popen[bytes]]:
+    """benchmarks/wakeup_probe.py for ``seconds`` on each CPU (pinned), 10 above the loop's
+    SCHED_FIFO priority: it preempts the graph, so its late wake-ups are the machine's own (a
+    kernel path of another process that this kernel does not preempt, the hypervisor), not
+    the graph's work. Writes probe-CPU.json into ``tmp``."""
+    pre = rt_prefix(env)
+    if pre:
+        pre = ["chrt", "-f", str(int(pre[-1]) + 10)]
+    procs = []
+    for cpu in sorted(os.sched_getaffinity(0)):
+        out = tmp / f"probe-{cpu}.json"
+        probe = [sys.executable, str(ROOT / "benchmarks/wakeup_probe.py"), str(seconds), str(out)]
+        procs.append(subprocess.Popen(["taskset", "-c", str(cpu), *pre, *probe], env=env))
+    return procs
+
+
+def coincident(at_s: list[float], stalls_s: list[float], window: float = 0.005) -> int:
+    """How many of the events ``at_s`` fall within ``window`` [s] of a probe stall."""
+    return sum(1 for t in at_s if any(abs(t - u) <= window for u in stalls_s))
+
+
 def run_graph(scenario: str, env: dict[str, str], tmp: Path) -> dict[str, object]:
     run_dir = tmp / "run"
     env = dict(env, EBOOSTER_RUN_DIR=str(run_dir))
     stats = tmp / "timing.json"
-    subprocess.run(
-        [
-            str(ROOT / "scripts/start_graph.sh"),
-            scenario,
-            str(tmp / "bag"),
-            "--",
-            "-p",
-            f"plant:stats_file:={stats}",
-        ],
-        check=True,
-        env=env,
-        cwd=ROOT,
-        stdout=subprocess.DEVNULL,
-    )
     try:
+        subprocess.run(
+            [
+                str(ROOT / "scripts/start_graph.sh"),
+                scenario,
+                str(tmp / "bag"),
+                "--",
+                "-p",
+                f"plant:stats_file:={stats}",
+            ],
+            check=True,
+            env=env,
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+        )
         pids = {
             n: int((run_dir / f"{n}.pid").read_text())
             for n in NODES
@@ -139,6 +162,11 @@ def main(argv: list[str] | None = None) -> int:
         default=int(os.environ.get("EBOOSTER_GRAPH_DOMAIN", "0")),
         help="ROS domain of the runs (default: EBOOSTER_GRAPH_DOMAIN, else a random 160-200)",
     )
+    ap.add_argument(
+        "--probe",
+        action="store_true",
+        help="run benchmarks/wakeup_probe.py next to the graph: the machine's own late wake-ups",
+    )
     ap.add_argument("--stats-out", type=Path, help="also keep the plant's timing JSON here")
     ap.add_argument("--logs-out", type=Path, help="also keep the graph's node logs here")
     ns = ap.parse_args(argv)
@@ -146,7 +174,16 @@ def main(argv: list[str] | None = None) -> int:
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="ebooster-latency-") as d:
         pps = {m: run_pingpong(ns.ping_seconds, env, m) for m in PING_MODES}
+        duration = scenario_mod.load(scenario_mod.find(ns.scenario, ROOT / "config")).duration
+        probes = start_probes(duration + 15.0, env, Path(d)) if ns.probe else []
         g = run_graph(ns.scenario, env, Path(d))
+        for pr in probes:
+            pr.wait(timeout=duration + 60.0)
+        if probes:
+            g["probe"] = {
+                f.stem.split("-")[1]: json.loads(f.read_text())
+                for f in sorted(Path(d).glob("probe-*.json"))
+            }
         if ns.logs_out:
             shutil.copytree(Path(d) / "run/logs", ns.logs_out, dirs_exist_ok=True)
     if ns.stats_out:
@@ -187,6 +224,32 @@ def main(argv: list[str] | None = None) -> int:
         assert isinstance(at, list)
         shown = ", ".join(f"{t:.3f}" for t in at[:20]) + (" ..." if len(at) > 20 else "")
         print(f"\n{what} at [s from the start]: {shown or 'none'}")
+    probed = g.get("probe")
+    if isinstance(probed, dict):
+        start_ns = int(str(g["start_ns"]))
+        stalls: list[float] = []
+        print()
+        for cpu, pr in probed.items():
+            at = [(t - start_ns) * 1e-9 for t in pr["later_than_2ms_at_ns"]]
+            during = [t for t in at if 0.0 <= t <= float(g["wall_time_s"])]  # type: ignore[arg-type]
+            stalls += during
+            lat = pr["late_ms"]
+            print(
+                f"probe on CPU {cpu} (1 kHz sleep loop above the loop's priority): lateness p50 "
+                f"{lat['p50']:.3f}, p99 {lat['p99']:.3f}, max {lat['max']:.2f} ms; later than "
+                f"2 ms {len(at)} times, {len(during)} during the run"
+                + (f" (at {', '.join(f'{t:.3f}' for t in during[:10])} s)" if during else "")
+            )
+        for what, key in (
+            ("late answers", "late_answers_at_s"),
+            ("late ticks", "late_ticks_at_s"),
+        ):
+            at = g.get(key) or []
+            assert isinstance(at, list)
+            print(
+                f"{what} within 5 ms of a probe's late wake-up: "
+                f"{coincident(at, stalls)} of {len(at)}"
+            )
     cpu = g["cpu_percent"]
     assert isinstance(cpu, dict)
     print()

@@ -12,7 +12,7 @@ plant:
     real_time: true              # pace sim time to the wall clock (false: as fast as possible)
     real_time_factor: 1.0        # sim seconds per wall second when real_time is true
     exit_at_end: true            # the node exits when the scenario's duration is reached
-    clock_period: 0.01           # [s] real-time runs publish /clock at 100 Hz (lockstep: every tick)
+    clock_period: 0.01           # [s] /clock at 100 Hz (lockstep: also at the ticks a peer is due)
     stats_file: ""               # JSON of the run's timing figures (benchmarks/bench_latency.py); "": none
     epoch: 0.0                   # [s] sim-time origin after the Unix epoch; 0: the wall clock at start
     lockstep_timeout: 20.0       # [s] lockstep: wall time a silent peer is waited for, then dropped
@@ -126,6 +126,6 @@ plant:
     sim:
       step: 1.0e-04              # [s] 10 kHz: current loop, rod mechanics, hydraulics
       vehicle_step: 1.0e-03      # [s] 1 kHz: vehicle body, wheels, tyres, other cars
-      state_period: 0.001        # [s] /ebooster/state, /plant/truth, /clock at 1 kHz
+      state_period: 0.001        # [s] /ebooster/state and /plant/truth at 1 kHz
       vehicle_period: 0.01       # [s] /vehicle/state at 100 Hz
       radar_period: 0.05         # [s] /vehicle/radar at 20 Hz

@@ -3,7 +3,9 @@
 #   1. checks the prerequisites (python3.11/3.12 with venv, cmake, a C and a C++ compiler);
 #   2. creates .venv and installs requirements*.txt (ROS 2 Jazzy from PyPI wheels, unless
 #      /opt/ros/jazzy exists, which is then used instead);
-#   3. builds the colcon workspace (build/, install/) when a package's build inputs changed.
+#   3. builds the colcon workspace (build/, install/) when a package's build inputs changed;
+#   4. compiles the numba kernels (ebooster_tools.precompile) when a Python source or the
+#      requirements changed, or no compiled code is cached.
 # Each step keeps a stamp (a hash of its inputs) so a second run skips it.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -110,9 +112,12 @@ fi
 # numba compiles a kernel at its first call: done here (ebooster_tools.precompile) when a Python
 # source changed, so that no node compiles inside its loop (the first real-time run on a fresh
 # clone would otherwise: ~20 s for the plant's tick alone).
-kernel_hash="$(find src -type f -name '*.py' -not -path '*/__pycache__/*' -print0 | sort -z \
-  | xargs -0 cat | sha256sum | cut -d' ' -f1)"
-if [[ "$(cat build/.kernel-stamp 2>/dev/null)" != "$kernel_hash" ]]; then
+# The stamp covers the sources and the requirements (numba's version); a cache deleted since
+# (no index file under src/) compiles again too.
+kernel_hash="$( { find src -type f -name '*.py' -not -path '*/__pycache__/*' -print0 | sort -z \
+  | xargs -0 cat; echo "$req_hash"; } | sha256sum | cut -d' ' -f1)"
+cached="$(find src -path '*/__pycache__/*' -name '*.nbi' -print -quit)"
+if [[ -z "$cached" || "$(cat build/.kernel-stamp 2>/dev/null)" != "$kernel_hash" ]]; then
   say "compiling the numba kernels (about a minute after a change, a few seconds when cached)"
   (
     set +u

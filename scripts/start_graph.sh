@@ -52,11 +52,17 @@ def cpus(spec):
         lo, _, hi = part.partition("-")
         out.update(range(int(lo), int(hi or lo) + 1))
     return out
+mine = os.sched_getaffinity(0)
 try:
     loop = cpus(sys.argv[1])
 except ValueError:
     sys.exit(f"[start_graph] EBOOSTER_LOOP_CPUS={sys.argv[1]!r}: not a CPU list (e.g. 1 or 0,2-3)")
-print(",".join(str(c) for c in sorted(os.sched_getaffinity(0) - loop)))
+if not loop <= mine or not mine - loop:
+    sys.exit(
+        f"[start_graph] EBOOSTER_LOOP_CPUS={sys.argv[1]!r}: must name some, not all, of the "
+        f"CPUs this may use ({','.join(map(str, sorted(mine)))})"
+    )
+print(",".join(str(c) for c in sorted(mine - loop)))
 PY
 )" || exit 2
 fi

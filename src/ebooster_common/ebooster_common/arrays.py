@@ -64,8 +64,8 @@ def load_compiled() -> int:
     """Load every overload the disk cache holds, for this machine and the current source, of
     every kernel made so far; returns how many. A kernel that has no cached code (never called
     on this machine, or its source changed) is left to compile on its first call, as numba
-    does. Uses numba's cache index (numba.core.caching, as ``njit_calling`` does): if that is
-    not there (another numba), nothing is loaded and the kernels load lazily as before."""
+    does. Uses numba's cache index (numba.core.caching, as ``njit_calling`` does): where that
+    does not work (another numba), the kernel is left to load lazily as before."""
     loaded = 0
     for kernel in KERNELS:
         cache = getattr(kernel, "_cache", None)  # None with NUMBA_DISABLE_JIT=1
@@ -74,13 +74,13 @@ def load_compiled() -> int:
         try:
             index = cache._cache_file._load_index()
             codegen = kernel.targetctx.codegen()
-        except AttributeError:
-            return loaded
-        for key in index:
-            sig = key[0]
-            if sig not in kernel.overloads and cache._index_key(sig, codegen) == key:
-                kernel.compile(sig)
-                loaded += 1
+            for key in index:
+                sig = key[0]
+                if sig not in kernel.overloads and cache._index_key(sig, codegen) == key:
+                    kernel.compile(sig)
+                    loaded += 1
+        except Exception:  # a cache this numba cannot read: the first call compiles
+            continue
     return loaded
 
 

@@ -49,8 +49,8 @@ from ebooster_common.node_tools import (
 
 ACK_TOPIC = "/lockstep/ack"
 #: Lean spin (node_tools.LeanSpinner): QoS event handlers are served this often [s of wall
-#: time] (timers and services as soon as they are ready).
-SLOW_PERIOD = 0.1
+#: time] (timers and services as soon as they are ready); each pass costs a 1 kHz node ~0.3 ms.
+SLOW_PERIOD = 1.0
 #: ``next_due`` of a node that has left the run: the largest stamp a message carries
 #: (builtin_interfaces/Time.sec is int32: 2038-01-19; a later value wrapped to a negative
 #: time, and the plant waited ``lockstep_timeout`` for every node that had left).
@@ -235,8 +235,9 @@ class LockstepPeer:
         batch: float = 0.0,
     ) -> None:
         """Spin the node (until ``until()``) with :class:`~ebooster_common.node_tools.
-        LeanSpinner` (one reused wait set, messages taken directly, rclpy's executor only for
-        ready timers and services); in lockstep, answer after each drained burst.
+        LeanSpinner` (one reused wait set, messages taken and timers called directly, rclpy's
+        executor only for services and QoS events); in lockstep, answer after each drained
+        burst.
 
         ``batch`` [s]: after a drained burst, sleep this long so that the next wake-up takes
         many messages at once; for a node whose latency does not matter, e.g. the recorder."""

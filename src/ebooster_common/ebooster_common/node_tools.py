@@ -39,7 +39,6 @@ from rclpy.qos import (
 )
 from rclpy.subscription import Subscription
 
-from ebooster_common.arrays import load_compiled
 from ebooster_common.paramspec import ConfigError, FieldSpec, field_specs, from_flat, to_flat
 
 T = TypeVar("T")
@@ -424,6 +423,7 @@ class LeanSpinner:
         self._ws: Any = None
         self._others = False  # a service was ready in a wait since the last serve
         self._timers: list[Any] = []  # the timers ready in the last wait, not yet called
+        self._next_slow = 0  # monotonic [ns]: the executor's next pass for QoS events
 
     def _wait_set(self) -> Any:
         n = self._node
@@ -482,11 +482,20 @@ class LeanSpinner:
             n += serve_executor(self._executor)
         return n
 
+    def _serve_slow(self) -> int:
+        """The executor's pass every ``slow_period``, for what is not in the wait set."""
+        now = time.monotonic_ns()
+        if now < self._next_slow:
+            return 0
+        self._next_slow = now + self._slow_ns
+        return serve_executor(self._executor)
+
     def poll(self, timeout_ns: int = 0) -> int:
         """Wait up to ``timeout_ns`` (0: just look), run the callbacks of every message waiting
-        and of the timers and services ready. Returns the number run."""
+        and of the timers and services ready, and the executor every ``slow_period``. Returns
+        the number run."""
         n = dispatch_waiting(self.wait(timeout_ns), PER_WAKE)
-        return n + self._serve_others()
+        return n + self._serve_others() + self._serve_slow()
 
     def spin(
         self,
@@ -497,7 +506,6 @@ class LeanSpinner:
         """Serve the node until ``until()`` or shutdown. ``after_burst`` runs when a burst of
         messages (or executor callbacks) has been drained; ``batch`` [s]: sleep this long after
         a burst (see :meth:`LockstepPeer.spin`)."""
-        next_slow = 0
         context = self._node.context
         while context.ok() and not until():
             try:
@@ -510,10 +518,7 @@ class LeanSpinner:
                     if not ready:
                         break
                     ready = self.wait(0)
-                now = time.monotonic_ns()
-                if now >= next_slow:
-                    n += serve_executor(self._executor)
-                    next_slow = now + self._slow_ns
+                n += self._serve_slow()
             except (ShutdownException, _rclpy.RCLError):
                 if context.ok():
                     raise
@@ -539,9 +544,11 @@ def spin_node(
     try:
         node = factory()
         # The compiled kernels' machine code, loaded now and not at their first call in the
-        # loop (ebooster_common.arrays.load_compiled: ~0.5 s for the first, then ms each).
+        # loop (ebooster_common.arrays.load_compiled: ~0.5 s for the first, then ms each);
+        # a node without kernels (the recorder) does not import numba for it.
         t0 = time.monotonic()
-        loaded = load_compiled()
+        arrays = sys.modules.get("ebooster_common.arrays")
+        loaded = arrays.load_compiled() if arrays is not None else 0
         if loaded:
             node.get_logger().info(
                 f"loaded {loaded} compiled kernels in {time.monotonic() - t0:.2f} s"

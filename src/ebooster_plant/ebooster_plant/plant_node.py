@@ -33,7 +33,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from ebooster_common import scenario as scenario_mod
-from ebooster_common.lockstep import LockstepBarrier, declare_lockstep
+from ebooster_common.lockstep import SLOW_PERIOD, LockstepBarrier, declare_lockstep
 from ebooster_common.node_tools import (
     QOS_COMMAND,
     Diagnostics,
@@ -62,7 +62,9 @@ class PlantNodeOptions:
         "s", "sim-time origin after the Unix epoch; 0: the wall clock at start", 0.0, 4.0e9
     )
     clock_period: float = param(
-        "s", "real-time runs: /clock every this much sim time (lockstep: every tick)", 1e-3, 0.1
+        "s", "real-time runs: /clock every this much sim time (lockstep: also when a peer is due)",
+        1e-3,
+        0.1,
     )
     stats_file: str = param(
         "-", "write the run's timing figures (state->command latency, late ticks) to this JSON"
@@ -345,7 +347,7 @@ def start_lockstep(node: PlantNode, lean: LeanSpinner) -> None:
 def run(node: PlantNode, ex: SingleThreadedExecutor) -> None:
     # Subscriptions, timers and services from one reused wait set (node_tools.LeanSpinner):
     # an rclpy executor pass (~0.3 ms of Python here) costs more than a whole plant tick.
-    lean = LeanSpinner(node, ex, slow_period=0.1)
+    lean = LeanSpinner(node, ex, slow_period=SLOW_PERIOD)
     if node.lockstep:
         run_lockstep(node, lean)
     else:

@@ -5,9 +5,10 @@ numba compiles a kernel at its first call and caches the machine code in ``__pyc
 node then loads it before its loop (ebooster_common.arrays.load_compiled). On a fresh clone
 nothing is cached: the plant's first tick took ~20 s to compile, and in a real-time run the
 controller would compile while the plant's clock runs (the drive's watchdog trips and the HCU
-brakes). This calls every kernel the way the nodes and the offline runner do: the node's path
-(``Plant.tick``, ``monitor.supervised_step``) for a few ticks, and ``offline.run`` on the
-first half second of every scenario of the library.
+brakes). This calls the kernels the way the nodes and the offline runner do: the node's path
+(``Plant.tick``, ``monitor.supervised_step``) for 0.3 s, and ``offline.run`` on the first
+half second of every scenario of the library (a kernel only a rare path calls from Python
+would still compile at its first call: there is none now).
 
     python -m ebooster_tools.precompile [--config config]
 """
@@ -20,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from ebooster_common import arrays, paramspec
+from ebooster_common import paramspec
 from ebooster_common import scenario as scenario_mod
 from ebooster_control.cascade import PressureController
 from ebooster_control.monitor import MonitorConfig, PlausibilityMonitor, supervised_step
@@ -31,8 +32,10 @@ from ebooster_tools import offline
 SPAN = 0.5
 
 
-def node_path(config: Path, sc: scenario_mod.Scenario, ticks: int = 50) -> None:
-    """The plant node's tick and the controller node's step, as the nodes call them."""
+def node_path(config: Path, sc: scenario_mod.Scenario, ticks: int = 300) -> None:
+    """The plant node's tick and the controller node's step, as the nodes call them, past the
+    monitor's settling time (its pressure checks start 0.2 s in), and the monitor's PV-curve
+    lookups once more directly."""
     pp, cp, *_ = offline.load_configs(config)
     mp = paramspec.load(MonitorConfig, config / "pressure_controller.yaml", "pressure_controller")
     plant, ctrl = Plant(pp, sc), PressureController(cp)
@@ -43,6 +46,7 @@ def node_path(config: Path, sc: scenario_mod.Scenario, ticks: int = 50) -> None:
         u = offline.controller_input(5e5, 1, out.booster)
         cmd, _ = supervised_step(ctrl, mon, period, u, out.booster.current_q, out.t)
         plant.command_current(cmd.current_ref)
+    mon.pressure_for(mon.travel_for(1e5))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,10 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     node_path(ns.config, scenarios[0])
     for sc in scenarios:
         offline.run(dataclasses.replace(sc, duration=min(sc.duration, SPAN)), ns.config)
-    called = sum(len(k.overloads) for k in arrays.KERNELS)
     print(
-        f"[precompile] {called} kernel entry points compiled or loaded from the cache in "
-        f"{time.monotonic() - t0:.1f} s ({len(scenarios)} scenarios and the nodes' path)"
+        f"[precompile] kernels compiled or loaded from the cache in {time.monotonic() - t0:.1f} s "
+        f"({len(scenarios)} scenarios and the nodes' path)"
     )
     return 0
 
