@@ -27,6 +27,7 @@ inverse_model:
       min_brake_deceleration: 0.5  # [m/s^2] below, the road-load error (~0.04) would weigh > 10 %
       min_speed: 2.0            # [m/s] the stop itself (tyres unwinding, pads static) is not learned
       onset_time: 0.25          # [s] the first build lags the model by ~0.1 s (measured); drive torque decays (0.25 s)
+      max_drive_deceleration: 0.05  # [m/s^2] ~28 N m at the wheels: a decaying drive torque (0.25 s) is not taken for weak brakes
       min_effectiveness: 0.4    # [-] +60 % load with pad mu -30 % (fade) is 0.44; lower is a fault, not a car
       max_effectiveness: 1.6    # [-]
       standstill_relearn_time: 30.0  # [s] a stop that long may have changed the load: variance back to the prior

@@ -83,13 +83,16 @@ pressure_controller:
       dropout_debounce: 0.0           # [s] one sample: a live sensor never reads < 1 bar at 10 bar
       stuck_samples: 10               # [-] 10 ms of bit-identical readings
       stuck_pressure_change: 5.0e+04  # [Pa] while the rod moved 0.5 bar's worth (8 LSB)
-      pv_band: 8.0e-04                # [m] transients and the pressure dependence stay inside
+      pv_band: 3.0e-04                # [m] noise and transients at one level (+-0.03 mm measured); the shape error: pv_model_sigmas
       pv_min_pressure: 5.0e+05        # [Pa] 5 bar
       pv_debounce: 0.02               # [s]
       pv_learn_time: 0.3              # [s] of quasi-static braking to learn the offset
       pv_learn_fast: 0.05             # [s]
       pv_learn_slow: 60.0             # [s] a drift must not be learned away
       pv_offset_max: 4.0e-03          # [m]
+      pv_model_sigmas: 1.5            # [-] + 1.5 sigma of the checks' curve between the levels (first brake: 0.225 x the travel; a +15 % stiff
+                                      #     plant is 19 % off the nominal shape, the nominal one 7 %; 1.0 trips the stiff one's 10->100 bar)
+      pv_level_settle: 0.05           # [s] a level's own residual is taken after 50 ms at rest on a constant target
       takeover_tolerance: 2.0e+05     # [Pa] 2 bar (0..10 bar): after a backup phase the travel offset is learned up to here
       # Online adaptation of the cascade's PV model (ebooster_control/pv_adaptation.py):
       # y(p) = y_0 + offset + scale (PV_nom^-1(p) - y_0), a Kalman filter on quasi-static samples.

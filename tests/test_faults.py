@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from bench_control import Spread, StepTest, spread_plant
 
 from conftest import CONFIG, ROOT, make_scenario
 from ebooster_common import paramspec
@@ -144,6 +145,51 @@ def test_no_false_detection_under_abs_on_a_low_mu_road(
     sc = make_scenario(ego={"speed": 20.0}, road={"mu": 0.3, "grade": 0.0})
     tr = run_loop(plant_params, ctrl_params, mon_params, sc, lambda t: 80 * BAR, 2.0)
     assert max(tr.level) == OK, tr.reasons
+
+
+#: The spread's stiff corner (benchmarks/bench_control.py: PV stiffness +15 %, friction -30 %,
+#: pad mu -20 %, mass +40 %): its circuit is 19 % off the nominal PV curve's shape, which the
+#: monitor's checks read until the adaptation has learned the car's curve in a brake.
+STIFF = Spread(1.15, 0.7, 0.8, 1.4)
+
+
+@pytest.mark.parametrize(("p_from", "p_to"), [(80, 20), (20, 80), (10, 100), (100, 10)])
+def test_first_brake_on_a_stiff_circuit_does_not_trip(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, p_from: float, p_to: float
+) -> None:
+    """The first brake after an adaptation reset on the stiff corner, held at one level and
+    stepped to another: the level change moves the residual by the curve's shape error
+    (80 -> 20 bar: +0.91 mm; 10 -> 100 bar: -1.49 mm), which the band allows for through the
+    checks' curve uncertainty (``pv_model_sigmas``); with the fixed 0.8 mm band every one of
+    these tripped "pressure reads low/high" and the HCU took over (9.4 bar overshoot)."""
+    st = StepTest("level change", p_from * BAR, p_to * BAR)
+    prof = st.profile()
+    tr = run_loop(
+        spread_plant(plant_params, STIFF),
+        ctrl_params,
+        mon_params,
+        make_scenario(),
+        lambda t: prof(t) if t >= 0.1 else 0.0,
+        st.duration,
+    )
+    assert max(tr.level) == OK, tr.reasons
+    assert not any(tr.backup)
+    end = wheels(tr, st.duration - 0.01)
+    assert all(abs(p - p_to * BAR) <= 2 * BAR for p in end)
+
+
+@pytest.mark.parametrize("fault", ["pressure_sensor_drift", "pressure_sensor_stuck"])
+def test_a_real_fault_on_the_stiff_circuit_is_still_detected(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, fault: str
+) -> None:
+    """The same corner in its first brake with a real fault: found within the matrix's time
+    (measured: drift 248 ms, 388 ms with the fixed band; stuck 6 ms after the rod moves)."""
+    level, max_detect, event = MATRIX[fault]
+    tr = run_fault(fault, spread_plant(plant_params, STIFF), ctrl_params, mon_params)
+    assert tr.detected_at is not None and 0.0 < tr.detected_at - T_FAULT, tr.reasons
+    assert tr.detected_at - event <= max_detect, tr.reasons
+    assert tr.level[-1] == level
+    assert all(lv == OK for t, lv in zip(tr.t, tr.level) if t < T_FAULT)
 
 
 def test_command_loss_holds_then_ramps_out(inv_params: Any) -> None:

@@ -27,7 +27,7 @@ pressure buys is
 (K_b = 2 mu_pad r_b A_piston, eq. 10-11; m_eff = m + sum J_wheel / r^2), one number for mass
 and pad mu together: the brake alone cannot tell them apart, and the inverse model needs only
 their ratio. It is identified by recursive least squares with forgetting on
-    y = d_meas - (F_roll + F_aero + m g sin(grade)) / m_eff   (nominal road load)  [m/s^2]
+    y = d_meas - (F_roll + F_aero + m g sin(grade) - T_drive / r) / m_eff          [m/s^2]
     x = d_brake,nominal(P_model)                                                   [m/s^2]
 P_model the published target through the brake's residual lag (``reference_lag``: the pressure
 loop tracks a ramp ~30 ms late, measured; the decel follows the wheel pressure within a few ms)
@@ -38,7 +38,13 @@ only while braking (ACTIVE or the FALLBACK ramp) at least ``onset_time`` after t
 began (the first build through the caliper clearance and soft PV range lags the model by ~0.1 s,
 and a powertrain torque, 0.25 s time constant, may still be decaying), above ``min_speed``, with
 a new accelerometer sample, below the adhesion limit, no wheel slipping more than
-``slip_freeze`` (ABS: the road limits the deceleration, not the brake) and x above
+``slip_freeze`` (ABS: the road limits the deceleration, not the brake), while the pressure is
+the booster's own (not in an application during which the HCU backup braked, the drive was
+not OK or the controller's monitor tripped: a failed booster would otherwise pull theta to
+its lower bound, and the next brake on a healthy booster would over-brake; ``set_booster``),
+while the reported drive torque pushes with less than ``max_drive_deceleration`` (a torque
+still decaying when the brake comes on would be taken for weak brakes; below it, y has the
+reported push added back) and x above
 ``min_brake_deceleration`` (at lower x the road-load error, ~0.04 m/s^2 between the nominal and
 a loaded car at 25 m/s, would weigh > 10 %). Otherwise the estimate holds. The prior is the
 nominal model (theta = 1, variance ``prior_std``^2): the estimate moves away from it only as fast
@@ -167,6 +173,9 @@ class EffectivenessEstimation:
     min_speed: float = param("m/s", "learn only above this speed", 0, 30)
     onset_time: float = param(
         "s", "learn only this long after a brake application began (clearance, soft PV)", 0, 2
+    )
+    max_drive_deceleration: float = param(
+        "m/s^2", "learn only while the reported drive torque pushes with less than this", 0, 1
     )
     min_effectiveness: float = param("-", "lower bound of theta", 0.1, 1)
     max_effectiveness: float = param("-", "upper bound of theta", 1, 5)
@@ -329,6 +338,9 @@ class BrakeRequestManager:
         self._x_f = 0.0  # ... as nominal brake deceleration, through the low-pass [m/s^2]
         self._stopped_since = math.inf  # sim time the car came to a stop [s]
         self._applied_since = math.inf  # sim time the target rose above the push-out [s]
+        self._drive_decel = 0.0  # the reported drive torque's push, low-passed [m/s^2]
+        self._booster_own = True  # the newest booster sample: the booster alone brakes
+        self._foreign = False  # this application had pressure that was not the booster's own
 
     def allowed(self, source_id: str) -> bool:
         allow = [s.strip() for s in self.p.arbitration.allowed_sources.split(",") if s.strip()]
@@ -379,13 +391,20 @@ class BrakeRequestManager:
         acceleration: float = math.nan,
         dt: float = 0.01,
         wheel_speeds: tuple[float, ...] = (),
+        drive_torque: float = 0.0,
     ) -> None:
         """Vehicle state: speed [m/s], grade [rad], accelerometer [m/s^2, + forward, includes
-        g sin(grade)] sampled every ``dt`` [s], wheel speeds [rad/s]; a non-finite value is
-        ignored (the old one kept)."""
+        g sin(grade)] sampled every ``dt`` [s], wheel speeds [rad/s], the drive torque at the
+        wheels as the powertrain reports it [N m]; a non-finite value is ignored (the old one
+        kept)."""
         if math.isfinite(speed):
             self.speed = max(speed, 0.0)
-        r = self.p.vehicle.wheel_radius
+        v = self.p.vehicle
+        tc = self.p.feedback.measurement_time_constant
+        if math.isfinite(drive_torque) and dt > 0.0:
+            push = drive_torque / (v.wheel_radius * v.mass * v.rotating_mass_factor)
+            self._drive_decel += min(1.0, dt / tc) * (push - self._drive_decel)
+        r = v.wheel_radius
         ws = [w * r for w in wheel_speeds if math.isfinite(w)]
         v_ref = max(ws + [self.speed])
         self._slip = max((v_ref - w) / v_ref for w in ws) if ws and v_ref > 1.0 else 0.0
@@ -395,9 +414,20 @@ class BrakeRequestManager:
             d = -(acceleration - G * math.sin(self.grade))
             if not math.isfinite(self._d_meas):
                 self._d_meas = d
-            tc = self.p.feedback.measurement_time_constant
             self._d_meas += min(1.0, dt / tc) * (d - self._d_meas)
             self._fresh = True
+
+    def set_booster(self, own_pressure: bool) -> None:
+        """One booster sample's verdict: False while the brake pressure is not the booster's
+        own (the HCU backup brakes, the drive is not OK: failed, released by the controller's
+        monitor or its watchdog tripped; or the controller does not trust its sensors). The
+        application it falls into is not learned from, from then to its end (the take-over
+        back from the backup included), nor one that begins while it lasts; outside an
+        application (no pressure asked for, e.g. the drive waiting for its first command)
+        it does not count."""
+        self._booster_own = bool(own_pressure)
+        if not own_pressure and math.isfinite(self._applied_since):
+            self._foreign = True
 
     @property
     def effectiveness(self) -> float:
@@ -458,10 +488,14 @@ class BrakeRequestManager:
         x: the published target through the brake's residual lag (``reference_lag``: the
         pressure loop and the tyre force build-up) as the nominal brake deceleration, through
         the accelerometer's low-pass (like with like); y: the low-passed measured deceleration
-        minus the nominal road load at this speed and grade. Valid: braking (ACTIVE or the
+        minus the nominal road load at this speed and grade and the reported drive torque's
+        push (through the same low-pass). Valid: braking (ACTIVE or the
         FALLBACK ramp, not the standstill HOLD), above ``min_speed``, a new accelerometer
         sample, not adhesion-limited, no wheel slipping more than ``slip_freeze`` (ABS: the
-        road limits the deceleration, not the brake), x above the excitation threshold."""
+        road limits the deceleration, not the brake), the booster alone on the brakes in this
+        application (``set_booster``), the reported drive torque below
+        ``max_drive_deceleration`` (it decays with the powertrain's lag after the ACC hands
+        over to the brake), x above the excitation threshold."""
         fb, est, v = self.p.feedback, self.p.estimation, self.p.vehicle
         k = min(1.0, dt / fb.reference_lag) if fb.reference_lag > 0.0 else 1.0
         self._p_model += k * (p - self._p_model)
@@ -471,8 +505,10 @@ class BrakeRequestManager:
         fresh, self._fresh = self._fresh, False
         if p <= v.pushout_pressure:
             self._applied_since = math.inf
+            self._foreign = False
         elif now < self._applied_since:
             self._applied_since = now
+            self._foreign = not self._booster_own
         if not stopped:
             self._stopped_since = math.inf
         elif now < self._stopped_since:
@@ -489,9 +525,13 @@ class BrakeRequestManager:
             and now - self._applied_since >= est.onset_time
             and self._slip < fb.slip_freeze
             and math.isfinite(self._d_meas)
+            and not self._foreign
+            and abs(self._drive_decel) <= est.max_drive_deceleration
         )
         if valid:
+            # The road load and what is left of the reported drive torque's push.
             d_road = road_load(v, self.speed, self.grade) / (v.mass * v.rotating_mass_factor)
+            d_road -= self._drive_decel
             self.estimator.update(self._x_f, self._d_meas - d_road, dt, (self._x_f - x_old) / dt)
 
     def _pressure(self, mode: int, stopped: bool, dt: float) -> tuple[float, float, bool]:

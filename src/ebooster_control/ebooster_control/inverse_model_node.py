@@ -1,16 +1,22 @@
 """ROS node of the inverse brake model: braking requests in, /ebooster/pressure_target out.
 
 Inputs: /ebooster/decel_cmd (ebooster_msgs/DecelerationCommand), /ebooster/accel_cmd
-(geometry_msgs/AccelStamped, linear.x < 0 brakes; source EXTERNAL, source_id "accel_cmd"), and
-/vehicle/state (speed and grade for eq. 12). Publishes the target at 100 Hz. Every rejected
-request is counted by reason on /diagnostics; a zero stamp means "now" and is counted too.
+(geometry_msgs/AccelStamped, linear.x < 0 brakes; source EXTERNAL, source_id "accel_cmd"),
+/vehicle/state (speed and grade for eq. 12; the accelerometer, wheel speeds and drive torque
+for the brake-effectiveness estimate), and, for the estimate's gate only, /ebooster/state (the
+drive's state and the HCU backup flag) and the pressure controller's /diagnostics (its
+monitor's level, ``monitor.level``): the estimate learns only while the booster alone brakes.
+Publishes the target at 100 Hz. Every rejected request is counted by reason on /diagnostics; a
+zero stamp means "now" and is counted too.
 """
 
 from __future__ import annotations
 
-from ebooster_msgs.msg import DecelerationCommand, PressureTarget, VehicleState
+from diagnostic_msgs.msg import DiagnosticArray
+from ebooster_msgs.msg import BoosterState, DecelerationCommand, PressureTarget, VehicleState
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ebooster_common.lockstep import LockstepPeer
 from ebooster_common.node_tools import (
@@ -24,12 +30,22 @@ from ebooster_common.node_tools import (
     lean_subscription,
     spin_node,
     stamp_to_ns,
+    take_waiting,
 )
 from ebooster_control.inverse_model import SOURCE_EXTERNAL, BrakeRequestManager, InverseModelParams
 
 PERIOD = 0.01
 FLOOD_PER_TICK = 20  # more commands than this per tick (2 kHz) are reported as a flood
 VEHICLE_PERIOD = 0.01  # [s] /vehicle/state period (100 Hz) for the accelerometer low-pass
+CONTROLLER = "/pressure_controller"  # the node whose monitor level gates the estimate
+#: /ebooster/state (1 kHz): its newest sample is taken at each 100 Hz tick (a failed drive
+#: latches DRIVE_FAULT, a watchdog trip and the backup last at least the 10 ms watchdog time).
+QOS_BOOSTER = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 
 class InverseModelNode(Node):
@@ -44,6 +60,15 @@ class InverseModelNode(Node):
         )
         lean_subscription(self, AccelStamped, "/ebooster/accel_cmd", self._on_accel, QOS_COMMAND)
         lean_subscription(self, VehicleState, "/vehicle/state", self._on_vehicle, QOS_SENSOR)
+        # The booster's samples only gate the estimate: the newest is taken at the tick from a
+        # reader of a node that is not spun (a wake-up per 1 kHz sample cost +5.7 s of CPU per
+        # 20 s of a lockstep run, 29 % of a core; all ten per tick +1.7 s; the newest ~+0.3 s).
+        self._reader = Node("inverse_model_booster_reader", context=self.context)
+        self._booster = lean_subscription(
+            self._reader, BoosterState, "/ebooster/state", lambda _: None, QOS_BOOSTER
+        )
+        lean_subscription(self, DiagnosticArray, "/diagnostics", self._on_diagnostics, QOS_COMMAND)
+        self._controller_trusted = True  # the controller's monitor trusts booster and sensors
         # Lockstep graph: inputs are used from the tick after their stamp (deterministic runs).
         self.lockstep = LockstepPeer(self, every_tick=False)
         self.lockstep.create_timer(PERIOD, self._tick)
@@ -95,7 +120,38 @@ class InverseModelNode(Node):
 
     def _vehicle(self, msg: VehicleState) -> None:
         self.core.set_vehicle(
-            msg.speed, msg.grade, msg.acceleration, VEHICLE_PERIOD, tuple(msg.wheel_speed)
+            msg.speed,
+            msg.grade,
+            msg.acceleration,
+            VEHICLE_PERIOD,
+            tuple(msg.wheel_speed),
+            msg.drive_torque,
+        )
+
+    def _take_booster(self) -> None:
+        """The newest booster sample, if one came since the last tick, with its stamp."""
+        for msg, _ in take_waiting(self._booster):
+            own = msg.drive_state == BoosterState.DRIVE_OK and not msg.backup_active
+            self.lockstep.gate(
+                stamp_to_ns(msg.header.stamp),
+                "booster",
+                lambda own=own: self.core.set_booster(own and self._controller_trusted),
+            )
+
+    def destroy_node(self) -> None:
+        self._reader.destroy_node()
+        super().destroy_node()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        st = next((st for st in msg.status if st.name == CONTROLLER), None)
+        if st is None:
+            return
+        level = next((kv.value for kv in st.values if kv.key == "monitor.level"), "ok")
+        trusted = level == "ok"  # latched by the monitor until the controller restarts
+        self.lockstep.gate(
+            stamp_to_ns(msg.header.stamp),
+            "diagnostics",
+            lambda: setattr(self, "_controller_trusted", trusted),
         )
 
     def _tick(self) -> None:
@@ -106,6 +162,7 @@ class InverseModelNode(Node):
                 f"/ebooster/decel_cmd: {offered} commands sent in one {PERIOD * 1e3:.0f} ms tick "
                 f"(> {FLOOD_PER_TICK}): only the newest per source is used",
             )
+        self._take_booster()
         self.lockstep.flush(self.get_clock().now().nanoseconds)
         out = self.core.step(self._now(), PERIOD)
         m = PressureTarget()

@@ -16,7 +16,8 @@ the current it delivers (i_q) for the one it was asked for (I*); the checks comp
     stuck      the quantised reading is bit-identical for stuck_samples while the rod moved
                by more than the nominal PV says is stuck_pressure_change of pressure
                -> pressure sensor stuck                                            PRESSURE_OFF
-    pv         r = y - PV_nom^-1(p) leaves r_0 +- pv_band (quasi-static, p > pv_min_pressure)
+    pv         r = y - PV_ref^-1(p) leaves r_0 +- (pv_band + the curve's uncertainty), or
+               the r of the level the rod rests at likewise (quasi-static, p > pv_min_pressure)
                                                                   for pv_debounce
                -> pressure reading inconsistent with the travel: sensor drift, or a
                   hydraulic fault (a stuck-closed inlet valve makes the circuit stiffer)
@@ -35,9 +36,15 @@ The cascade's PV model is learned online (pv_adaptation.py, ``adaptation``; step
 ``settle_time`` after them, nor once the pressure sensor or the booster is not trusted). The
 checks read that adapted curve as it was when the rod was last behind the ports (between
 brakes; ``ref_scale``, ``ref_offset``, r_0 zeroed then: the adapted curve holds what r_0
-learned): a fault within a brake cannot be learned into their reference. Before the first
-learned brake they read the nominal curve's shape, and on a circuit 15 % stiffer than it a
-level change of more than ~4 mm of travel from where r_0 was learned trips the pv check.
+learned): a fault within a brake cannot be learned into their reference. The pv band is
+``pv_band`` plus ``pv_model_sigmas`` sigma of that curve where the residual is judged, from
+the adaptation's covariance as the curve was taken (``_model_sigma``): before the first
+learned brake the checks read the nominal curve's shape with the start-up sigma, and a level
+change on a circuit 15 % stiffer than it moves the residual by ~19 % of the travel between
+the levels (with the fixed band this tripped the pv check on every large level change). The
+check runs also against the level the rod rests at (the residual taken ``pv_level_settle``
+after the rod came to rest on a constant target), where only the curve's uncertainty from
+that level on counts: a drift growing while the level holds is found at ``pv_band``.
 
 Degraded modes (latched until the node restarts, as an ECU latches until the next ignition):
   PRESSURE_OFF: the pressure reading is replaced by the learned PV curve's pressure at the
@@ -82,6 +89,7 @@ from ebooster_control.cascade import (
     ControllerOutput,
     NominalModel,
     PressureController,
+    interp,
     pv_pressure,
     pv_travel,
 )
@@ -125,6 +133,12 @@ class MonitorParams:
     pv_learn_fast: float = param("s", "time constant of the fast learning", 1e-3, 10.0)
     pv_learn_slow: float = param("s", "time constant of the slow learning", 1.0, 1e4)
     pv_offset_max: float = param("m", "largest plausible PV offset", 1e-4, 0.01)
+    pv_model_sigmas: float = param(
+        "-", "the PV band widens by this many sigma of the checks' curve (its covariance)", 0, 5
+    )
+    pv_level_settle: float = param(
+        "s", "a level's residual is taken once the rod rests this long, the target constant", 0, 1
+    )
     takeover_tolerance: float = param(
         "Pa",
         "take-over after a backup: offset learned until p is this close to the target",
@@ -197,8 +211,24 @@ class PlausibilityMonitor:
         self._last: MonitorResult | None = None
         self.adaptation = PvAdaptation(p.adaptation, nominal.pv_travel, nominal.pv_pressure)
         # The checks' PV curve: the adapted one as it was when the rod was last behind the
-        # ports (between brakes; module docstring).
+        # ports (between brakes; module docstring), with its covariance (scale-scale,
+        # scale-offset, offset-offset) for the band's model uncertainty.
         self.ref_scale, self.ref_offset = self.adaptation.scale, self.adaptation.offset
+        self._ref_cov = self._adaptation_cov()
+        # Where r_0 was learned against this curve: the nominal regressor x (pv_adaptation.py)
+        # low-passed as r_0 is; None once r_0 was zeroed by a new curve (no anchor).
+        self._anchor: float | None = 0.0
+        # The residual r and regressors (reading's, travel's) of the level the rod rests at,
+        # taken once it has rested ``pv_level_settle`` with the target unchanged (None: the
+        # rod moving, the target changing, or not settled yet), then following r with
+        # ``pv_learn_slow`` (a long hold's slow changes, not a drift).
+        self._level: tuple[float, float, float] | None = None
+        self._static_t = 0.0
+        self._level_target = math.nan
+
+    def _adaptation_cov(self) -> tuple[float, float, float]:
+        a = self.adaptation
+        return a.p_ss, a.p_so, a.p_oo
 
     @property
     def learned(self) -> bool:
@@ -255,6 +285,7 @@ class PlausibilityMonitor:
         ):
             # Between brakes the checks take the adapted curve, which holds what r_0 learned.
             self.ref_scale, self.ref_offset, self.offset = a.scale, a.offset, 0.0
+            self._ref_cov, self._anchor = self._adaptation_cov(), None
         self._learn_takeover(u, trim, self if model is None else model)
         if not p.enabled:
             return self._result(False, u.mc_pressure, 0.0)
@@ -392,6 +423,9 @@ class PlausibilityMonitor:
         # PV consistency, quasi-static only (in fast transients the MC pressure leads the
         # wheels and the static PV curve does not hold).
         residual = 0.0
+        if u.target_pressure != self._level_target:
+            self._level, self._static_t = None, 0.0
+            self._level_target = u.target_pressure
         if static and pm > p.pv_min_pressure and self.level == OK:
             r = y_pv - self.travel_for(pm)
             residual = r - self.offset
@@ -400,17 +434,43 @@ class PlausibilityMonitor:
                 self._learned_t += dt
             else:
                 tc = p.pv_learn_slow
-            out = self.learned and abs(residual) > p.pv_band
+            n = self.nominal
+            y0 = n.pv_travel[0]
+            x_p = interp(pm, n.pv_pressure, n.pv_travel) - y0  # the reading's regressor [m]
+            x_y = (y_pv - self.offset - y0 - self.ref_offset) / self.ref_scale  # the travel's
+            k = p.pv_model_sigmas
+            a = self._anchor
+            band = p.pv_band + k * self._model_sigma(x_p, x_y, None if a is None else (a, a))
+            out = self.learned and abs(residual) > band
+            what = "of the learned PV curve"
+            # The same check against the level the rod rests at (a constant target): a drift
+            # that grows while the level holds is judged without the curve's uncertainty
+            # between the levels.
+            self._static_t += dt
+            if self._level is None and self._static_t >= p.pv_level_settle:
+                self._level = (r, x_p, x_y)
+            if self.learned and not out and self._level is not None:
+                r_l, xp_l, xy_l = self._level
+                band_l = p.pv_band + k * self._model_sigma(x_p, x_y, (xp_l, xy_l))
+                if abs(r - r_l) > band_l:
+                    out, residual, band = True, r - r_l, band_l
+                    what = "since the rod came to rest at this level"
             if self._db["pv"].update(out, dt, p.pv_debounce):
                 side = "high" if residual < 0.0 else "low"
                 new |= self._trip(
                     PRESSURE_OFF,
                     f"pressure reads {side} for the travel: residual {residual * 1e3:+.2f} mm "
-                    f"beyond +-{p.pv_band * 1e3:.2f} mm of the learned PV curve (sensor drift "
+                    f"beyond +-{band * 1e3:.2f} mm {what} (sensor drift "
                     "or a hydraulic fault such as a stuck valve)",
                 )
             elif not out:
-                self.offset += min(1.0, dt / tc) * (r - self.offset)
+                g = min(1.0, dt / tc)
+                self.offset += g * (r - self.offset)
+                if self._anchor is not None:
+                    self._anchor += g * (x_p - self._anchor)
+                if self._level is not None:  # follows as slowly as r_0 once learned
+                    r_l, xp_l, xy_l = self._level
+                    self._level = (r_l + min(1.0, dt / p.pv_learn_slow) * (r - r_l), xp_l, xy_l)
             if abs(self.offset) > p.pv_offset_max:
                 new |= self._trip(
                     PRESSURE_OFF,
@@ -419,7 +479,26 @@ class PlausibilityMonitor:
                 )
         else:
             self._db["pv"].update(False, dt, p.pv_debounce)
+            self._level, self._static_t = None, 0.0
         return residual, new
+
+    def _model_sigma(self, x_p: float, x_y: float, a: tuple[float, float] | None) -> float:
+        """1 sigma [m] of the checks' curve where the residual is judged, from the covariance
+        of the adapted curve it was taken from (pv_adaptation.py: travel = y_0 + offset +
+        scale x). Against a residual taken at regressors ``a`` (the reading's and the travel's:
+        where r_0 was learned, or the level the rod rests at) only the scale's share of the
+        travel from there is uncertain, var = P_ss (x - a)^2; with r_0 zeroed by a new curve
+        (``a`` None), the curve's own and this brake's offset (the fluid the ports
+        trapped), var = P_ss x^2 + 2 P_so x + P_oo + ``offset_brake_sigma``^2. Judged at the
+        smaller of the reading's regressor ``x_p`` and the travel's ``x_y``: a healthy brake
+        moves both, a drifting reading moves one of them (the reading, the travel staying;
+        or the travel, when the cascade holds the drifted reading at the target), so a fault
+        does not widen its own band."""
+        p_ss, p_so, p_oo = self._ref_cov
+        if a is not None:
+            return math.sqrt(p_ss) * min(abs(x_p - a[0]), abs(x_y - a[1]))
+        var = min(p_ss * x * x + 2.0 * p_so * x + p_oo for x in (x_p, x_y))
+        return math.sqrt(max(var, 0.0) + self.p.adaptation.offset_brake_sigma**2)
 
     def degrade(self, u: ControllerInput, r: MonitorResult) -> ControllerInput:
         """The cascade's input in the current degraded mode."""
