@@ -62,7 +62,8 @@ class PlantNodeOptions:
         "s", "sim-time origin after the Unix epoch; 0: the wall clock at start", 0.0, 4.0e9
     )
     clock_period: float = param(
-        "s", "real-time runs: /clock every this much sim time (lockstep: also when a peer is due)",
+        "s",
+        "real-time runs: /clock every this much sim time (lockstep: also when a peer is due)",
         1e-3,
         0.1,
     )
