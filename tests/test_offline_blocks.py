@@ -60,7 +60,14 @@ def tick_by_tick(sc: Scenario, monitor: bool) -> tuple[offline.Trace, Plausibili
         if out.vehicle is not None:
             v = out.vehicle
             ego = Ego(v.speed, v.acceleration, v.grade)
-            inv.set_vehicle(v.speed, v.grade, v.acceleration, pp.sim.vehicle_period, v.wheel_speed)
+            inv.set_vehicle(
+                v.speed,
+                v.grade,
+                v.acceleration,
+                pp.sim.vehicle_period,
+                v.wheel_speed,
+                v.drive_torque,
+            )
         if out.radar is not None:
             r = out.radar
             acc.observe(t, Radar(r.valid, r.track_id, r.range, r.range_rate))
@@ -78,6 +85,8 @@ def tick_by_tick(sc: Scenario, monitor: bool) -> tuple[offline.Trace, Plausibili
         if k % round(0.02 / period) == 0 and t <= sc.commands[-1][0]:
             inv.submit(t, t, max(0.0, cmds(t)), SOURCE_EXTERNAL, "scenario", None)
         if k % round(0.01 / period) == 0:
+            b = plant.booster_sample()  # the newest sample, as the node takes it at its tick
+            inv.set_booster(b.drive_state == DRIVE_OK and not b.backup_active)
             target = inv.step(t, 0.01)
             p_target, mode = target.pressure, target.mode
             plant.request_pressure(p_target if target.mode else 0.0)

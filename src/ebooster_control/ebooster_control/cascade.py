@@ -39,8 +39,7 @@ brakes). Released at rest -> a small negative current keeps the rod on its stop.
 The step is compiled (cascade_kernel.py, numba: ~0.4 us; ~6 us through ``step`` from Python,
 the records included; the pure-Python step it replaced took ~30 us). This module holds the
 parameter sets, the input and output records and ``PressureController``, the object around
-the kernel's arrays; ``interp``, ``pv_travel`` and ``pv_pressure`` call the kernel's lookups
-on the parameter tuples for Python callers (the plausibility monitor).
+the kernel's arrays; ``interp`` is the tables' lookup on tuples.
 """
 
 from __future__ import annotations
@@ -49,7 +48,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ebooster_common import tables
 from ebooster_common.arrays import FloatSlot
@@ -72,40 +70,11 @@ from ebooster_control.cascade_kernel import TARGET_HOLD as TARGET_HOLD
 from ebooster_control.cascade_kernel import TARGET_RELEASE as TARGET_RELEASE
 from ebooster_control.pid import PI_INTEGRAL, PID_OUTPUT, IncrementalPid, PiController
 
-Arr = NDArray[np.float64]
-#: The flat tables ``_table`` built, by the id of their first tuple (each kept with its tuples,
-#: so that the id stays theirs).
-_TABLES: dict[int, tuple[tuple[float, ...], tuple[float, ...], Arr]] = {}
-
-
-def _table(xs: tuple[float, ...], ys: tuple[float, ...]) -> Arr:
-    """``xs`` then ``ys`` in one float array (``tables.table``'s layout), built once per pair
-    of tuples (a Python caller at 1 kHz passes the same ones every time)."""
-    hit = _TABLES.get(id(xs))
-    if hit is None or hit[1] is not ys:
-        hit = _TABLES[id(xs)] = (xs, ys, np.array(xs + ys, dtype=np.float64))
-    return hit[2]
-
 
 def interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
     """Linear interpolation in the table ``xs`` -> ``ys``, held at the ends
     (``ebooster_common.tables.table``)."""
-    return tables.table(_table(xs, ys), 0, len(xs), len(xs), x)
-
-
-def pv_travel(
-    pressure: float, pv_p: tuple[float, ...], pv_y: tuple[float, ...], scale: float, offset: float
-) -> float:
-    """Travel [m] at ``pressure`` [Pa] of the nominal PV curve (``pv_p``, ``pv_y``) adapted
-    with ``scale`` and ``offset`` (``cascade_kernel.pv_travel``: the controller's curve)."""
-    return ck.pv_travel(_table(pv_y, pv_p), scale, offset, pressure)
-
-
-def pv_pressure(
-    travel: float, pv_p: tuple[float, ...], pv_y: tuple[float, ...], scale: float, offset: float
-) -> float:
-    """Pressure [Pa] at ``travel`` [m] of the adapted PV curve (the inverse of ``pv_travel``)."""
-    return ck.pv_pressure(_table(pv_y, pv_p), scale, offset, travel)
+    return tables.table(np.array(xs + ys, dtype=np.float64), 0, len(xs), len(xs), x)
 
 
 @dataclass(frozen=True)

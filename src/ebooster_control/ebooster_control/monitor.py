@@ -80,7 +80,11 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
+import numpy as np
+
+from ebooster_common import tables
 from ebooster_common.paramspec import ConfigError, param
+from ebooster_control import cascade_kernel as ck
 from ebooster_control.cascade import (
     DRIVE_FAULT,
     DRIVE_OK,
@@ -89,9 +93,6 @@ from ebooster_control.cascade import (
     ControllerOutput,
     NominalModel,
     PressureController,
-    interp,
-    pv_pressure,
-    pv_travel,
 )
 from ebooster_control.pv_adaptation import PvAdaptation, PvAdaptationParams
 
@@ -194,6 +195,8 @@ class PlausibilityMonitor:
     def __init__(self, p: MonitorParams, nominal: NominalModel) -> None:
         self.p = p
         self.nominal = nominal
+        # The nominal PV curve as the kernels' table: the travel points, then the pressures.
+        self._pv = np.array(nominal.pv_travel + nominal.pv_pressure)
         self._n = nominal.ratio
         self.level = OK
         self.reason = ""
@@ -235,12 +238,10 @@ class PlausibilityMonitor:
         return self._learned_t >= self.p.pv_learn_time
 
     def travel_for(self, pressure: float) -> float:
-        n = self.nominal
-        return pv_travel(pressure, n.pv_pressure, n.pv_travel, self.ref_scale, self.ref_offset)
+        return ck.pv_travel(self._pv, self.ref_scale, self.ref_offset, pressure)
 
     def pressure_for(self, travel: float) -> float:
-        n = self.nominal
-        return pv_pressure(travel, n.pv_pressure, n.pv_travel, self.ref_scale, self.ref_offset)
+        return ck.pv_pressure(self._pv, self.ref_scale, self.ref_offset, travel)
 
     def _compliance(self, pressure: float) -> float:
         """dy/dp of the checks' PV curve near ``pressure`` [m/Pa]."""
@@ -436,7 +437,8 @@ class PlausibilityMonitor:
                 tc = p.pv_learn_slow
             n = self.nominal
             y0 = n.pv_travel[0]
-            x_p = interp(pm, n.pv_pressure, n.pv_travel) - y0  # the reading's regressor [m]
+            m = len(n.pv_travel)
+            x_p = tables.table(self._pv, m, 0, m, pm) - y0  # the reading's regressor [m]
             x_y = (y_pv - self.offset - y0 - self.ref_offset) / self.ref_scale  # the travel's
             k = p.pv_model_sigmas
             a = self._anchor

@@ -286,7 +286,14 @@ def run(
         if vehicle is not None:
             v = vehicle
             ego = Ego(v.speed, v.acceleration, v.grade)
-            inv.set_vehicle(v.speed, v.grade, v.acceleration, pp.sim.vehicle_period, v.wheel_speed)
+            inv.set_vehicle(
+                v.speed,
+                v.grade,
+                v.acceleration,
+                pp.sim.vehicle_period,
+                v.wheel_speed,
+                v.drive_torque,
+            )
         if radar is not None:
             r = radar
             if acc is not None:
@@ -311,6 +318,8 @@ def run(
             if acc is None:
                 decel = d_ext
         if k % inv_every == 0:
+            b = plant.booster_sample()  # the newest sample, as the node takes it at its tick
+            inv.set_booster(b.drive_state == ck.DRIVE_OK and not b.backup_active)
             target = inv.step(t, 0.01)
             p_target, target_mode = target.pressure, target.mode
             plant.request_pressure(p_target if target.mode else 0.0)
