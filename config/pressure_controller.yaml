@@ -39,8 +39,8 @@ pressure_controller:
       max_compliance: 5.0e-09    # [m/Pa] 0.5 mm/bar: the curve's slope from ~2 bar up
       baseline_compliance_pressure: 3.0e+06  # [Pa] compliance point when not scheduling
       position_kp: 40.0          # [1/s] ~6 Hz position loop
-      speed_kp: 0.2              # [A s/rad] ~40 Hz speed loop on the rotor + rod inertia
-      speed_ki: 12.0             # [A/rad]
+      speed_kp: 0.16             # [A s/rad] ~29 Hz speed loop (K_t/J): margins 41 deg, 8.7 dB over ~3 ms of delay
+      speed_ki: 9.6              # [A/rad] PI zero at 60 rad/s, a third of the crossover
       tracking_time: 0.01        # [s]
       schedule_pressure: [0.0, 1.0e+06, 3.0e+06, 8.0e+06, 1.5e+07]   # [Pa]
       schedule_position: [1.6, 1.3, 1.0, 0.8, 0.7]                     # [-]

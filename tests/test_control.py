@@ -181,9 +181,16 @@ def test_cascade_saturates_with_anti_windup(ctrl_params) -> None:  # type: ignor
     assert abs(c.speed_pi.integral) < 2 * lim
     assert abs(c.pid.output) <= ctrl_params.gains.pressure_trim + 1e-12
     y_past = o.position_ref + 0.002
+    # The speed loop reads the 2 mm jump of the angle as a motion past the reference at its
+    # glitch bound (cascade_kernel.loop_speed): I* leaves the clamp at once, onto the negative
+    # limit for that sample; the integrator is not wound either way (back-calculation of a
+    # bounded spike), so I* is off both clamps at the next sample and falls at the integral's
+    # rate (~2 A/ms) after it.
     o = c.step(1e-3, _u(150e5, motor_angle=y_past * c.n))
-    assert not o.saturated and o.current_ref < 0.8 * lim  # off the clamp in one sample
-    for _ in range(4):
+    assert o.current_ref < 0.8 * lim
+    o = c.step(1e-3, _u(150e5, motor_angle=y_past * c.n))
+    assert not o.saturated and o.current_ref < 0.25 * lim
+    for _ in range(8):
         o = c.step(1e-3, _u(150e5, motor_angle=y_past * c.n))
     assert o.current_ref < 0.1 * lim
 

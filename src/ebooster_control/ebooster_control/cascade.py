@@ -7,7 +7,8 @@ Stepped at the /ebooster/state rate (1 kHz) with the sensor sample; returns a fr
     y_ref  = y_ff + PID_inc(p_ref - p_meas; gain kp C(p_ref))    eq. (1), scheduled by C = dy/dp
              (while the rod lags: I only, on the PV error at the measured travel)
     w_ref  = N [ k_y(p) (y_ref - y) + dy_ff/dt ]                 position P loop (+ speed ff)
-    i_qref = PI_w(p)(w_ref - w)                                  speed PI loop, scheduled
+    i_qref = PI_w(p)(w_ref - w)                                  speed PI loop, scheduled; w from
+                                                                 the angle samples (loop_speed)
     i_qc1  = J_nom dw_ff/dt / K_t                                inertia compensation
     i_qef  = tanh(w_ref / w_eps) (F_c + mu_l p A) / (N K_t)       load-dependent friction comp.
     i_load = (p A + F_spring(y)) / (N K_t)                        hydraulic load compensation
@@ -253,6 +254,7 @@ class PressureController:
     def __init__(self, p: ControllerParams) -> None:
         self.s = np.zeros(ck.S_N)
         self.s[ck.S_PV_SCALE] = 1.0  # the nominal PV curve until set_pv_model
+        self.s[ck.S_ANGLE_PREV] = math.nan  # no angle sample yet (cascade_kernel.loop_speed)
         self.o = np.zeros(ck.O_N)
         self._last: ControllerOutput | None = None
         self._last_step = 0.0  # o[O_STEP] of ``_last``

@@ -49,11 +49,12 @@ DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
 # extrapolation (rate, horizon) of ``extrapolate``; the feed-forward trajectory (travel, rod
 # speed, motor speed, filtered acceleration); the travel held in ABS and whether one is held;
 # the PV curve's travel offset [m] and the take-over flag (PressureController.take_over);
-# the PV model's scale [-] and offset [m] (PressureController.set_pv_model).
+# the PV model's scale [-] and offset [m] (PressureController.set_pv_model); the last motor
+# angle [rad] (NaN: none yet; ``loop_speed``).
 S_P_REF, S_P_FILT, S_REQ, S_REQ_INC, S_REQ_AGE, S_REQ_RATE, S_REQ_HORIZON = range(7)
 S_Y_FF, S_V_FF, S_W_FF, S_ALPHA_FF, S_Y_HOLD, S_HOLDING, S_TRAVEL_OFFSET, S_TAKEOVER = range(7, 15)
-S_PV_SCALE, S_PV_OFFSET = 15, 16
-S_PID = 17  # the pressure PID's array (pid.PID_*)
+S_PV_SCALE, S_PV_OFFSET, S_ANGLE_PREV = 15, 16, 17
+S_PID = 18  # the pressure PID's array (pid.PID_*)
 S_PI = S_PID + PID_N  # the speed PI's array (pid.PI_*)
 S_N = S_PI + PI_N
 
@@ -215,6 +216,27 @@ def extrapolate(s: Arr, p: Arr, dt: float, req: float) -> float:
 
 
 @njit
+def loop_speed(s: Arr, p: Arr, dt: float, motor_angle: float, motor_speed: float) -> float:
+    """The motor speed the speed loop feeds back [rad/s]: the difference of two angle samples.
+    The drive's speed signal is that difference low-passed (its sample is already one period
+    old), which delays it by one more period; at the speed loop's crossover that period
+    costs ~10 deg of its phase margin, while the difference's own quantisation (one 12-bit
+    count a period, 1.5 rad/s) is 0.3 A of I* at the loop's gain. The first sample (no angle
+    before it) takes the drive's signal. Beyond twice the speed limit (the motor cannot go
+    there) a difference is an angle glitch: it is bounded there, or a single sample of it
+    would wind the PI's integrator through the back-calculation."""
+    prev = s[S_ANGLE_PREV]
+    s[S_ANGLE_PREV] = motor_angle
+    w = motor_speed if math.isnan(prev) else (motor_angle - prev) / dt
+    w_max = 2.0 * p[P_SPEED]
+    if w > w_max:
+        return float(w_max)
+    if -w_max > w:
+        return float(-w_max)
+    return float(w)
+
+
+@njit
 def outside_deadband(p: Arr, e: float) -> float:
     """The pressure error beyond +-``pressure_deadband``, counted from its edge [Pa]."""
     band = p[P_DEADBAND]
@@ -281,6 +303,7 @@ def controller_step(
     if bad:
         fault(s, o, -bad - 1)
         return
+    w = loop_speed(s, p, dt, motor_angle, motor_speed)
     if drive_state == DRIVE_FAULT:
         fault(s, o, FAULT_DRIVE)
         return
@@ -289,7 +312,6 @@ def controller_step(
     n = p[P_RATIO]
     ff_on = p[P_FEEDFORWARD] != 0.0
     y = motor_angle / n
-    w = motor_speed
     p_meas = mc_pressure
     p_max = p[P_PRESSURE_MAX]
     # Requests: ADAS target, driver's boost demand; the stronger wins (driver override).

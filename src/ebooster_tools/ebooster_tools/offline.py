@@ -81,6 +81,8 @@ class Trace:
     position: Array  # ego position [m]
     takeover: NDArray[np.bool_]  # ACC takeover request
     decel_emergency: Array  # emergency request [m/s^2]
+    current_ref: Array  # I*: the controller's answer to the tick's sample [A]
+    motor_speed: Array  # the motor speed of that sample (sensor, /ebooster/state) [rad/s]
 
     @classmethod
     def from_table(cls, table: Array) -> Trace:
@@ -93,8 +95,8 @@ class Trace:
 
 # Columns of the trace table (Trace's fields in order).
 T_T, T_SPEED, T_ACCEL, T_GAP, T_LEAD_SPEED, T_P_TARGET, T_P_WHEEL, T_DECEL = range(8)
-T_POSITION, T_TAKEOVER, T_EMERGENCY = 8, 9, 10
-T_N = 11
+T_POSITION, T_TAKEOVER, T_EMERGENCY, T_CURRENT, T_MOTOR_SPEED = range(8, 13)
+T_N = 13
 
 
 @njit_calling(kn, ck, pid_module, pva, tables)
@@ -172,6 +174,7 @@ def run_ticks(
             co,
         )
         pending = co[ck.O_CURRENT_REF]
+        motor_speed = sample[kn.SO_SPEED]
         f_in = pedal[j * spt : (j + 1) * spt + 1] if pedal.size > 0 else pedal
         kn.plant_tick(
             spt,
@@ -198,6 +201,7 @@ def run_ticks(
             r[T_GAP], r[T_LEAD_SPEED] = wx[lead] - x, kn.vehicle_speed(wp, lead, t)
         r[T_P_TARGET], r[T_P_WHEEL], r[T_DECEL] = target, hs[kn.H_PW], decel
         r[T_POSITION], r[T_TAKEOVER], r[T_EMERGENCY] = x, takeover, decel_emergency
+        r[T_CURRENT], r[T_MOTOR_SPEED] = pending, motor_speed
     return pending, current_ref, last_cmd_t
 
 
