@@ -210,7 +210,10 @@ def main(argv: list[str] | None = None) -> int:
     vals = " | ".join(f"{c['answers_later_than_2ms']} of {c['answered']}" for c in cols)
     print(f"| answers later than 2 ms | {vals} | 0 |")
     vals = " | ".join(str(int(pps[m]["sent"]) - int(pps[m]["answered"])) for m in PING_MODES)
-    print(f"| unanswered samples | {vals} | {g['unanswered']} | 0 |")
+    flight = g.get("in_flight_at_end", 0)
+    print(
+        f"| unanswered samples | {vals} | {g['unanswered']} (+{flight} in flight at the end) | 0 |"
+    )
     print(
         f"| plant ticks later than one period | - | - | {g['late_ticks']} "
         f"(worst {g['worst_tick_lag_ms']:.2f} ms) | 0 |"

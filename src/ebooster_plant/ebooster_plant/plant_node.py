@@ -415,6 +415,7 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
             )
             node.diag.publish()
             if opts.stats_file:
+                lean.poll(2_000_000)  # the answers to the last samples, taken as in the loop
                 write_stats(node, time.monotonic() - start, worst, start_ns)
             break
 
@@ -426,6 +427,8 @@ def write_stats(node: PlantNode, elapsed: float, worst_lag: float, start_ns: int
     system trace (perf sched record -k CLOCK_MONOTONIC)."""
     lat = sorted(node.latency_ns)
     ticks = node.plant.ticks
+    end_ns = time.time_ns()
+    unanswered = [t for t in node.unanswered_ns.values() if t < end_ns - LATE_ANSWER_NS]
 
     def pct(q: float) -> float:
         return lat[min(len(lat) - 1, int(q * len(lat)))] * 1e-6 if lat else math.nan
@@ -437,12 +440,15 @@ def write_stats(node: PlantNode, elapsed: float, worst_lag: float, start_ns: int
         "answered": len(lat),
         "latency_ms": {"p50": pct(0.5), "p99": pct(0.99), "max": lat[-1] * 1e-6 if lat else None},
         "answers_later_than_2ms": sum(1 for x in lat if x > LATE_ANSWER_NS),
-        "unanswered": ticks - len(lat),
+        # Samples never answered (each seq once: the sensor delay repeats the first), but not
+        # those sent in the last 2 ms, whose answers were in flight when the run stopped.
+        "unanswered": len(unanswered),
+        "in_flight_at_end": len(node.unanswered_ns) - len(unanswered),
         "late_ticks": node.late_ticks,
         "worst_tick_lag_ms": worst_lag * 1e3,
         "late_answers_at_s": [(t - start_ns) * 1e-9 for t in node.late_answer_ns],
         "late_ticks_at_s": [(t - start_ns) * 1e-9 for t in node.late_tick_ns],
-        "unanswered_at_s": sorted((t - start_ns) * 1e-9 for t in node.unanswered_ns.values()),
+        "unanswered_at_s": sorted((t - start_ns) * 1e-9 for t in unanswered),
         "start_ns": start_ns,
         "system_minus_monotonic_ns": time.time_ns() - time.monotonic_ns(),
     }
