@@ -90,7 +90,7 @@ pressure_controller:
       pv_learn_fast: 0.05             # [s]
       pv_learn_slow: 60.0             # [s] a drift must not be learned away
       pv_offset_max: 4.0e-03          # [m]
-      pv_model_sigmas: 1.5            # [-] + 1.5 sigma of the checks' curve between the levels (first brake: 0.225 x the travel; a +15 % stiff
+      pv_model_sigmas: 2.0            # [-] + 2 sigma of the checks' curve between the levels (first brake: 0.225 x the travel; a +15 % stiff
                                       #     plant is 19 % off the nominal shape, the nominal one 7 %; 1.0 trips the stiff one's 10->100 bar)
       pv_level_settle: 0.05           # [s] a level's own residual is taken after 50 ms at rest on a constant target
       takeover_tolerance: 2.0e+05     # [Pa] 2 bar (0..10 bar): after a backup phase the travel offset is learned up to here
