@@ -10,13 +10,18 @@ brakes). This calls the kernels the way the nodes and the offline runner do: the
 half second of every scenario of the library (a kernel only a rare path calls from Python
 would still compile at its first call: there is none now).
 
-    python -m ebooster_tools.precompile [--config config]
+    python -m ebooster_tools.precompile [--config config] [--verify]
+
+``--verify``: then, in a fresh process that loads the cached code as a node does, run the
+nodes' path of every scenario for 1.5 s and list any kernel that still compiled (the check
+of what this covers; with ``NUMBA_CACHE_DIR=$(mktemp -d)`` from a cold cache).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -49,10 +54,32 @@ def node_path(config: Path, sc: scenario_mod.Scenario, ticks: int = 300) -> None
     mon.pressure_for(mon.travel_for(1e5))
 
 
+def verify(config: Path) -> list[str]:
+    """In this process (fresh, after a precompile): load the cached kernels as a node does, run
+    the nodes' path of every scenario for 1.5 s; returns the kernels that compiled meanwhile."""
+    import acc_planner.emergency  # noqa: F401 - the other nodes' modules with kernels
+    import acc_planner.planner  # noqa: F401
+    import ebooster_control.inverse_model  # noqa: F401
+    from ebooster_common import arrays
+
+    arrays.load_compiled()
+    before = {id(k): len(k.overloads) for k in arrays.KERNELS}
+    for name in scenario_mod.names(config):
+        node_path(config, scenario_mod.load(scenario_mod.find(name, config)), ticks=1500)
+    return [k.py_func.__name__ for k in arrays.KERNELS if len(k.overloads) != before[id(k)]]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=Path("config"))
+    ap.add_argument("--verify", action="store_true", help="check that nothing compiles later")
+    ap.add_argument("--verify-here", action="store_true", help=argparse.SUPPRESS)
     ns = ap.parse_args(argv)
+    if ns.verify_here:
+        late = verify(ns.config)
+        listed = ", ".join(late) or "none"
+        print(f"[precompile] compiled in the nodes' path after loading: {listed}")
+        return 1 if late else 0
     t0 = time.monotonic()
     names = scenario_mod.names(ns.config)
     scenarios = [scenario_mod.load(scenario_mod.find(n, ns.config)) for n in names]
@@ -63,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
         f"[precompile] kernels compiled or loaded from the cache in {time.monotonic() - t0:.1f} s "
         f"({len(scenarios)} scenarios and the nodes' path)"
     )
+    if ns.verify:
+        cmd = [sys.executable, "-m", "ebooster_tools.precompile", "--verify-here"]
+        return subprocess.run([*cmd, "--config", str(ns.config)]).returncode
     return 0
 
 
