@@ -174,6 +174,9 @@ class InverseModelNode(Node):
         m.source = out.source
         m.adhesion_limited = out.adhesion_limited
         self.pub.publish(m)
+        # What the model has learned, on /diagnostics (1 Hz): theta and the feedback trim.
+        self.diag.values["effectiveness"] = f"{self.core.effectiveness:.4f}"
+        self.diag.values["correction"] = f"{self.core.correction:.4f}"
 
 
 def main(args: list[str] | None = None) -> int:
