@@ -234,10 +234,19 @@ class Diagnostics:
 
     ``count(key)`` tallies events (rejected inputs, timeouts); ``set_fault(text)`` raises the
     level to ERROR until ``clear_fault``; warnings are raised for the next report only.
+    ``refresh()``, when given, fills ``values`` just before each report (a figure that changes
+    every step is formatted once a report, not once a step).
     """
 
-    def __init__(self, node: Node, hardware_id: str, period: float = 1.0) -> None:
+    def __init__(
+        self,
+        node: Node,
+        hardware_id: str,
+        period: float = 1.0,
+        refresh: Callable[[], None] | None = None,
+    ) -> None:
         self._node = node
+        self._refresh = refresh
         self._hw = hardware_id
         self._pub = lean_publisher(node, DiagnosticArray, "/diagnostics", QOS_COMMAND)
         self.counts: Counter[str] = Counter()
@@ -265,6 +274,8 @@ class Diagnostics:
         self._fault = ""
 
     def publish(self) -> None:
+        if self._refresh is not None:
+            self._refresh()
         st = DiagnosticStatus(name=self._node.get_fully_qualified_name(), hardware_id=self._hw)
         if self._fault:
             st.level, st.message = DiagnosticStatus.ERROR, self._fault

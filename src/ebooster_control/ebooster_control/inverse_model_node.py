@@ -53,7 +53,7 @@ class InverseModelNode(Node):
         super().__init__("inverse_model")
         self.params = declare_params(self, InverseModelParams)
         self.core = BrakeRequestManager(self.params)
-        self.diag = Diagnostics(self, "ebooster_control")
+        self.diag = Diagnostics(self, "ebooster_control", refresh=self._report_learned)
         self.pub = lean_publisher(self, PressureTarget, "/ebooster/pressure_target", QOS_COMMAND)
         lean_subscription(
             self, DecelerationCommand, "/ebooster/decel_cmd", self._on_decel, QOS_COMMAND
@@ -174,7 +174,9 @@ class InverseModelNode(Node):
         m.source = out.source
         m.adhesion_limited = out.adhesion_limited
         self.pub.publish(m)
-        # What the model has learned, on /diagnostics (1 Hz): theta and the feedback trim.
+
+    def _report_learned(self) -> None:
+        """What the model has learned, on /diagnostics: theta and the feedback trim."""
         self.diag.values["effectiveness"] = f"{self.core.effectiveness:.4f}"
         self.diag.values["correction"] = f"{self.core.correction:.4f}"
 
