@@ -459,10 +459,16 @@ def test_commands_only_replay_drives_a_new_run(tmp_path: Path) -> None:
         got = r.read({"/ebooster/decel_cmd": ["header.stamp.sec", "header.stamp.nanosec"]})
     t_old, c_old = old["/ebooster/decel_cmd"]
     t_new, c_new = got["/ebooster/decel_cmd"]
-    assert len(t_new) == len(t_old) == 100  # every command, none from anywhere else
 
     def stamps(c: dict[str, np.ndarray]) -> np.ndarray:
         return c["header.stamp.sec"].astype(np.int64) * 10**9 + c["header.stamp.nanosec"]
+
+    # every command, none from anywhere else (the replayer waits for the recorder's acks before
+    # it exits, so the last one is not lost in the send queue)
+    sent = set((stamps(c_old) - epoch_old).tolist())
+    heard = set((stamps(c_new) - epoch_new).tolist())
+    missing = sorted(x * 1e-9 for x in sent - heard)
+    assert len(t_old) == 100 and len(t_new) == 100, f"missing at scenario s {missing}"
 
     np.testing.assert_array_equal(stamps(c_new) - (epoch_new - epoch_old), stamps(c_old))
     # scenario-time error of each command. The replayer learns the new run's time zero from
