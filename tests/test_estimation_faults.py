@@ -192,32 +192,52 @@ def test_a_decaying_drive_torque_is_not_learned(inv_params: Any) -> None:
 
 def test_the_node_feeds_the_gate_from_the_booster_state_and_the_monitor_level() -> None:
     """The inverse model node in-process: a /ebooster/state sample with DRIVE_FAULT or the
-    backup flag, or the controller's /diagnostics naming a monitor level other than "ok",
-    reach the core's gate (``set_booster``) at the next 100 Hz tick."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from ebooster_msgs.msg import BoosterState
+    backup flag, or a /ebooster/motor_cmd whose monitor level is not MONITOR_OK, reach the
+    core's gate (``set_booster``) at the next 100 Hz tick, and a healthy sample after them
+    does not undo a distrusting monitor."""
+    from ebooster_msgs.msg import BoosterState, MotorCommand
 
-    from ebooster_control.inverse_model_node import CONTROLLER, QOS_BOOSTER, InverseModelNode
+    from ebooster_control.inverse_model_node import QOS_BOOSTER, InverseModelNode
     from test_bad_input import in_process, spin_until
 
     with in_process(InverseModelNode, "inverse_model") as (node, helper, ex):
         core = node.core
         state = helper.create_publisher(BoosterState, "/ebooster/state", QOS_BOOSTER)
-        diag = helper.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        assert spin_until(ex, lambda: state.get_subscription_count() > 0, 5.0)
+        motor = helper.create_publisher(MotorCommand, "/ebooster/motor_cmd", 10)
+        pubs = (state, motor)
+        assert spin_until(ex, lambda: all(p.get_subscription_count() > 0 for p in pubs), 5.0)
 
-        def verdict(msg: BoosterState) -> bool:
-            """The core's verdict once the node's tick has taken ``msg``."""
+        def verdict(*msgs: BoosterState | MotorCommand) -> bool:
+            """The core's verdict once the node's tick has taken ``msgs``."""
             core._booster_own = None  # noqa: SLF001 - set again by the node's next tick
-            state.publish(msg)
+            for m in msgs:
+                (state if isinstance(m, BoosterState) else motor).publish(m)
             assert spin_until(ex, lambda: core._booster_own is not None, 2.0)  # noqa: SLF001
             return bool(core._booster_own)  # noqa: SLF001
 
-        assert verdict(BoosterState(drive_state=BoosterState.DRIVE_OK))
+        ok = BoosterState(drive_state=BoosterState.DRIVE_OK)
+        assert verdict(ok)
         assert not verdict(BoosterState(drive_state=BoosterState.DRIVE_FAULT))
         assert not verdict(BoosterState(drive_state=BoosterState.DRIVE_OK, backup_active=True))
-        assert verdict(BoosterState(drive_state=BoosterState.DRIVE_OK))
-        level = KeyValue(key="monitor.level", value="pressure sensor not trusted")
-        diag.publish(DiagnosticArray(status=[DiagnosticStatus(name=CONTROLLER, values=[level])]))
-        assert spin_until(ex, lambda: not node._controller_trusted, 2.0)  # noqa: SLF001
-        assert not verdict(BoosterState(drive_state=BoosterState.DRIVE_OK))
+        assert verdict(ok)
+        assert verdict(MotorCommand(monitor_level=MotorCommand.MONITOR_OK))
+        # the monitor's verdict alone, at the next tick (no booster sample needed)
+        assert not verdict(MotorCommand(monitor_level=MotorCommand.MONITOR_PRESSURE_OFF))
+        assert not verdict(ok)  # a healthy drive does not make the sensors trusted again
+        assert not verdict(MotorCommand(monitor_level=MotorCommand.MONITOR_BOOSTER_OFF), ok)
+        # a restarted controller trusts its sensors again
+        assert verdict(MotorCommand(monitor_level=MotorCommand.MONITOR_OK))
+        assert verdict(ok)
+
+
+def test_the_monitor_levels_on_the_wire_are_the_monitors() -> None:
+    """MotorCommand.MONITOR_* carry monitor.py's levels, in the same order as its names."""
+    from ebooster_msgs.msg import MotorCommand
+
+    from ebooster_control import monitor
+
+    assert (MotorCommand.MONITOR_OK, MotorCommand.MONITOR_PRESSURE_OFF) == (
+        monitor.OK,
+        monitor.PRESSURE_OFF,
+    )
+    assert MotorCommand.MONITOR_BOOSTER_OFF == monitor.BOOSTER_OFF == len(monitor.LEVEL_NAMES) - 1

@@ -4,16 +4,21 @@ Inputs: /ebooster/decel_cmd (ebooster_msgs/DecelerationCommand), /ebooster/accel
 (geometry_msgs/AccelStamped, linear.x < 0 brakes; source EXTERNAL, source_id "accel_cmd"),
 /vehicle/state (speed and grade for eq. 12; the accelerometer, wheel speeds and drive torque
 for the brake-effectiveness estimate), and, for the estimate's gate only, /ebooster/state (the
-drive's state and the HCU backup flag) and the pressure controller's /diagnostics (its
-monitor's level, ``monitor.level``): the estimate learns only while the booster alone brakes.
+drive's state and the HCU backup flag) and /ebooster/motor_cmd (the pressure controller's
+monitor level): the estimate learns only while the booster alone brakes and is trusted.
 Publishes the target at 100 Hz. Every rejected request is counted by reason on /diagnostics; a
 zero stamp means "now" and is counted too.
 """
 
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticArray
-from ebooster_msgs.msg import BoosterState, DecelerationCommand, PressureTarget, VehicleState
+from ebooster_msgs.msg import (
+    BoosterState,
+    DecelerationCommand,
+    MotorCommand,
+    PressureTarget,
+    VehicleState,
+)
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -37,9 +42,9 @@ from ebooster_control.inverse_model import SOURCE_EXTERNAL, BrakeRequestManager,
 PERIOD = 0.01
 FLOOD_PER_TICK = 20  # more commands than this per tick (2 kHz) are reported as a flood
 VEHICLE_PERIOD = 0.01  # [s] /vehicle/state period (100 Hz) for the accelerometer low-pass
-CONTROLLER = "/pressure_controller"  # the node whose monitor level gates the estimate
-#: /ebooster/state (1 kHz): its newest sample is taken at each 100 Hz tick (a failed drive
-#: latches DRIVE_FAULT, a watchdog trip and the backup last at least the 10 ms watchdog time).
+#: /ebooster/state and /ebooster/motor_cmd (1 kHz): the newest sample of each is taken at each
+#: 100 Hz tick (a failed drive latches DRIVE_FAULT, a watchdog trip and the backup last at least
+#: the 10 ms watchdog time, the monitor's level is latched).
 QOS_BOOSTER = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
@@ -67,7 +72,10 @@ class InverseModelNode(Node):
         self._booster = lean_subscription(
             self._reader, BoosterState, "/ebooster/state", lambda _: None, QOS_BOOSTER
         )
-        lean_subscription(self, DiagnosticArray, "/diagnostics", self._on_diagnostics, QOS_COMMAND)
+        self._motor = lean_subscription(
+            self._reader, MotorCommand, "/ebooster/motor_cmd", lambda _: None, QOS_BOOSTER
+        )
+        self._booster_ok = True  # the drive is OK and the HCU backup is off
         self._controller_trusted = True  # the controller's monitor trusts booster and sensors
         # Lockstep graph: inputs are used from the tick after their stamp (deterministic runs).
         self.lockstep = LockstepPeer(self, every_tick=False)
@@ -129,30 +137,29 @@ class InverseModelNode(Node):
         )
 
     def _take_booster(self) -> None:
-        """The newest booster sample, if one came since the last tick, with its stamp."""
+        """The newest controller command and booster sample, if they came since the last tick,
+        each with its stamp; either one updates the core's gate with both verdicts."""
+        for cmd, _ in take_waiting(self._motor):
+            trusted = cmd.monitor_level == MotorCommand.MONITOR_OK
+            self.lockstep.gate(
+                stamp_to_ns(cmd.header.stamp), "monitor", lambda t=trusted: self._gate(trusted=t)
+            )
         for msg, _ in take_waiting(self._booster):
             own = msg.drive_state == BoosterState.DRIVE_OK and not msg.backup_active
             self.lockstep.gate(
-                stamp_to_ns(msg.header.stamp),
-                "booster",
-                lambda own=own: self.core.set_booster(own and self._controller_trusted),
+                stamp_to_ns(msg.header.stamp), "booster", lambda o=own: self._gate(own=o)
             )
+
+    def _gate(self, own: bool | None = None, trusted: bool | None = None) -> None:
+        if own is not None:
+            self._booster_ok = own
+        if trusted is not None:
+            self._controller_trusted = trusted
+        self.core.set_booster(self._booster_ok and self._controller_trusted)
 
     def destroy_node(self) -> None:
         self._reader.destroy_node()
         super().destroy_node()
-
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        st = next((st for st in msg.status if st.name == CONTROLLER), None)
-        if st is None:
-            return
-        level = next((kv.value for kv in st.values if kv.key == "monitor.level"), "ok")
-        trusted = level == "ok"  # latched by the monitor until the controller restarts
-        self.lockstep.gate(
-            stamp_to_ns(msg.header.stamp),
-            "diagnostics",
-            lambda: setattr(self, "_controller_trusted", trusted),
-        )
 
     def _tick(self) -> None:
         offered = self._offered.take()

@@ -161,6 +161,7 @@ class PressureControllerNode(Node):
         cmd.speed_ref = out.speed_ref
         cmd.mode = out.mode
         cmd.saturated = out.saturated
+        cmd.monitor_level = mon.level
         self.pub.publish(cmd)
 
 

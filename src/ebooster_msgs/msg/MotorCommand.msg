@@ -11,6 +11,11 @@ uint8 MODE_ABS=4          # HCU's ABS is active: the booster holds, it does not 
 uint8 MODE_HOLD=5         # standstill hold
 uint8 MODE_FAULT=6        # controller detected a fault: zero current, HCU backup takes over
 
+# the plausibility monitor's level, latched until the controller restarts
+uint8 MONITOR_OK=0            # booster and sensors trusted
+uint8 MONITOR_PRESSURE_OFF=1  # pressure sensor not trusted: position control on the PV curve
+uint8 MONITOR_BOOSTER_OFF=2   # booster not trusted: zero current, the HCU brakes
+
 std_msgs/Header header
 builtin_interfaces/Time state_stamp  # stamp of the /ebooster/state sample this answers
 uint32 state_seq          # sequence number of that sample
@@ -25,3 +30,4 @@ float64 position_ff       # feed-forward part of position_ref (nominal PV curve)
 float64 speed_ref         # motor speed reference [rad/s]
 uint8 mode                # one of MODE_*
 bool saturated            # true when the current limit clipped current_ref
+uint8 monitor_level       # one of MONITOR_* (the inverse model stops learning unless OK)

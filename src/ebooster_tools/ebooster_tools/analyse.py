@@ -68,6 +68,7 @@ SPEC: dict[str, tuple[str, ...]] = {
         "position_ref",
         "mode",
         "saturated",
+        "monitor_level",
     ),
     "/ebooster/decel_cmd": ("deceleration", "source"),
     "/ebooster/accel_cmd": ("accel.linear.x",),
@@ -88,6 +89,7 @@ DISCRETE = {
     "mode",
     "source",
     "saturated",
+    "monitor_level",
     "drive_state",
     "abs_active",
     "backup_active",
@@ -675,6 +677,7 @@ def figures(run: Run, out: Path) -> list[Path]:
     # modes and faults
     rows = [
         ("/ebooster/motor_cmd", "mode", "motor_cmd mode"),
+        ("/ebooster/motor_cmd", "monitor_level", "monitor level"),
         ("/ebooster/pressure_target", "mode", "target mode"),
         ("/plant/truth", "fault", "fault code"),
         ("/ebooster/state", "drive_state", "drive state"),
