@@ -184,14 +184,17 @@ def pressure_loop(
     duration: float,
     target_period: float = TARGET_PERIOD,
     mp: MonitorParams | None = None,
+    mon: PlausibilityMonitor | None = None,
 ) -> PressureRun:
     """Closed loop on a pressure-target profile [s -> Pa] with the graph's timing; the target
     is sampled every ``target_period`` [s] and held. The controller runs as in its node, the
-    plausibility monitor and the PV model's adaptation in front (``mp``; None: the shipped
+    plausibility monitor and the PV model's adaptation in front (``mon``, which the run goes
+    on from, e.g. one with a stored model; else a new one on ``mp``, None: the shipped
     configuration)."""
     plant = Plant(pp, scenario_at_rest(duration))
     ctrl = PressureController(cp)
-    mon = PlausibilityMonitor(mp or load_monitor(), cp.nominal)
+    if mon is None:
+        mon = PlausibilityMonitor(mp or load_monitor(), cp.nominal)
     period = pp.sim.state_period
     every = max(1, round(target_period / period))
     n = round(duration / period)

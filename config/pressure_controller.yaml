@@ -114,3 +114,4 @@ pressure_controller:
         offset_max: 1.5e-03         # [m] nominal-vs-real ~1.3 mm
         initial_scale: 1.0          # [-] the stored value at start-up (1: end-of-line curve)
         initial_offset: 0.0         # [m]
+        store: ""                   # file of the learned model across restarts ("": none; scripts/start_graph.sh sets it from EBOOSTER_NVM_DIR)

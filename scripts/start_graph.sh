@@ -74,7 +74,16 @@ if (( record )); then start recorder --ros-args -p "recorder:output:=$bag"; fi
 # so. The recorder and the command player stay at normal priority; lockstep runs need none.
 rt="${EBOOSTER_RT_PRIORITY-20}"; (( lockstep )) && rt=0
 chain=$(( rt > 10 ? rt - 10 : rt ))
-EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" start pressure_controller
+# EBOOSTER_NVM_DIR=DIR: the controller keeps its learned PV model in DIR/pv_model.json across
+# runs, as an ECU's non-volatile memory does (off by default: every run starts from the
+# configured model, so lockstep runs stay identical).
+ctrl_args=()
+if [[ -n "${EBOOSTER_NVM_DIR:-}" ]]; then
+  mkdir -p "$EBOOSTER_NVM_DIR"
+  nvm="$(cd "$EBOOSTER_NVM_DIR" && pwd)/pv_model.json"
+  ctrl_args=(--ros-args -p "pressure_controller:monitor.adaptation.store:=$nvm")
+fi
+EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" start pressure_controller "${ctrl_args[@]}"
 EBOOSTER_RT_PRIORITY="$chain" start inverse_model
 if (( acc )); then
   EBOOSTER_RT_PRIORITY="$chain" start acc_planner --ros-args \

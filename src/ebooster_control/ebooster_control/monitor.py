@@ -77,6 +77,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -228,6 +229,16 @@ class PlausibilityMonitor:
         self._level: tuple[float, float, float] | None = None
         self._static_t = 0.0
         self._level_target = math.nan
+
+    def restore_curve(self, v: Mapping[str, float]) -> None:
+        """Start from a stored PV model (curve_store.py: scale, offset and the covariance
+        p_ss, p_so, p_oo): the adaptation and the checks' curve take it, as at start-up with
+        ``initial_scale`` and ``initial_offset``, but with the covariance it was learned to."""
+        a = self.adaptation
+        a.scale, a.offset = v["scale"], v["offset"]
+        a.p_ss, a.p_so, a.p_oo = v["p_ss"], v["p_so"], v["p_oo"]
+        self.ref_scale, self.ref_offset = a.scale, a.offset
+        self._ref_cov = self._adaptation_cov()
 
     def _adaptation_cov(self) -> tuple[float, float, float]:
         a = self.adaptation

@@ -4,11 +4,17 @@ Event-driven: each booster state sample (1 kHz) is answered by one motor command
 sample's stamp and sequence number (for latency analysis). The latest /ebooster/pressure_target
 is the reference; if targets stop for ``target_timeout`` the last one is held (the inverse model
 owns the command-loss policy; holding is the safe default here) and a diagnostic is raised.
+
+With ``monitor.adaptation.store`` set, the learned PV model is read from that file at start-up
+and written to it (curve_store.py) once a second when it changed and the brake is released,
+from a worker thread (a file sync must not stall the 1 kHz loop), and at shutdown.
 """
 
 from __future__ import annotations
 
 import math
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
 
 from ebooster_msgs.msg import BoosterState, MotorCommand, PressureTarget
 from rclpy.node import Node
@@ -26,7 +32,9 @@ from ebooster_common.node_tools import (
     spin_node,
     stamp_to_ns,
 )
+from ebooster_common.nvm import NotStored, StoreError
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
+from ebooster_control.curve_store import CurveStore
 from ebooster_control.monitor import (
     LEVEL_NAMES,
     MonitorConfig,
@@ -52,7 +60,13 @@ class PressureControllerNode(Node):
         self.core = PressureController(self.params)
         self.monitor = PlausibilityMonitor(mon, self.params.nominal)
         runtime_updates(self, ControllerParams, lambda: self.params, self._apply)
-        self.diag = Diagnostics(self, "ebooster_control")
+        self.diag = Diagnostics(self, "ebooster_control", refresh=self._keep_curve)
+        self._store: CurveStore | None = None
+        self._writer = ThreadPoolExecutor(1, thread_name_prefix="pv_store")
+        self._writing: Future[None] | None = None
+        self._rod_travel = 0.0  # the last sample's [m]: behind the ports, the brake is released
+        if mon.adaptation.enabled and mon.adaptation.store:
+            self._restore(Path(mon.adaptation.store))
         self.pub = lean_publisher(
             self,
             MotorCommand,
@@ -81,6 +95,56 @@ class PressureControllerNode(Node):
         self._last_seq = -1
         self._cmd = MotorCommand()
         self.type_guard = guard_subscriptions(self, self.diag)
+
+    def _restore(self, path: Path) -> None:
+        self._store = CurveStore(path, self.monitor)
+        try:
+            self.get_logger().info(self._store.load())
+            self.diag.values["pv_model.restored"] = path.name
+        except NotStored as exc:
+            self.get_logger().info(f"{exc}: starting from initial_scale / initial_offset")
+        except (StoreError, ValueError) as exc:
+            # kept aside for a look, not overwritten by the next write
+            refused = path.with_name(path.name + ".refused")
+            try:
+                path.replace(refused)
+            except OSError:
+                refused = path
+            self.diag.count(
+                "pv_model_refused",
+                f"{exc} ({refused.name}): starting from initial_scale / initial_offset",
+            )
+
+    def _keep_curve(self) -> None:
+        """Once a second: write the learned PV model if it changed and the brake is released
+        (on the worker thread; a failed write is reported and tried again)."""
+        st, w = self._store, self._writing
+        if st is None:
+            return
+        if w is not None:
+            if not w.done():
+                return
+            self._writing = None
+            if w.exception() is not None:
+                self.diag.count("pv_model_store_failed", f"{st.path}: {w.exception()}")
+        released = (
+            self.target.pressure == 0.0 and self._rod_travel < self.monitor.nominal.pv_travel[0]
+        )
+        v = st.due(released)
+        if v is not None:
+            self._writing = self._writer.submit(st.write, v)
+
+    def destroy_node(self) -> None:
+        """Ignition off: the last learned model is written before the node goes."""
+        self._writer.shutdown(wait=True)
+        st = self._store
+        v = st.due(released=True) if st is not None else None
+        if st is not None and v is not None:
+            try:
+                st.write(v)
+            except (StoreError, OSError) as exc:
+                self.get_logger().error(f"PV model not stored in {st.path}: {exc}")
+        super().destroy_node()
 
     def _apply(self, p: ControllerParams) -> None:
         self.params = p
@@ -123,6 +187,7 @@ class PressureControllerNode(Node):
             self.diag.count("state_time_jumps", f"state sample dt {dt:.4f} s; assuming 1 ms")
             dt = 1e-3
         self._last_ns = t_ns
+        self._rod_travel = msg.rod_travel
         now = self._now_ns or self.get_clock().now().nanoseconds
         if self._target_ns and now - self._target_ns > TARGET_TIMEOUT_NS:
             self.diag.count("target_timeouts", "no pressure target for 0.2 s: holding the last")

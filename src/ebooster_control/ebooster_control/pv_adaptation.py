@@ -85,6 +85,11 @@ class PvAdaptationParams:
     initial_offset: float = param(
         "m", "offset at start-up (stored; 0: nominal curve)", -0.005, 0.005
     )
+    store: str = param(
+        "-",
+        "file keeping the learned model across restarts, the ECU's non-volatile memory "
+        "(curve_store.py; read over initial_*; empty: none)",
+    )
 
     def validate(self) -> None:
         if not self.scale_min <= self.initial_scale <= self.scale_max:
