@@ -8,6 +8,7 @@ import math
 from dataclasses import replace
 
 import bench_control as bench
+import numpy as np
 import pytest
 
 from ebooster_common import paramspec
@@ -622,3 +623,20 @@ def test_worst_spread_corners_with_the_learned_pv_model(params) -> None:  # type
         sn,
     )
     assert f["rms"] <= 0.2 and abs(f["lag"]) <= 0.5
+
+
+@pytest.mark.parametrize("stiffness", [1.0, 1.15])
+def test_a_released_brake_returns_the_rod_to_its_rest_stop(params, stiffness: float) -> None:  # type: ignore[no-untyped-def]
+    """After the learning brake (released at 3.4 s) the rod is back on its stop, held there by
+    the rest current, within 0.25 s, and stays there for 10 s, with the trim unwound and the
+    wheels released. Before, the PID's trim held the rod at 1.2 mm and integrated the pressure
+    sensor's noise, walking it towards the ports (1.20 -> 1.33 mm in 30 s, ~0.5 A)."""
+    pp, cp = params
+    if stiffness != 1.0:
+        pp = bench.spread_plant(pp, bench.Spread(stiffness, 1.0, 1.0, 1.0))
+    release = bench.LEARNING_BRAKE[-3][0]
+    r = bench.pressure_loop(pp, cp, bench.learning_brake, release + 10.5)
+    rest = r.t > release + 0.25
+    assert (r.current[rest] == -cp.limits.rest_current).all()
+    assert (r.parts["trim"][rest] == 0.0).all()
+    assert np.abs(r.wheel[rest]).max() < 0.05 * bench.BAR

@@ -421,17 +421,35 @@ def controller_step(
         if takeover:  # the feed-forward alone places the rod (take_over)
             pid[PID_OUTPUT] = 0.0
             lagging = True
-        e_p = outside_deadband(p, p_ref - p_meas)
-        e_y = 0.0
-        if lagging and lag > 0.0:
-            e_y = outside_deadband(p, pressure_for(s, p, y - pid[PID_OUTPUT] - offset) - p_meas)
-        # The compliance schedules the gain, not the error: in the velocity form a
-        # scaled error would kick the output by (C(n) - C(n-1)) e each time the
-        # operating point crosses a PV segment (a step of C, up to +0.8 mm).
-        c_max = p[P_MAX_COMPLIANCE]
-        trim = pid_step(
-            pid, dt, e_p, c_max if c_max < comp else comp, lagging, p[P_PV_ADAPTATION] * e_y
-        )
+        if mode == MODE_IDLE and p_ref <= 0.0:
+            # Released, the feed-forward behind the port point: there the MC pressure is zero
+            # at any travel, so the pressure error says nothing about the trim. Integrating
+            # the sensor's noise instead held the rod off its stop and walked it towards the
+            # ports (1.20 -> 1.33 mm in 30 s after a brake, on ~0.5 A). The trim winds back
+            # at the port speed, and the rod retracts to its rest stop.
+            trim = pid[PID_OUTPUT]
+            step = p[P_PORT_SPEED] / n * dt
+            if trim > step:
+                trim -= step
+            elif trim < -step:
+                trim += step
+            else:
+                trim = 0.0
+            pid_reset(pid, trim)
+        else:
+            e_p = outside_deadband(p, p_ref - p_meas)
+            e_y = 0.0
+            if lagging and lag > 0.0:
+                e_y = outside_deadband(
+                    p, pressure_for(s, p, y - pid[PID_OUTPUT] - offset) - p_meas
+                )
+            # The compliance schedules the gain, not the error: in the velocity form a
+            # scaled error would kick the output by (C(n) - C(n-1)) e each time the
+            # operating point crosses a PV segment (a step of C, up to +0.8 mm).
+            c_max = p[P_MAX_COMPLIANCE]
+            trim = pid_step(
+                pid, dt, e_p, c_max if c_max < comp else comp, lagging, p[P_PV_ADAPTATION] * e_y
+            )
         y_ref = y_ff + trim
     # With backup fluid in the circuit the ports vent it: not behind them while braking.
     y_min = pv_first if offset < 0.0 and s[S_P_REF] > 0.0 else 0.0
