@@ -284,8 +284,9 @@ def write_table(results: list[Result], path: Path) -> None:
             "one: `scripts/start_graph.sh NAME BAG --lockstep`, deterministic), recorded to an "
             "MCAP bag; the figures are computed from the bag (`ebooster_tools.analyse.load`, "
             "`acc_metrics.bag_figures`: the same inputs as the offline run). In brackets: "
-            "graph - offline. The graph adds one tick of transport per hop (~10 ms from "
-            "command to pressure target; README, run modes).",
+            "graph - offline. Both take one tick of transport on each 10 ms hop; on the 1 kHz "
+            "hop the graph's plant applies the controller's answer 1 ms earlier than offline "
+            "(README, run modes).",
             "",
             *_summary(results, graph=True),
             "",

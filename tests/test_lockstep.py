@@ -99,12 +99,13 @@ def _assert_identical(bag_a: Path, bag_b: Path) -> None:
 
 @pytest.mark.graph
 def test_lockstep_graph_agrees_with_offline_run(lockstep_bags: tuple[Path, Path, Path]) -> None:
-    """Offline and graph wire the same cores; the graph adds transport delay (an input is used
-    from the tick after its stamp: ~10 ms more from command to target than offline).
-    Tolerances: wheel pressure within 1.5 bar RMS (peak ~25 bar), speed within 0.1 m/s at
-    every sample and within 0.06 m/s at the end: the ~10 ms of extra transport at ~3 m/s^2 is
-    0.03 m/s by itself, the bound allows twice that (measured: 0.81 bar, 0.032 and
-    0.030 m/s)."""
+    """Offline and graph wire the same cores with the same transport on the 10 ms hops (an input
+    is used from the tick after its stamp, ebooster_common.stamp_gate); on the 1 kHz hop the
+    graph's plant runs its next tick on the controller's answer, offline one tick later
+    (offline.py). Tolerances: wheel pressure within 1.0 bar RMS (peak ~25 bar), speed within
+    0.03 m/s at every sample and 0.015 m/s at the end, ~2.5 x what that 1 ms leaves (measured:
+    0.42 bar, 0.014 and 0.005 m/s; 0.39 bar, 0.015 and 0.015 m/s when offline also took every
+    10 ms input at its stamp's own tick)."""
     g = _truth(lockstep_bags[0])
     sc = scenario_mod.load(lockstep_bags[2])
     tr = offline.run(sc, CONFIG)
@@ -113,7 +114,7 @@ def test_lockstep_graph_agrees_with_offline_run(lockstep_bags: tuple[Path, Path,
     v_off = np.interp(g["t"], t_off, np.array(tr.speed))
     assert g["p"].max() > 15e5, "the brake pulse must build pressure in the graph"
     rms = math.sqrt(float(np.mean((g["p"] - p_off) ** 2)))
-    assert rms < 1.5e5, f"pressure RMS difference {rms / 1e5:.2f} bar"
-    assert float(np.max(np.abs(g["speed"] - v_off))) < 0.1
-    assert abs(g["speed"][-1] - v_off[-1]) < 0.06
+    assert rms < 1.0e5, f"pressure RMS difference {rms / 1e5:.2f} bar"
+    assert float(np.max(np.abs(g["speed"] - v_off))) < 0.03
+    assert abs(g["speed"][-1] - v_off[-1]) < 0.015
     assert g["speed"][-1] < 15.0 - 1.5  # ~1.4 s at ~3 m/s^2 took more than 1.5 m/s off

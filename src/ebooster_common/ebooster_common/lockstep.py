@@ -27,7 +27,6 @@ node publishes no answers.
 
 from __future__ import annotations
 
-import heapq
 from collections.abc import Callable
 from typing import Any
 
@@ -46,6 +45,7 @@ from ebooster_common.node_tools import (
     ns_to_stamp,
     stamp_to_ns,
 )
+from ebooster_common.stamp_gate import StampGate
 
 ACK_TOPIC = "/lockstep/ack"
 #: Lean spin (node_tools.LeanSpinner): QoS event handlers are served this often [s of wall
@@ -94,8 +94,7 @@ class LockstepPeer:
         self.every_tick = every_tick
         self._answer_ns = round(answer_period * 1e9)
         self._time_fn = time_fn
-        self._deferred: list[tuple[int, str, int, Callable[[], None]]] = []
-        self._order = 0
+        self._deferred = StampGate()  # the rule the offline runner applies too
         self._idle: list[Callable[[], None]] = []
         self._periodic: list[list[Any]] = []  # [period ns, next due ns, step]
         self._acked = -1
@@ -143,15 +142,12 @@ class LockstepPeer:
         if not self.enabled:
             fn()
             return
-        stamp = stamp_ns or self.now_ns()
-        heapq.heappush(self._deferred, (stamp, key, self._order, fn))
-        self._order += 1
+        self._deferred.put(stamp_ns or self.now_ns(), key, fn)
 
     def flush(self, now_ns: int) -> None:
         """Apply the gated inputs stamped before ``now_ns`` (call first in a periodic step)."""
-        q = self._deferred
-        while q and q[0][0] < now_ns:
-            heapq.heappop(q)[3]()
+        for fn in self._deferred.due(now_ns):
+            fn()
 
     def on_idle(self, fn: Callable[[], None]) -> None:
         """In lockstep, ``fn`` runs each time the node has drained its ready callbacks."""

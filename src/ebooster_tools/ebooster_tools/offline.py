@@ -2,10 +2,29 @@
 ACC planner and emergency brake (when the scenario enables them) and the scenario's open-loop
 commands, each at the rate its node runs at.
 
-Timing mirrors the graph: the controller answers each booster sample and the plant applies the
-answer on its next tick (one sample of transport delay, as over DDS); the inverse model runs at
-100 Hz, the ACC and the emergency brake at their ``rate`` on the newest vehicle state and radar
-samples, the open-loop commands at 50 Hz (as command_player).
+Timing mirrors the lockstep graph (README, "Run modes") on every hop but one:
+
+* every 10 ms hop takes one sample of transport, as on the graph: a node uses an input from
+  its first step after the input's stamp (``ebooster_common.stamp_gate``, the rule of
+  ``LockstepPeer.gate``). The inverse model (100 Hz) takes the vehicle state, the booster
+  sample and the requests stamped before its step (the tick before its own); the ACC and the
+  emergency brake (at their ``rate``) the vehicle state and radar samples stamped before their
+  step; the controller a new target from the sample after the target's stamp; the plant the
+  target and the drive torque at its next tick. The open-loop commands come at 50 Hz (as
+  command_player).
+* the 1 kHz hop, controller -> plant: the controller answers each booster sample and the plant
+  applies the answer from the tick after next (one full 1 ms sample of delay, as
+  tests/fault_loop.py, benchmarks/bench_control.py and the speed loop's margins assume: the
+  bound of a real ECU's computation and transport, a fraction of a sample). The lockstep
+  graph's plant waits for the answer and runs its very next tick on it (no delay): offline
+  is 1 ms later there. On ``cut_out_stopped_car`` that alone leaves offline's stop 0.06 m
+  shorter than the graph's (6.53 / 6.59 m) and its effectiveness estimate 0.3 % lower.
+
+Left out as well: the graph's nodes take time as float seconds since 1970 (the lockstep epoch
+is 1.77e9 s, one ulp 2.4e-7 s), offline as seconds since the start. With the 1 kHz hop applied
+as the graph applies it and the nodes' clock fed in, offline's inverse-model targets, ACC drive
+commands and vehicle samples equal the graph bag's bit for bit (checked on
+``cut_out_stopped_car`` and on the lockstep test's brake pulse).
 
 The controller learns its PV model as in the node (``monitor.supervised_step``: the online
 adaptation, pv_adaptation.py, stepped on each sample before the cascade, its model handed over
@@ -45,6 +64,7 @@ from ebooster_common import paramspec, tables
 from ebooster_common import scenario as scenario_mod
 from ebooster_common.arrays import njit_calling
 from ebooster_common.records import record
+from ebooster_common.stamp_gate import StampGate
 from ebooster_control import cascade_kernel as ck
 from ebooster_control import pid as pid_module
 from ebooster_control import pv_adaptation as pva
@@ -113,6 +133,8 @@ def run_ticks(
     period: float,
     target: float,
     target_mode: int,
+    first_target: float,
+    first_mode: int,
     decel: float,
     takeover: float,
     decel_emergency: float,
@@ -135,7 +157,9 @@ def run_ticks(
     takes the last answer (``pending``; it has ``current_ref``, given at ``last_cmd_t``), the
     adaptation (``a_s``, ``a_p``) and the controller (``cs``, ``cp``, ``co``) answer the sample
     delivered (``sense_args[3][-1]``) as ``monitor.supervised_step`` does with a monitor that
-    trusts the sensors and never takes over, the plant ticks
+    trusts the sensors and never takes over (the first iteration with ``first_target`` and
+    ``first_mode``: a target published at this event reaches the controller with the next
+    sample, as over DDS), the plant ticks
     (``kernels.plant_tick``, ``spt`` steps, from step ``steps`` and tick ``ticks``, with the
     draws ``noise[i:]``, the input-rod forces ``pedal``: empty or ``m spt + 1``), the row is
     written (from the hydraulics', the vehicle's and the other cars' states ``hs``, ``vs``,
@@ -162,8 +186,8 @@ def run_ticks(
             cs,
             cp,
             period,
-            target,
-            target_mode,
+            first_target if j == 0 else target,
+            first_mode if j == 0 else target_mode,
             sample[kn.SO_P],
             sample[kn.SO_ANGLE],
             sample[kn.SO_SPEED],
@@ -276,7 +300,11 @@ def run(
     takeover = False
     n = round(sc.duration / period)
     table = np.zeros((n, T_N))  # the trace, one row per tick
-    ego: Ego | None = None
+    # Each node's inputs wait for its first step after their stamp (tick k), as in the
+    # lockstep graph (ebooster_common.stamp_gate): one sample of transport per hop.
+    to_inv, to_acc, to_aeb = StampGate(), StampGate(), StampGate()
+    # The newest vehicle state the ACC has taken ("ego") and the emergency brake ("speed").
+    taken: dict[str, Any] = {"ego": None, "speed": None}
     spt = plant.steps_per_tick
     arrays: tuple[Any, ...] = (pv_model.s, pv_model.pa, ctrl.s, ctrl.pa, ctrl.o)
     arrays += (plant.hyd.s, plant.vehicle.s)
@@ -289,41 +317,83 @@ def run(
         t = plant.t
         if vehicle is not None:
             v = vehicle
-            ego = Ego(v.speed, v.acceleration, v.grade)
-            inv.set_vehicle(
-                v.speed,
-                v.grade,
-                v.acceleration,
-                pp.sim.vehicle_period,
-                v.wheel_speed,
-                v.drive_torque,
+            to_inv.put(
+                k,
+                "vehicle",
+                lambda _, v=v: inv.set_vehicle(
+                    v.speed,
+                    v.grade,
+                    v.acceleration,
+                    pp.sim.vehicle_period,
+                    v.wheel_speed,
+                    v.drive_torque,
+                ),
             )
+            if acc is not None:
+                ego = Ego(v.speed, v.acceleration, v.grade)
+                to_acc.put(k, "vehicle", lambda _, ego=ego: taken.__setitem__("ego", ego))
+            if aeb is not None:
+                to_aeb.put(k, "vehicle", lambda _, x=v.speed: taken.__setitem__("speed", x))
         if radar is not None:
             r = radar
             if acc is not None:
-                acc.observe(t, Radar(r.valid, r.track_id, r.range, r.range_rate))
+                seen = Radar(r.valid, r.track_id, r.range, r.range_rate)
+                to_acc.put(k, "radar", lambda now, seen=seen: acc.observe(now, seen))
             if aeb is not None:
-                aeb.observe(t, r.valid, r.track_id, r.range, r.range_rate)
-        if acc is not None and ego is not None and k % acc_every == 0:
-            a = acc.step(t, 1.0 / ap.rate, ego)
-            inv.submit(t, t, a.deceleration, SOURCE_ACC, "acc", None)
-            plant.command_drive(a.drive_torque)
-            decel, takeover = a.deceleration, a.takeover_request
-        if aeb is not None and ego is not None and k % aeb_every == 0:
-            e = aeb.step(t, 1.0 / ep.rate, ego.speed)
-            decel_aeb = e.deceleration
-            if e.publish:
-                inv.submit(t, t, e.deceleration, SOURCE_EMERGENCY, "aeb", e.jerk_limit)
+                to_aeb.put(
+                    k,
+                    "radar",
+                    lambda now, r=r: aeb.observe(now, r.valid, r.track_id, r.range, r.range_rate),
+                )
+        if acc is not None and k % acc_every == 0:
+            for fn in to_acc.due(k):
+                fn(t)
+            if taken["ego"] is not None:
+                a = acc.step(t, 1.0 / ap.rate, taken["ego"])
+                d_acc = a.deceleration
+                to_inv.put(
+                    k,
+                    f"decel:{SOURCE_ACC}:acc",
+                    lambda now, ts=t, d=d_acc: inv.submit(now, ts, d, SOURCE_ACC, "acc", None),
+                )
+                plant.command_drive(a.drive_torque)  # the plant takes it at its next tick
+                decel, takeover = a.deceleration, a.takeover_request
+        if aeb is not None and k % aeb_every == 0:
+            for fn in to_aeb.due(k):
+                fn(t)
+            if taken["speed"] is not None:
+                e = aeb.step(t, 1.0 / ep.rate, taken["speed"])
+                decel_aeb = e.deceleration
+                if e.publish:
+                    to_inv.put(
+                        k,
+                        f"decel:{SOURCE_EMERGENCY}:aeb",
+                        lambda now, ts=t, d=e.deceleration, j=e.jerk_limit: inv.submit(
+                            now, ts, d, SOURCE_EMERGENCY, "aeb", j
+                        ),
+                    )
         if cmds is not None and k % cmd_every == 0:
             playing = t <= sc.commands[-1][0]
             d_ext = max(0.0, cmds(t)) if playing else 0.0
             if playing:
-                inv.submit(t, t, d_ext, SOURCE_EXTERNAL, "scenario", None)
+                to_inv.put(
+                    k,
+                    f"decel:{SOURCE_EXTERNAL}:scenario",
+                    lambda now, ts=t, d=d_ext: inv.submit(
+                        now, ts, d, SOURCE_EXTERNAL, "scenario", None
+                    ),
+                )
             if acc is None:
                 decel = d_ext
+        # The controller answers this tick's sample with the target it had: a target published
+        # now reaches it with the next sample (one sample of transport, as over DDS).
+        ctrl_target, ctrl_mode = p_target, target_mode
         if k % inv_every == 0:
             b = plant.booster_sample()  # the newest sample, as the node takes it at its tick
-            inv.set_booster(b.drive_state == ck.DRIVE_OK and not b.backup_active)
+            own = b.drive_state == ck.DRIVE_OK and not b.backup_active
+            to_inv.put(k, "booster", lambda _, own=own: inv.set_booster(own))
+            for fn in to_inv.due(k):
+                fn(t)
             target = inv.step(t, 0.01)
             p_target, target_mode = target.pressure, target.mode
             plant.request_pressure(p_target if target.mode else 0.0)
@@ -350,6 +420,8 @@ def run(
             period,
             p_target,
             target_mode,
+            ctrl_target,
+            ctrl_mode,
             decel,
             float(takeover),
             decel_aeb,
