@@ -54,8 +54,10 @@ def run_graph(
     env = env or graph_env(run_dir, domain)
     env["EBOOSTER_RUN_DIR"] = str(run_dir)
     start = [str(ROOT / "scripts/start_graph.sh"), scenario_ref, str(bag), *extra]
-    subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
     try:
+        # inside the try: a start that fails half-way stops the nodes it did start (they would
+        # otherwise stay on the domain and answer in the next run)
+        subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
         pid = int((run_dir / "plant.pid").read_text())
         if not wait_for_exit(pid, timeout):
             raise TimeoutError(f"the plant did not finish {scenario_ref} within {timeout:.0f} s")

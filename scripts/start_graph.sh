@@ -98,7 +98,18 @@ if (( lockstep )); then
   plant_args+=(-p plant:lockstep:=true -p "plant:lockstep_peers:=$list"
                -p plant:real_time:=false -p plant:epoch:=1767225600.0)
 else
-  sleep 2  # let discovery settle before the clock starts
+  # The clock starts when every node is up and the recorder has subscribed to their topics, not
+  # after a fixed pause: on a loaded machine the recorder (normal priority, the others under
+  # SCHED_FIFO) came up to 11 s after a 2 s pause, and that much of the run was not recorded.
+  # The plant itself then waits for the recorder to subscribe to its own topics.
+  rec=()
+  if (( record )); then
+    rec=(--recorder recorder)
+    plant_args+=(-p plant:start_after_subscribed:=recorder)
+  fi
+  if ! python -m ebooster_tools.wait_nodes --timeout 60 "${rec[@]}" "${peers[@]}"; then
+    echo "[start_graph] starting the plant without them" >&2
+  fi
 fi
 EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" "$S/start_node.sh" plant --ros-args \
   "${plant_args[@]}"

@@ -495,7 +495,8 @@ def test_flood_of_10khz_commands_does_not_starve_the_inverse_model(tmp_path: Pat
     from ebooster_msgs.msg import DecelerationCommand, PressureTarget
     from rclpy.qos import QoSProfile
 
-    domain = random.randint(201, 230)
+    # a user's own domain if set (as the graph tests do), else a random one of this test's
+    domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(201, 230)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), EBOOSTER_RUN_DIR=str(tmp_path / "run"))
     subprocess.run(
         [
@@ -519,13 +520,18 @@ def test_flood_of_10khz_commands_does_not_starve_the_inverse_model(tmp_path: Pat
         ex.add_node(n)
         targets: list[tuple[float, float]] = []
         diags: list[DiagnosticArray] = []
+        # This process spins only now and then during the flood (one callback per 10 ms at
+        # best, fewer on a loaded machine): a queue of 100 overflowed (keep last), and the
+        # targets it dropped showed up as gaps of up to 0.42 s in the node's 100 Hz output
+        # (measured with two CPU hogs) that the node never had. 2000 hold the whole test
+        # (30 s at most before the flood, but those are taken as they come; 5 s after it).
         n.create_subscription(
             PressureTarget,
             "/ebooster/pressure_target",
             lambda m: targets.append(
                 (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.pressure)
             ),
-            100,
+            2000,
         )
         n.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
         pub = n.create_publisher(DecelerationCommand, "/ebooster/decel_cmd", QoSProfile(depth=10))

@@ -224,8 +224,10 @@ def test_restamp_and_epoch(tmp_path: Path) -> None:
 
 # ---- real processes ----------------------------------------------------------------------------
 def _env(tmp_path: Path) -> dict[str, str]:
+    """The real-process tests' environment: their own ROS domain (``EBOOSTER_GRAPH_DOMAIN``
+    if set, a user's own, else 56) and run directory."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = "56"
+    env["ROS_DOMAIN_ID"] = os.environ.get("EBOOSTER_GRAPH_DOMAIN") or "56"
     env["EBOOSTER_RUN_DIR"] = str(tmp_path / "run")
     return env
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import os
 import random
+import re
 import subprocess
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -148,15 +150,58 @@ def test_lean_spinner_serves_subscriptions_in_creation_order_and_timers() -> Non
         rclpy.shutdown(context=ctx)
 
 
+def _plant_timing(run_dir: Path) -> tuple[int, float] | None:
+    """(late ticks, worst lag [ms]) from the plant's end-of-run report in its log."""
+    log = run_dir / "logs" / "plant.log"
+    text = log.read_text(errors="replace") if log.exists() else ""
+    m = re.search(r"late ticks (\d+), worst lag ([\d.]+) ms", text)
+    return (int(m.group(1)), float(m.group(2))) if m else None
+
+
+#: A real-time run the machine starved: the plant (SCHED_FIFO where allowed) fell more than
+#: 50 ms behind the wall clock, or 5 % of its ticks were late. Under two CPU hogs the plant of
+#: a passing run reported 0.4-1.7 % late ticks and a worst lag of 17-24 ms; the runs that
+#: missed a rate (with other graphs on the two cores) 9 % and 94 ms. Catching up, the plant
+#: sends several /clock messages at once and every node on a sim-time timer (the inverse model,
+#: the ACC) loses the ticks in between: the rates then say how busy the machine was.
+STARVED_WORST_LAG_MS = 50.0
+STARVED_LATE_SHARE = 0.05
+SMOKE_TICKS = 20_000  # smoke_follow: 20 s at the plant's 1 ms state period
+
+
 @pytest.mark.graph
 def test_graph_smoke_run_records_every_topic(tmp_path: Path) -> None:
     """The real processes for 20 s of sim time in real time: topics, rates, and the car slowed
     down. With SCHED_FIFO for the plant and the controller (start_graph.sh, where allowed) the
     controller answers every sample (measured 99.9 %); without, five Python nodes share the two
-    cores and it answers ~70 % (README, "Run modes"): the bound follows what the machine allows."""
+    cores and it answers ~70 % (README, "Run modes"): the bound follows what the machine allows.
+    A run that misses a bound while the plant itself reports it was starved (see
+    ``STARVED_WORST_LAG_MS``) is run once more on a fresh graph; a second miss, or a miss in a
+    run that kept time, fails."""
+    try:
+        _smoke_once(tmp_path / "try1")
+    except AssertionError as first:
+        timing = _plant_timing(tmp_path / "try1" / "run")
+        if timing is None:
+            raise
+        late, worst = timing
+        if worst <= STARVED_WORST_LAG_MS and late <= STARVED_LATE_SHARE * SMOKE_TICKS:
+            raise
+        warnings.warn(
+            f"smoke run 1 missed a bound ({first}) with the plant starved ({late} late ticks, "
+            f"worst lag {worst:.0f} ms); again",
+            stacklevel=1,
+        )
+        _smoke_once(tmp_path / "try2")
+
+
+def _smoke_once(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     run_graph("smoke_follow", bag, tmp_path / "run", 120.0)
-    rt = subprocess.run(["chrt", "-f", "20", "true"], capture_output=True).returncode == 0
+    timing = _plant_timing(tmp_path / "run")
+    # SCHED_FIFO was used if this user may and EBOOSTER_RT_PRIORITY did not turn it off
+    chrt = subprocess.run(["chrt", "-f", "20", "true"], capture_output=True).returncode == 0
+    rt = chrt and os.environ.get("EBOOSTER_RT_PRIORITY", "20") not in ("", "0")
     expected = {
         "/ebooster/state": 1000,
         "/plant/truth": 1000,
@@ -186,5 +231,7 @@ def test_graph_smoke_run_records_every_topic(tmp_path: Path) -> None:
             if topic == "/ebooster/motor_cmd" and not rt:
                 assert measured > 0.6 * rate, f"{topic}: {measured:.1f} Hz (no SCHED_FIFO)"
                 continue
-            assert measured == pytest.approx(rate, rel=0.10), f"{topic}: {measured:.1f} Hz"
+            assert measured == pytest.approx(rate, rel=0.10), (
+                f"{topic}: {measured:.1f} Hz (plant: late ticks, worst lag [ms] {timing})"
+            )
     assert speeds[0] > 14.0 and min(speeds) < 7.0  # the lead slowed from 15 to 5 m/s; so did we

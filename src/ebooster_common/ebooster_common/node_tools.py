@@ -21,6 +21,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
@@ -361,6 +362,29 @@ def guard_subscriptions(node: Node, diag: Diagnostics) -> TopicTypeGuard:
     return TopicTypeGuard(node, diag, topics)
 
 
+def wait_for_acks(
+    node: Node, publishers: Iterable[Any] | None = None, timeout_s: float = 2.0
+) -> list[str]:
+    """Wait (at most ``timeout_s`` in all) until every reliable subscriber has acknowledged
+    what ``publishers`` (default: all the node's) sent; returns the topics still
+    unacknowledged then.
+
+    rmw_fastrtps sends asynchronously: a process that publishes and exits at once (a command
+    player at the end of its profile, the plant after its last report) can take the samples
+    still in its send queue down with it. A subscriber that vanished cannot ack, hence the
+    bound. Nothing to wait for once the context is shut down (Ctrl-C: the graph is stopping).
+    Best-effort publishers return at once."""
+    if not node.context.ok():
+        return []
+    pending: list[str] = []
+    deadline = time.monotonic() + timeout_s
+    for pub in list(node.publishers if publishers is None else publishers):
+        left = max(0.0, deadline - time.monotonic())
+        if not pub.wait_for_all_acked(Duration(nanoseconds=round(left * 1e9))):
+            pending.append(pub.topic_name)
+    return pending
+
+
 def take_waiting(sub: Any) -> Iterator[tuple[Any, Any]]:
     """Every (message, info) already waiting on a subscription, taken without a wait set (a
     wait set's build is the main cost of a busy Python node)."""
@@ -584,6 +608,14 @@ def spin_node(
         return int(exc.code or 0)
     finally:
         if node is not None:
+            # a node that ends by itself (the plant at the scenario's end) exits next: its last
+            # reliable messages (the final /diagnostics) must reach the recorder first
+            late = wait_for_acks(node)
+            if late:
+                print(
+                    f"[{node.get_name()}] not acknowledged at exit: {', '.join(late)}",
+                    file=sys.stderr,
+                )
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

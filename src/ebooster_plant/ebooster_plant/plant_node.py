@@ -113,6 +113,13 @@ class PlantNode(Node):
         )
         peers = str(self.declare_parameter("lockstep_peers", "", peers_desc).value)
         self.barrier = LockstepBarrier(self, [p for p in peers.replace(",", " ").split() if p])
+        recorders_desc = ParameterDescriptor(
+            description="real time: start the clock once these nodes (comma-separated) have "
+            "subscribed to the plant's topics, 30 s at most [-]",
+            read_only=True,
+        )
+        recorders = str(self.declare_parameter("start_after_subscribed", "", recorders_desc).value)
+        self.start_after = [r for r in recorders.replace(",", " ").split() if r]
         self.diag = Diagnostics(self, "ebooster_plant")
         self.pub_clock = lean_publisher(self, Clock, "/clock", QoSProfile(depth=1))
         self.pub_state = lean_publisher(self, BoosterState, "/ebooster/state", QOS_SENSOR_OUT)
@@ -379,8 +386,35 @@ def run_lockstep(node: PlantNode, lean: LeanSpinner) -> None:
             break
 
 
+def await_subscribers(node: PlantNode, names: list[str], timeout: float = 30.0) -> None:
+    """Real time: before the first tick, wait until each of ``names`` (the recorder) has
+    subscribed to every topic the plant publishes. The recorder finds topics by polling (every
+    0.5 s), and only once the plant is up; on a loaded 2-core machine it missed the first
+    0.8 s of /ebooster/state and 2.5 s of /vehicle/state. Sim time then starts from now."""
+    topics = [p.topic_name for p in node.publishers]
+    topics = [t for t in topics if t not in ("/rosout", "/parameter_events")]
+    deadline = time.monotonic() + timeout
+    while rclpy.ok():
+        missing = [
+            f"{n} -> {t}"
+            for t in topics
+            for n in names
+            if not any(i.node_name == n for i in node.get_subscriptions_info_by_topic(t))
+        ]
+        if not missing:
+            break
+        if time.monotonic() > deadline:
+            node.get_logger().warning(f"starting without: {', '.join(missing)}")
+            break
+        time.sleep(0.05)
+    if node.opts.epoch <= 0.0:  # the wall clock at the start, as without the wait
+        node.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
+
+
 def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
     plant, opts = node.plant, node.opts
+    if node.start_after:
+        await_subscribers(node, node.start_after)
     period = plant.params.sim.state_period
     wall_period = period / opts.real_time_factor
     n_end = round(node.scenario.duration / period)

@@ -22,7 +22,7 @@ from rclpy.utilities import remove_ros_args
 
 from ebooster_common import scenario as scenario_mod
 from ebooster_common.lockstep import LockstepPeer
-from ebooster_common.node_tools import QOS_COMMAND
+from ebooster_common.node_tools import QOS_COMMAND, wait_for_acks
 
 
 def _profile(points: tuple[tuple[float, float], ...], t: float) -> float:
@@ -92,6 +92,9 @@ def main(args: list[str] | None = None) -> int:
     executor.add_node(node)
     try:
         node.lockstep.spin(executor, until=lambda: node.done)
+        # the profile's last commands may still be in the send queue: the subscribers (the
+        # inverse model, a recorder) get them before this process exits
+        wait_for_acks(node, [node.pub])
         node.lockstep.leave()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -114,26 +114,13 @@ def _publishers(node: Any, topics: dict[str, Any]) -> dict[str, Any]:
     return pubs
 
 
-def _drain(pubs: dict[str, Any], timeout_s: float = 2.0) -> None:
-    """Wait (bounded) until every reliable subscriber has acknowledged what was published.
+def _drain(node: Any, pubs: dict[str, Any]) -> None:
+    """Before exiting: every reliable subscriber gets the last messages (``wait_for_acks``)."""
+    from ebooster_common.node_tools import wait_for_acks
 
-    rmw_fastrtps sends asynchronously by default: destroying the node right after the last
-    publish can drop the samples still queued (a loaded CI machine lost a replay's last command
-    this way). A subscriber that vanished cannot ack: say so and go on rather than hang.
-    After Ctrl-C the context is already shut down and there is nothing left to wait for."""
-    import rclpy
-    from rclpy.duration import Duration
-
-    if not rclpy.ok():
-        return
-
-    for topic, pub in pubs.items():
-        if not pub.wait_for_all_acked(Duration(nanoseconds=round(timeout_s * 1e9))):
-            print(
-                f"[replay] {topic}: not every subscriber acknowledged the last messages "
-                f"within {timeout_s:g} s",
-                file=sys.stderr,
-            )
+    late = wait_for_acks(node, pubs.values())
+    if late:
+        print(f"[replay] not acknowledged within 2 s: {', '.join(late)}", file=sys.stderr)
 
 
 def play(ns: argparse.Namespace) -> int:
@@ -199,7 +186,7 @@ def play(ns: argparse.Namespace) -> int:
         pass
     finally:
         reader.close()
-        _drain(pubs)
+        _drain(node, pubs)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
@@ -287,7 +274,7 @@ def play_commands(ns: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        _drain(pubs)
+        _drain(node, pubs)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
