@@ -19,6 +19,8 @@ pressure_controller:
       piston_area: 0.0004453     # [m^2] 23.81 mm bore
       coulomb_friction: 30.0     # [N]
       load_friction: 0.07        # [-]
+      static_friction: 45.0      # [N] break-away, load free: 1.5 x the Coulomb level [E]
+      stribeck_speed: 8.0        # [rad/s] at the motor (2.5 mm/s at the rod) [E]
       spring_rate: 3000.0        # [N/m]
       spring_preload: 45.0       # [N]
       # PV curve at the output rod: travel [m] -> MC pressure [Pa] (0..200 bar)
@@ -59,6 +61,7 @@ pressure_controller:
       rest_current: 2.0          # [A]
       rest_travel: 0.0005        # [m]
       friction_speed: 10.0       # [rad/s] 5: +-1.5 bar limit cycle at 20 bar, stiff low-friction plant
+      breakaway_speed: 2.0       # [rad/s] at rest: ~20 um of travel error at 40 bar
       reference_time_constant: 0.001  # [s] one sample: the feed-forward trajectory bounds the rest
       target_hold_max: 0.015     # [s] the 100 Hz request stream (+50 %); 1 kHz and steps pass
     passive:

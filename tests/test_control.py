@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from ebooster_common import paramspec
+from ebooster_control import cascade_kernel as ck
 from ebooster_control.cascade import (
     DRIVE_FAULT,
     MODE_ABS,
@@ -242,6 +243,43 @@ def test_baseline_is_a_configuration(ctrl_params) -> None:  # type: ignore[no-un
     assert o.current_inertia == 0.0
 
 
+def test_friction_compensation_breaks_away_at_rest(ctrl_params) -> None:  # type: ignore[no-untyped-def]
+    """cascade_kernel.friction_current: the nominal break-away level F_s + mu_l F at rest, the
+    kinetic level F_c + mu_l F moving, in the direction of the speed reference, never more
+    than the nominal break-away force, zero with no speed reference."""
+    pa = PressureController(ctrl_params).pa
+    n, lim = ctrl_params.nominal, ctrl_params.limits
+    load = 2000.0  # [N] ~45 bar on the MC piston
+    f_s = n.static_friction + n.load_friction * load
+    f_c = n.coulomb_friction + n.load_friction * load
+    assert f_s > f_c
+    big = 50.0 * lim.friction_speed  # [rad/s] of speed reference: tanh = 1
+    for sign in (1.0, -1.0):
+        assert ck.friction_current(pa, sign * big, 0.0, 0.0, load) == pytest.approx(sign * f_s)
+        moving = ck.friction_current(pa, sign * big, sign * 10 * n.stribeck_speed, 0.0, load)
+        assert moving == pytest.approx(sign * f_c)
+    assert ck.friction_current(pa, 0.0, 0.0, 0.0, load) == 0.0
+    # A reference of one breakaway_speed at rest already gives tanh(1) of the break-away level,
+    # the moving blend only tanh(breakaway / friction) of the kinetic one.
+    w = lim.breakaway_speed
+    assert ck.friction_current(pa, w, 0.0, 0.0, load) == pytest.approx(math.tanh(1.0) * f_s)
+    assert lim.breakaway_speed < lim.friction_speed
+    # The feed-forward moving (a trajectory under way) is not a break-away.
+    ff = ck.friction_current(pa, big, 0.0, 10 * n.stribeck_speed, load)
+    assert ff == pytest.approx(f_c)
+    # Bounded and continuous over a grid of rod speeds and speed references.
+    prev = None
+    for w_rod in (-40.0, -8.0, -2.0, -0.5, 0.0, 0.5, 2.0, 8.0, 40.0):
+        for w_ref in (-100.0, -5.0, -1.0, -0.1, 0.0, 0.1, 1.0, 5.0, 100.0):
+            f = ck.friction_current(pa, w_ref, w_rod, 0.0, load)
+            assert abs(f) <= f_s * (1 + 1e-12)
+            assert f * w_ref >= 0.0
+        f0 = ck.friction_current(pa, 1.0, w_rod, 0.0, load)
+        if prev is not None:
+            assert abs(f0 - prev) < 0.5 * f_s
+        prev = f0
+
+
 # --- the inverse model -----------------------------------------------------------------------
 def test_eq12_by_hand_with_grade_and_adhesion(inv_params) -> None:  # type: ignore[no-untyped-def]
     v = inv_params.vehicle
@@ -411,6 +449,33 @@ def test_fig10_trapezoid_plateau_and_speed(params) -> None:  # type: ignore[no-u
     f = bench.fig10_figures(bench.fig10_run(sc, pp, cp), sc)
     assert f["plateau_rms"] <= 0.1
     assert f["speed_err"] <= 0.3
+
+
+#: The spread corner with the worst trapezoid plateau (docs/control_benchmark.md): the rod's
+#: friction +30 %, its PV curve +15 % stiffer, a plateau at ~44 bar (pad mu -20 %, mass +40 %).
+STICKY = bench.Spread(1.15, 1.3, 0.8, 1.4)
+
+
+def test_fig10_plateau_without_stick_slip_on_the_high_friction_corner(params) -> None:  # type: ignore[no-untyped-def]
+    """The Fig. 10 trapezoid's plateau on the +30 % friction corner within the 0.1 bar goal
+    (measured 0.084 bar RMS). Without the break-away term (the rest blend as wide as the moving
+    one, the break-away level the Coulomb one) the rod hunts in 3 Hz stick-slip against the
+    static friction: 0.153 bar RMS, +-0.2 bar."""
+    pp, cp = params
+    ps = bench.spread_plant(pp, STICKY)
+    sc = bench.fig10_scenario("trapezoid")
+    f = bench.fig10_figures(bench.fig10_run(sc, ps, cp), sc)
+    assert f["plateau_rms"] <= 0.1
+    assert f["speed_err"] <= 0.3
+    off = paramspec.replace_flat(
+        cp,
+        {
+            "nominal.static_friction": cp.nominal.coulomb_friction,
+            "limits.breakaway_speed": cp.limits.friction_speed,
+        },
+    )
+    f_off = bench.fig10_figures(bench.fig10_run(sc, ps, off), sc)
+    assert f_off["plateau_rms"] > 1.3 * f["plateau_rms"]
 
 
 # --- closed loop on spread plants (issue #4's spread, not retuned) -------------------------

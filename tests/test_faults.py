@@ -38,12 +38,13 @@ BAR = 1e5
 
 
 def profile(t: float) -> float:
-    """Hold 50 bar, fault at 1.0 s, step to 100 bar at 1.3 s, down to 30 bar at 1.7 s."""
+    """Hold 50 bar, fault at 1.0 s, step to 100 bar at 1.3 s, down to 30 bar at 2.0 s (the
+    100 bar held long enough for the HCU pump to build it after a fault found at the step)."""
     if t < 0.1:
         return 0.0
     if t < 1.3:
         return 50 * BAR
-    if t < 1.7:
+    if t < 2.0:
         return 100 * BAR
     return 30 * BAR
 
@@ -58,7 +59,7 @@ def mon_params() -> Any:
 def run_fault(fault: str, plant_params: Any, ctrl_params: Any, mon_params: Any) -> FaultTrace:
     faults = [] if fault == "none" else [{"t": T_FAULT, "fault": fault}]
     sc = make_scenario(faults=faults)  # car at rest: no ABS, the hydraulics alone
-    return run_loop(plant_params, ctrl_params, mon_params, sc, profile, 2.1)
+    return run_loop(plant_params, ctrl_params, mon_params, sc, profile, 2.4)
 
 
 def at(tr: FaultTrace, t: float) -> int:
@@ -116,14 +117,17 @@ def test_fault_is_detected_in_time_and_the_pressure_stays_bounded(
         backup = tr.first(tr.backup, after=T_FAULT)
         assert backup is not None and backup - tr.detected_at <= 0.015  # the 10 ms watchdog
         assert all(p >= 40 * BAR for p in wheels(tr, 1.25))  # the braking held (50 bar asked)
-        assert all(abs(p - 100 * BAR) <= 10 * BAR for p in wheels(tr, 1.65))  # pump build
-        assert all(abs(p - 30 * BAR) <= 5 * BAR for p in wheels(tr, 2.05))
+        # The pump build: its suction comes through the MC, so it waits for the released rod
+        # to retract towards the ports (~0.3 s from 10.5 mm); a frozen angle found at the
+        # step (1.3 s, its latest) reaches 100 bar ~0.55 s later.
+        assert all(abs(p - 100 * BAR) <= 10 * BAR for p in wheels(tr, 1.95))
+        assert all(abs(p - 30 * BAR) <= 5 * BAR for p in wheels(tr, 2.35))
     else:
         # Position control on the learned PV curve: the drive stays on, no backup.
         assert not any(tr.backup)
         assert all(m != MODE_FAULT for m in tr.mode)
         assert all(60 * BAR <= p <= 135 * BAR for p in wheels(tr, 1.65, skip))
-        assert all(20 * BAR <= p <= 40 * BAR for p in wheels(tr, 2.05, skip))
+        assert all(20 * BAR <= p <= 40 * BAR for p in wheels(tr, 2.35, skip))
 
 
 @pytest.mark.parametrize("fault", ["none", "pump_failed"])
@@ -135,7 +139,7 @@ def test_no_false_detection_and_pump_failure_is_not_observable_by_the_booster(
     tr = run_fault(fault, plant_params, ctrl_params, mon_params)
     assert tr.detected_at is None and max(tr.level) == OK
     assert all(abs(p - 100 * BAR) <= 5 * BAR for p in wheels(tr, 1.65))
-    assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.05))
+    assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.35))
 
 
 def test_no_false_detection_under_abs_on_a_low_mu_road(
@@ -244,7 +248,7 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
         mon_params,
         make_scenario(),
         profile,
-        2.1,
+        2.4,
         controller_alive=lambda t: not 1.0 <= t < 1.6,
     )
     t_wd = tr.first([d == 1 for d in tr.drive_state], after=1.0)
@@ -262,12 +266,17 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
     check_handback(tr, 1.6, 1.7)
     # The release to 30 bar after the take-over: the surplus goes out through the ports.
     assert max(tr.level) == OK, tr.reasons
-    assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.05))
+    assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.35))
 
 
 #: Largest wheel pressure above the target while the booster takes back over from the HCU
-#: backup (docs/reliability.md, hand-back table: measured +1.1 to +4.5 bar in these cases).
+#: backup after a restart (docs/reliability.md, hand-back table: measured +0.5 to +2.0 bar).
 HANDBACK_OVERSHOOT = 5 * BAR
+#: The same after a starved controller's gap of 12-36 ms: the rod is still far forward, the
+#: take-over retracts it at full speed and the loop rings at 100 bar once the USVs open
+#: (measured over the gaps below +2.6 to +5.3 bar at 50 bar, +0.2 to +6.4 bar at 100 bar; the
+#: 15 / 30 ms cases alone had shown +4.0 / +3.1, by the phase of that ringing).
+HANDBACK_OVERSHOOT_STARVED = 8 * BAR
 #: The same in real processes on two cores loaded by other work, as a share of the target
 #: plus an allowance: the restarted Python process is starved in its first 100 ms (measured
 #: +2.7, +7.4, +8.1, +14.4 and once +52 bar over a ~21 bar target; docs/reliability.md).
@@ -277,10 +286,12 @@ HANDBACK_REAL_TIME_SHARE, HANDBACK_REAL_TIME_ALLOWANCE = 0.5, 5 * BAR
 HANDBACK_TIME = 0.15
 
 
-def check_handback(tr: FaultTrace, t_restart: float, t_end: float) -> None:
+def check_handback(
+    tr: FaultTrace, t_restart: float, t_end: float, overshoot: float = HANDBACK_OVERSHOOT
+) -> None:
     """From ``t_restart`` (the controller answers again) to ``t_end`` (the target is steady):
     the HCU holds the wheels, hands back within HANDBACK_TIME, and the wheels stay within
-    HANDBACK_OVERSHOOT above and 10 bar below the target."""
+    ``overshoot`` above and 10 bar below the target."""
     k0, k1 = at(tr, t_restart), at(tr, t_end)
     t_hb = tr.first(tr.handback, after=t_restart)
     assert t_hb is not None and t_hb - t_restart <= 0.003
@@ -288,14 +299,15 @@ def check_handback(tr: FaultTrace, t_restart: float, t_end: float) -> None:
     assert t_open is not None and t_open - t_restart <= HANDBACK_TIME
     over = max(max(tr.p_wheel[k]) - tr.target[k] for k in range(k0, k1))
     under = max(tr.target[k] - min(tr.p_wheel[k]) for k in range(k0, k1))
-    assert over <= HANDBACK_OVERSHOOT, f"hand-back overshoot {over / BAR:.2f} bar"
+    assert over <= overshoot, f"hand-back overshoot {over / BAR:.2f} bar"
     assert under <= 10 * BAR, f"hand-back dip {under / BAR:.2f} bar"
     assert min(tr.travel_offset[k0:k1]) < 0.0  # the surplus the backup left was learned
 
 
 @pytest.mark.parametrize(
     ("pressure", "silent_from", "silent_to"),
-    [(12.0, 1.0, 1.6), (50.0, 1.0, 1.015), (100.0, 1.0, 1.03), (5.0, 1.0, 1.6)],
+    [(p, 1.0, 1.6) for p in (5.0, 12.0, 21.5, 50.0, 100.0)]
+    + [(p, 1.0, 1.0 + gap) for p in (50.0, 100.0) for gap in (0.012, 0.018, 0.024, 0.030, 0.036)],
 )
 def test_handback_from_the_backup_is_bumpless(
     plant_params: Any,
@@ -306,7 +318,8 @@ def test_handback_from_the_backup_is_bumpless(
     silent_to: float,
 ) -> None:
     """Holding a target, the controller falls silent (restart after 0.6 s, or a 15-30 ms
-    gap of a starved process): hand-back within HANDBACK_TIME and HANDBACK_OVERSHOOT."""
+    gap of a starved process): hand-back within HANDBACK_TIME and HANDBACK_OVERSHOOT
+    (HANDBACK_OVERSHOOT_STARVED after a gap)."""
     tr = run_loop(
         plant_params,
         ctrl_params,
@@ -317,7 +330,13 @@ def test_handback_from_the_backup_is_bumpless(
         controller_alive=lambda t: not silent_from <= t < silent_to,
     )
     assert any(tr.backup)
-    check_handback(tr, silent_to, silent_to + 0.4)
+    starved = silent_to - silent_from < 0.1
+    check_handback(
+        tr,
+        silent_to,
+        silent_to + 0.4,
+        HANDBACK_OVERSHOOT_STARVED if starved else HANDBACK_OVERSHOOT,
+    )
     assert max(tr.level) == OK, tr.reasons
 
 

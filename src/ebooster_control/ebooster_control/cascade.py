@@ -90,6 +90,15 @@ class NominalModel:
     piston_area: float = param("m^2", "nominal master-cylinder piston area", 1e-5, 1e-2)
     coulomb_friction: float = param("N", "nominal load-free friction", 0.0, 500.0)
     load_friction: float = param("-", "nominal friction per N of rod load", 0.0, 0.5)
+    static_friction: float = param(
+        "N", "nominal load-free break-away friction (>= coulomb_friction)", 0.0, 500.0
+    )
+    stribeck_speed: float = param(
+        "rad/s",
+        "nominal Stribeck speed at the motor: below it the rod counts as at rest",
+        0.1,
+        100.0,
+    )
     spring_rate: float = param("N/m", "nominal return-spring rate", 0.0, 1e5)
     spring_preload: float = param("N", "nominal return-spring preload", 0.0, 500.0)
     pv_travel: tuple[float, ...] = param("m", "nominal PV curve: rod travel points")
@@ -100,6 +109,8 @@ class NominalModel:
         return 2.0 * math.pi * self.gear_ratio / self.screw_lead
 
     def validate(self) -> None:
+        if self.static_friction < self.coulomb_friction:
+            raise ConfigError("nominal.static_friction must be >= coulomb_friction")
         if len(self.pv_travel) != len(self.pv_pressure) or len(self.pv_travel) < 3:
             raise ConfigError("nominal.pv_travel and pv_pressure need the same length, >= 3")
         if any(b <= a for a, b in zip(self.pv_pressure, self.pv_pressure[1:])) or any(
@@ -168,6 +179,9 @@ class Limits:
     rest_current: float = param("A", "current holding the rod on its rest stop", 0, 20)
     rest_travel: float = param("m", "travel below which the released rod is at rest", 0, 0.005)
     friction_speed: float = param("rad/s", "speed scale of the friction-comp sign", 0.1, 100)
+    breakaway_speed: float = param(
+        "rad/s", "speed-reference scale of the friction-comp sign at rest (break-away)", 0.1, 100
+    )
     reference_time_constant: float = param("s", "low-pass of the pressure request", 1e-4, 1.0)
     target_hold_max: float = param(
         "s", "longest hold of the request that is extrapolated (stream period; 0: off)", 0, 0.1
@@ -312,6 +326,8 @@ class PressureController:
         pa[ck.P_REST_CURRENT], pa[ck.P_REST_TRAVEL] = lim.rest_current, lim.rest_travel
         pa[ck.P_FRICTION_SPEED], pa[ck.P_REF_TAU] = lim.friction_speed, lim.reference_time_constant
         pa[ck.P_HOLD_MAX] = lim.target_hold_max
+        pa[ck.P_STATIC], pa[ck.P_STRIBECK_SPEED] = n.static_friction, n.stribeck_speed
+        pa[ck.P_BREAKAWAY_SPEED] = lim.breakaway_speed
         pa[ck.P_FEEDFORWARD], pa[ck.P_FRICTION_COMP] = feat.feedforward, feat.friction_compensation
         pa[ck.P_LOAD_COMP], pa[ck.P_INERTIA_COMP] = (
             feat.load_compensation,

@@ -66,8 +66,9 @@ P_PORT_OPEN, P_PRESSURE_MAX, P_RATE_UP, P_RATE_DOWN, P_REST_CURRENT, P_REST_TRAV
 P_FRICTION_SPEED, P_REF_TAU, P_HOLD_MAX = range(25, 28)
 P_FEEDFORWARD, P_FRICTION_COMP, P_LOAD_COMP, P_INERTIA_COMP, P_SCHEDULING = range(28, 33)
 P_PEDAL_THRESHOLD, P_RELATIVE_GAIN, P_RELATIVE_TARGET, P_FEEDFORWARD_LEAD = range(33, 37)
-P_PV_N, P_SCHEDULE_N = 37, 38  # table lengths
-P_TABLES = 39  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
+P_STATIC, P_STRIBECK_SPEED, P_BREAKAWAY_SPEED = range(37, 40)  # break-away compensation
+P_PV_N, P_SCHEDULE_N = 40, 41  # table lengths
+P_TABLES = 42  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
 
 
 def params_size(pv_points: int, schedule_points: int) -> int:
@@ -243,6 +244,31 @@ def outside_deadband(p: Arr, e: float) -> float:
     c = -band if -band > e else e
     c = band if band < c else c
     return e - c
+
+
+@njit
+def friction_current(p: Arr, w_ref: float, w: float, w_ff: float, load_force: float) -> float:
+    """The friction the compensation cancels [N at the rod], in the direction the speed
+    reference asks for: the load-dependent kinetic level F_c + mu_l F_hyd while the rod moves,
+    the break-away level F_s + mu_l F_hyd while it is at rest, blended over the measured motor
+    speed ``w`` with the nominal Stribeck curve r = exp(-(w / w_s)^2).
+
+    Moving, the direction is tanh(w_ref / ``friction_speed``). At rest it is
+    tanh(w_ref / ``breakaway_speed``), a narrower blend: holding a pressure, w_ref is the
+    position loop's answer to a few micrometres of travel error (1 um is ~0.1 rad/s at
+    40 bar), so with the moving blend only a fraction of the friction was compensated and the
+    integrators had to wind I* through the rest of the stick band (up to 2 F_s, ~6 A at 45 bar
+    on a +30 % friction plant) before the rod broke away; it then jumped past its target and
+    stuck on the other side (a 3 Hz stick-slip hunting of +-0.15-0.2 bar). The narrow blend is
+    still smooth (no sign switch on one angle count of error) and the level is the NOMINAL
+    break-away force, bounded by it."""
+    f_load = p[P_LOAD_FRICTION] * load_force
+    x = w / p[P_STRIBECK_SPEED]
+    x_ff = w_ff / p[P_STRIBECK_SPEED]
+    rest = math.exp(-(x * x + x_ff * x_ff))
+    moving = math.tanh(w_ref / p[P_FRICTION_SPEED]) * (p[P_COULOMB] + f_load)
+    breakaway = math.tanh(w_ref / p[P_BREAKAWAY_SPEED]) * (p[P_STATIC] + f_load)
+    return float((1.0 - rest) * moving + rest * breakaway)
 
 
 @njit
@@ -482,11 +508,7 @@ def controller_step(
         i_load = (load_force + p[P_PRELOAD] + p[P_SPRING_RATE] * y) / kt_n
     i_fric = 0.0
     if p[P_FRICTION_COMP] != 0.0:
-        i_fric = (
-            math.tanh(w_ref / p[P_FRICTION_SPEED])
-            * (p[P_COULOMB] + p[P_LOAD_FRICTION] * load_force)
-            / kt_n
-        )
+        i_fric = friction_current(p, w_ref, w, w_ff_new, load_force) / kt_n
     i_in = p[P_J_EQ] * s[S_ALPHA_FF] / kt if p[P_INERTIA_COMP] != 0.0 else 0.0
     ff = i_load + i_fric + i_in
     # Speed -> current: the PI sees the saturation of the total I* (anti-windup).
