@@ -3,7 +3,10 @@ wired as the graph wires them (used by tests/test_faults.py and benchmarks/fault
 
 Timing as in the graph: the controller answers each booster sample, the plant applies the
 answer on its next tick; a MODE_FAULT answer does not refresh the drive's watchdog (as in
-plant_node), and the HCU's backup path always gets the pressure target.
+plant_node), and the HCU's backup path always gets the pressure target. A silent controller
+(``controller_alive`` False) does not step; a starved one that answers too late for the drive
+(``commands_lost`` True: the drive's rx-lag check discards the answer) steps on every sample
+and sees the drive trip, but none of its answers reach the plant.
 """
 
 from __future__ import annotations
@@ -58,8 +61,10 @@ def run_loop(
     target: object,
     duration: float,
     controller_alive: object = None,
+    commands_lost: object = None,
 ) -> FaultTrace:
-    """``target(t)`` gives the pressure target [Pa]; ``controller_alive(t)`` False = silent."""
+    """``target(t)`` gives the pressure target [Pa]; ``controller_alive(t)`` False = silent;
+    ``commands_lost(t)`` True = the answer the plant would apply at ``t`` is discarded."""
     plant = Plant(plant_params, sc)
     ctrl = PressureController(ctrl_params)
     mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
@@ -70,7 +75,8 @@ def run_loop(
     r: MonitorResult | None = None
     for _ in range(round(duration / period)):
         t = out.t
-        if pending is not None and pending[1] != MODE_FAULT:
+        lost = commands_lost is not None and bool(commands_lost(t))  # type: ignore[operator]
+        if pending is not None and pending[1] != MODE_FAULT and not lost:
             plant.command_current(pending[0])
         p_t = float(target(t))  # type: ignore[operator]
         plant.request_pressure(p_t)

@@ -270,19 +270,21 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
 
 
 #: Largest wheel pressure above the target while the booster takes back over from the HCU
-#: backup after a restart (docs/reliability.md, hand-back table: measured +0.5 to +2.0 bar).
+#: backup after a restart (docs/reliability.md, hand-back table: measured +0.6 to +1.5 bar).
 HANDBACK_OVERSHOOT = 5 * BAR
-#: The same after a starved controller's gap of 12-36 ms: the rod is still far forward, the
-#: take-over retracts it at full speed and the loop rings at 100 bar once the USVs open
-#: (measured over the gaps below +2.6 to +5.3 bar at 50 bar, +0.2 to +6.4 bar at 100 bar; the
-#: 15 / 30 ms cases alone had shown +4.0 / +3.1, by the phase of that ringing).
-HANDBACK_OVERSHOOT_STARVED = 8 * BAR
+#: The same after a starved controller's gap of 12-36 ms: the rod is still far forward when
+#: the drive is back; the take-over starts its trajectory at the rod (cascade_kernel) and the
+#: MC meets the wheels from there (measured +0.7 to +1.3 bar at 50 bar, +0.1 to +1.4 bar at
+#: 100 bar over the gaps below; +0.0 to +1.8 bar over every 1 ms gap from 10 to 40 ms. Before,
+#: the take-over drove the rod back at full speed first and the loop rang: +0.2 to +7.0 bar).
+HANDBACK_OVERSHOOT_STARVED = 3 * BAR
 #: The same in real processes on two cores loaded by other work, as a share of the target
 #: plus an allowance: the restarted Python process is starved in its first 100 ms (measured
 #: +2.7, +7.4, +8.1, +14.4 and once +52 bar over a ~21 bar target; docs/reliability.md).
 HANDBACK_REAL_TIME_SHARE, HANDBACK_REAL_TIME_ALLOWANCE = 0.5, 5 * BAR
 #: Longest hand-back: the USVs open once the booster's MC pressure has met the wheels'
-#: (measured 48-104 ms; the rod passes the compensation ports at the port speed).
+#: (measured 52-65 ms after a restart, the rod passing the compensation ports at the port
+#: speed; 16-45 ms after a starved gap).
 HANDBACK_TIME = 0.15
 
 
@@ -317,7 +319,7 @@ def test_handback_from_the_backup_is_bumpless(
     silent_from: float,
     silent_to: float,
 ) -> None:
-    """Holding a target, the controller falls silent (restart after 0.6 s, or a 15-30 ms
+    """Holding a target, the controller falls silent (restart after 0.6 s, or a 12-36 ms
     gap of a starved process): hand-back within HANDBACK_TIME and HANDBACK_OVERSHOOT
     (HANDBACK_OVERSHOOT_STARVED after a gap)."""
     tr = run_loop(
@@ -338,6 +340,56 @@ def test_handback_from_the_backup_is_bumpless(
         HANDBACK_OVERSHOOT_STARVED if starved else HANDBACK_OVERSHOOT,
     )
     assert max(tr.level) == OK, tr.reasons
+
+
+#: A restarted controller on loaded cores (the real-process test below) is starved in its
+#: first few hundred ms: it answers every sample, but some answers come too late for the drive
+#: (its rx-lag check), in runs of 12-30 ms, each a watchdog trip, a backup phase and a
+#: hand-back to a controller that kept its state. Largest wheel pressure above the target over
+#: the 2 s after the restart (measured over the patterns below +0.9 to +6.4 bar; before the
+#: take-over started from the rod and let the PID act on a learned offset's goal, +1.6 to
+#: +12.3 bar, the monitor tripped on 6 of the 24, a false sensor dropout or PV offset, and 3
+#: lost the braking: docs/reliability.md, hand-back).
+RETRIP_OVERSHOOT = 8 * BAR
+
+
+def _retrip_windows(seed: int) -> list[tuple[float, float]]:
+    """Runs of late answers after a restart at 1.6 s: 12-30 ms each, 10-60 ms apart, to 2.2 s."""
+    rng = random.Random(seed)
+    windows, t = [], 1.6 + rng.uniform(0.03, 0.08)
+    while t < 2.2:
+        gap = rng.uniform(0.012, 0.03)
+        windows.append((t, t + gap))
+        t += gap + rng.uniform(0.01, 0.06)
+    return windows
+
+
+@pytest.mark.parametrize("seed", range(12))
+@pytest.mark.parametrize("pressure", [12.0, 21.5])
+def test_a_starved_restart_trips_and_hands_back_again_without_a_false_fault(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, pressure: float, seed: int
+) -> None:
+    """Holding a target, the controller dies (1.0 s) and restarts (1.6 s), then loses its
+    answers in runs (``_retrip_windows``): every trip is held by the backup and handed back
+    within RETRIP_OVERSHOOT, and the monitor does not mistake the hand-backs for a fault."""
+    windows = _retrip_windows(seed)
+    tr = run_loop(
+        plant_params,
+        ctrl_params,
+        mon_params,
+        make_scenario(),
+        lambda t: 0.0 if t < 0.1 else pressure * BAR,
+        3.6,
+        controller_alive=lambda t: not 1.0 <= t < 1.6,
+        commands_lost=lambda t: any(a <= t < b for a, b in windows),
+    )
+    k0 = at(tr, 1.6)
+    trips = sum(1 for k in range(k0, len(tr.t)) if tr.backup[k] and not tr.backup[k - 1])
+    assert trips >= len(windows) // 2  # the lost answers did trip the drive
+    over = max(max(tr.p_wheel[k]) - tr.target[k] for k in range(k0, len(tr.t)))
+    assert over <= RETRIP_OVERSHOOT, f"overshoot {over / BAR:.2f} bar"
+    assert max(tr.level) == OK, tr.reasons
+    assert all(abs(p - pressure * BAR) <= 2 * BAR for p in wheels(tr, 3.55))
 
 
 # --- real processes: the pressure controller dies and comes back --------------------------------

@@ -424,7 +424,11 @@ class PressureController:
         target and feed-forward past it). Until the travel offset is learned
         (``set_travel_offset``) the feed-forward alone places the rod: the trim is held at
         zero (what it would learn on the way, through the ports, does not hold against wheels
-        the backup filled)."""
+        the backup filled); once the rod is on a goal with a learned offset, the PID acts
+        (an offset left by an earlier hand-back may be too large for this one). While the
+        drive is still off, the step starts the feed-forward trajectory at the rod's travel
+        and speed and the speed PI unwound (bumpless: after a short gap the rod is still far
+        forward, and a trajectory from zero travel drove it back at full speed first)."""
         p = min(max(pressure, 0.0), self.p.limits.pressure_max)
         self.s[ck.S_P_REF] = self.s[ck.S_P_FILT] = p
         self.s[ck.S_TAKEOVER] = 1.0
@@ -434,5 +438,8 @@ class PressureController:
         is still learning it. It grows after a take-over once the rod has met the wheels the
         backup filled (more fluid in the circuit than the PV curve has at that travel); a
         feed-forward trajectory then past the new goal stops at it (braking down at the
-        trajectory's acceleration limit would push the pressure past the target)."""
+        trajectory's acceleration limit would push the pressure past the target), without an
+        inertia term for the stop. When the take-over ends (``learning`` False) the
+        trajectory starts at rest on the final goal and the pressure PID's first step has no
+        P or D kick (cascade_kernel.set_travel_offset)."""
         ck.set_travel_offset(self.s, self.pa, float(offset), bool(learning))

@@ -26,6 +26,8 @@ from ebooster_control.pid import (
     PI_LO,
     PI_N,
     PI_SATURATED,
+    PID_E1,
+    PID_E2,
     PID_N,
     PID_OUTPUT,
     clamp_output,
@@ -50,11 +52,12 @@ DRIVE_OK, DRIVE_WATCHDOG, DRIVE_FAULT = 0, 1, 2
 # speed, motor speed, filtered acceleration); the travel held in ABS and whether one is held;
 # the PV curve's travel offset [m] and the take-over flag (PressureController.take_over);
 # the PV model's scale [-] and offset [m] (PressureController.set_pv_model); the last motor
-# angle [rad] (NaN: none yet; ``loop_speed``).
+# angle [rad] (NaN: none yet; ``loop_speed``); the take-over ended since the last step
+# (``set_travel_offset``: the pressure PID takes over bumpless on the next one).
 S_P_REF, S_P_FILT, S_REQ, S_REQ_INC, S_REQ_AGE, S_REQ_RATE, S_REQ_HORIZON = range(7)
 S_Y_FF, S_V_FF, S_W_FF, S_ALPHA_FF, S_Y_HOLD, S_HOLDING, S_TRAVEL_OFFSET, S_TAKEOVER = range(7, 15)
-S_PV_SCALE, S_PV_OFFSET, S_ANGLE_PREV = 15, 16, 17
-S_PID = 18  # the pressure PID's array (pid.PID_*)
+S_PV_SCALE, S_PV_OFFSET, S_ANGLE_PREV, S_TAKEOVER_END = 15, 16, 17, 18
+S_PID = 19  # the pressure PID's array (pid.PID_*)
 S_PI = S_PID + PID_N  # the speed PI's array (pid.PI_*)
 S_N = S_PI + PI_N
 
@@ -321,6 +324,8 @@ def controller_step(
     o: Arr,
 ) -> None:
     """One step of the cascade (PressureController.step, ``dt`` > 0) into ``o``."""
+    takeover_ended = s[S_TAKEOVER_END] != 0.0
+    s[S_TAKEOVER_END] = 0.0
     bad = 0
     inputs = (target_pressure, mc_pressure, motor_angle, motor_speed, pedal_travel, rod_travel)
     for k in range(6):
@@ -383,12 +388,31 @@ def controller_step(
     offset = s[S_TRAVEL_OFFSET]
     takeover = s[S_TAKEOVER] != 0.0
     pv_first = p[P_TABLES]
+    if takeover and drive_state != DRIVE_OK:
+        # Take-over armed, the drive still off (its watchdog tripped: it does not apply I*
+        # yet): bumpless transfer, the loop's states follow the rod the drive lets go. The
+        # feed-forward trajectory starts where the rod is, at the speed it has, so that the
+        # first I* the drive applies asks for no step of travel or speed; the speed PI starts
+        # unwound (what it held before the drive tripped, with other loads, does not hold
+        # now; the load compensation carries the measured pressure). A fresh controller's
+        # trajectory would otherwise start at zero travel: after a short gap (a starved
+        # process, 12-36 ms) the rod is still far forward (13-14 mm at 100 bar, the MC
+        # isolated by the closed USVs), so the take-over drove it back at full speed
+        # (-94 mm/s, ~100 ms) and brought it to the wheels again at the trajectory's
+        # 92 mm/s: the hand-back took ~110 ms and rang (+0.2 to +7.0 bar over the gaps).
+        # From the rod, the MC meets the wheels within ~10-45 ms at <~40 mm/s.
+        s[S_Y_FF] = y
+        s[S_V_FF] = w / n
+        s[S_W_FF] = w
+        s[S_ALPHA_FF] = 0.0
+        pi_reset(pi, 0.0)
     # Pressure -> position.
     # Feed-forward travel: a trajectory the rod can follow (90 % of the speed limit, the
     # acceleration limit), so the speed feed-forward and the inertia term stay bounded.
     y_ff = 0.0
     v_new = 0.0
     y_prev = s[S_Y_FF]
+    arrived = False
     if ff_on:
         v_ff = 0.9 * p[P_SPEED] / n
         # No request: retract to the rest stop (the ports open, the wheels release).
@@ -419,6 +443,8 @@ def controller_step(
         # sensor with it (not with the step) makes the PID see model error, not lag.
         if abs(y_goal - y_ff) > 1e-9:
             p_ref = pressure_for(s, p, y_ff - offset)
+        else:
+            arrived = True
     c_pt = p_ref if p[P_SCHEDULING] != 0.0 else p[P_BASELINE_PT]
     comp = compliance(s, p, c_pt)
     if abs_active:
@@ -444,7 +470,14 @@ def controller_step(
         # release) nothing is learned.
         lag = y_ff + pid[PID_OUTPUT] - y
         lagging = ff_on and abs(lag) > 3e-4
-        if takeover:  # the feed-forward alone places the rod (take_over)
+        # Take-over: the feed-forward alone places the rod (take_over), until it has put the
+        # rod on a goal that already holds a learned offset. There the PID takes on: if the MC
+        # has not met the wheels yet, that offset is too large (one an earlier hand-back left,
+        # the backup having held the wheels again since; with a goal at the ports' edge, at
+        # 12-22 bar after a few trips, the MC could not build pressure at all: the USVs stayed
+        # closed, the pressure checks resumed after 0.2 s and read a sensor dropout, or lost
+        # the braking). The surplus estimate stays the monitor's (it reads this trim).
+        if takeover and not (arrived and not lagging and offset < 0.0):
             pid[PID_OUTPUT] = 0.0
             lagging = True
         if mode == MODE_IDLE and p_ref <= 0.0:
@@ -472,6 +505,14 @@ def controller_step(
             # The compliance schedules the gain, not the error: in the velocity form a
             # scaled error would kick the output by (C(n) - C(n-1)) e each time the
             # operating point crosses a PV segment (a step of C, up to +0.8 mm).
+            if takeover_ended:
+                # The first PID step after the take-over (``set_travel_offset`` put the
+                # trajectory on its goal, p_ref the target): its error history is the
+                # error it sees now, so the velocity form's P and D terms start from zero
+                # (the take-over's last error was against the trajectory's pressure on the
+                # way: a kick of kp C (e - e_1), up to -0.22 mm at 40 bar, that pulled the
+                # rod into the ports).
+                pid[PID_E1] = pid[PID_E2] = e_p
             c_max = p[P_MAX_COMPLIANCE]
             trim = pid_step(
                 pid, dt, e_p, c_max if c_max < comp else comp, lagging, p[P_PV_ADAPTATION] * e_y
@@ -537,6 +578,17 @@ def set_travel_offset(s: Arr, p: Arr, offset: float, learning: bool) -> None:
     """PressureController.set_travel_offset on the arrays."""
     grew = offset < s[S_TRAVEL_OFFSET]
     s[S_TRAVEL_OFFSET] = offset
+    if s[S_TAKEOVER] != 0.0 and not learning and s[S_P_REF] > 0.0:
+        # The take-over ends with the offset set to the quasi-static residual (monitor.py):
+        # its goal is where the rod holds the target. The trajectory was stopped at the goal
+        # of the running minimum, up to ~0.3 mm behind (the closed-USV MC overshoots the
+        # wheels as they meet); from there it would run forward again at up to
+        # sqrt(2 a e) ~30 mm/s and push the settled rod into the wheels (+4-5 bar at 100
+        # bar). It starts on the new goal at rest instead: the position loop takes up the
+        # residual. No speed feed-forward or inertia term from the jump (below).
+        s[S_Y_FF] = feedforward_goal(s, p, s[S_P_REF])
+        s[S_V_FF] = s[S_W_FF] = s[S_ALPHA_FF] = 0.0
+        s[S_TAKEOVER_END] = 1.0
     s[S_TAKEOVER] = 1.0 if (s[S_TAKEOVER] != 0.0 and learning) else 0.0
     if grew and s[S_P_REF] > 0.0:
         goal = feedforward_goal(s, p, s[S_P_REF])
@@ -544,6 +596,13 @@ def set_travel_offset(s: Arr, p: Arr, offset: float, learning: bool) -> None:
             s[S_Y_FF] = goal
             v = s[S_V_FF]
             s[S_V_FF] = 0.0 if 0.0 < v else v
+            # A stop, not a planned deceleration: the inertia compensation would otherwise
+            # differentiate the speed feed-forward's drop (~110 rad/s in one step) and,
+            # through its 5 ms filter, keep braking the rotor (J_eq alpha / K_t, -23 A
+            # decaying over ~5 ms) after the reference has stopped, while the wheels'
+            # pressure and the speed loop already brake it: the rod rebounded at up to
+            # -28 mm/s, at low targets into the ports, which vented the circuit (dips).
+            s[S_W_FF] = s[S_ALPHA_FF] = 0.0
 
 
 @njit
