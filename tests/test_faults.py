@@ -306,6 +306,28 @@ def check_handback(
     assert min(tr.travel_offset[k0:k1]) < 0.0  # the surplus the backup left was learned
 
 
+def hold_loop(
+    plant_params: Any,
+    ctrl_params: Any,
+    mon_params: Any,
+    pressure: float,
+    duration: float,
+    **timing: Any,
+) -> FaultTrace:
+    """The core loop holding ``pressure`` [bar] from 0.1 s on, the car at rest; ``timing``:
+    run_loop's controller_alive / commands_lost."""
+    target = pressure * BAR
+    return run_loop(
+        plant_params,
+        ctrl_params,
+        mon_params,
+        make_scenario(),
+        lambda t: 0.0 if t < 0.1 else target,
+        duration,
+        **timing,
+    )
+
+
 @pytest.mark.parametrize(
     ("pressure", "silent_from", "silent_to"),
     [(p, 1.0, 1.6) for p in (5.0, 12.0, 21.5, 50.0, 100.0)]
@@ -322,12 +344,11 @@ def test_handback_from_the_backup_is_bumpless(
     """Holding a target, the controller falls silent (restart after 0.6 s, or a 12-36 ms
     gap of a starved process): hand-back within HANDBACK_TIME and HANDBACK_OVERSHOOT
     (HANDBACK_OVERSHOOT_STARVED after a gap)."""
-    tr = run_loop(
+    tr = hold_loop(
         plant_params,
         ctrl_params,
         mon_params,
-        make_scenario(),
-        lambda t: 0.0 if t < 0.1 else pressure * BAR,
+        pressure,
         silent_to + 0.4,
         controller_alive=lambda t: not silent_from <= t < silent_to,
     )
@@ -373,12 +394,11 @@ def test_a_starved_restart_trips_and_hands_back_again_without_a_false_fault(
     answers in runs (``_retrip_windows``): every trip is held by the backup and handed back
     within RETRIP_OVERSHOOT, and the monitor does not mistake the hand-backs for a fault."""
     windows = _retrip_windows(seed)
-    tr = run_loop(
+    tr = hold_loop(
         plant_params,
         ctrl_params,
         mon_params,
-        make_scenario(),
-        lambda t: 0.0 if t < 0.1 else pressure * BAR,
+        pressure,
         3.6,
         controller_alive=lambda t: not 1.0 <= t < 1.6,
         commands_lost=lambda t: any(a <= t < b for a, b in windows),
