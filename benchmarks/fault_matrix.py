@@ -26,7 +26,9 @@ BAR = 1e5
 CONDITIONS = {"hold": 1.0, "apply": 1.32}  # fault time [s]: holding 50 bar / mid 100 bar step
 #: (target [bar], controller silent from, to [s]); tests/test_faults.py asserts the same cases
 HANDBACK_CASES = [(p, 1.0, 1.6) for p in (5.0, 12.0, 21.5, 50.0, 100.0)] + [
-    (p, 1.0, 1.0 + gap) for p in (50.0, 100.0) for gap in (0.012, 0.018, 0.024, 0.030, 0.036)
+    (p, 1.0, 1.0 + gap)
+    for p in (50.0, 100.0)
+    for gap in (0.012, 0.018, 0.024, 0.030, 0.036, 0.038)
 ]
 
 

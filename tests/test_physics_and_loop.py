@@ -24,6 +24,51 @@ def test_pv_curve_monotonic(plant_params) -> None:  # type: ignore[no-untyped-de
         assert pv.compliance(2e5) > 3 * pv.compliance(80e5)
 
 
+def test_mc_cavitates_instead_of_pulling_a_deep_vacuum(plant_params) -> None:  # type: ignore[no-untyped-def]
+    """USVs closed (a backup), the ports shut: a piston retracting faster than the cup seals
+    refill the chambers leaves a cavity at SUCTION_CAVITATION, not a vacuum below it (it was
+    -9.6 bar gauge at -94 mm/s); advancing again, the piston first fills the cavity at that
+    pressure, then compresses the liquid; no fluid is made or lost."""
+    hp = plant_params.hydraulics
+    h = Hydraulics(hp)
+    h.usv_closed[:] = True
+    dt, y, v = 1e-4, 10e-3, -0.094  # [s], [m] ports shut (mc_dead_travel ~1.5 mm), [m/s]
+    assert y > hp.mc_dead_travel + hp.port_close_travel
+
+    def liquid() -> float:  # the fluid held, less the cavity, the displacement, the refill
+        held = h.wheel_volume() + sum(h.v_lpa) + hp.mc_compliance * h.p_mc
+        held += hp.line_compliance * sum(h.p_c)
+        return held - h.gas_volume - (h.area * y - h.reservoir_volume)
+
+    start = liquid()
+    lowest = 0.0
+    for _ in range(300):  # 30 ms, 2.8 mm back
+        y += v * dt
+        h.step(dt, y, v)
+        lowest = min(lowest, h.p_mc)
+    assert lowest == pytest.approx(SUCTION_CAVITATION)
+    swept = hp.piston_area * 2.8e-3
+    assert 0.2 * swept < h.gas_volume < swept  # the cup seals refill a part (measured 61 %)
+    cavity = h.gas_volume
+
+    before = liquid()
+    assert before == pytest.approx(start, abs=1e-12)
+    v = 0.05
+    filled_at = None
+    for k in range(400):
+        y += v * dt
+        h.step(dt, y, v)
+        if h.gas_volume > 0.0:
+            assert h.p_mc == SUCTION_CAVITATION
+        elif filled_at is None:
+            filled_at = k
+    assert filled_at is not None and h.p_mc > 0.5e5  # liquid compressed after the cavity
+    # The piston and the seals' refill (still open at the floor) fill it together, so no
+    # later than the piston alone would.
+    assert 0 < filled_at * dt * v * h.area <= cavity * (1.0 + 1e-6) + v * dt * h.area
+    assert liquid() == pytest.approx(before, abs=1e-12)
+
+
 def _hold_current(plant: Plant, i_q: float, ticks: int) -> None:
     for _ in range(ticks):
         plant.command_current(i_q)

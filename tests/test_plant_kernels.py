@@ -22,6 +22,11 @@ the pedal); every other column of that recording was bit-identical to the one be
 body step became implicit in v and took the tyre force the wheel's step used (the standstill
 ringing fix); the other two runs, at standstill, were bit-identical before and after.
 
+``apply_release`` was re-recorded (``NUMBA_DISABLE_JIT=1``) when the MC got its cavitation
+floor (kernels.hyd_step: the release onto the end stop had pulled it to -0.82 bar gauge, now
+-0.80 with a cavity; deviations up to 3.3e-4 of a field's range from 1.07 s on); the other two
+runs were bit-identical before and after.
+
 The port must change the arithmetic at most in the last bits: max |new - ref| per field, over
 the largest |ref| of that field, <= 1e-9. Regenerate (only with a plant whose physics you mean
 to be the reference) with ``NUMBA_DISABLE_JIT=1 python tests/test_plant_kernels.py --write``.

@@ -243,7 +243,7 @@ def test_low_mu_abs_keeps_wheels_unlocked_and_stops_plausibly(plant_params) -> N
     fluid = h.wheel_volume() + sum(h.v_lpa) + hp.mc_compliance * h.p_mc
     fluid += hp.line_compliance * sum(h.p_c)
     displaced = h.area * plant.booster.y - h.reservoir_volume
-    assert fluid == pytest.approx(displaced, rel=1e-9, abs=1e-12)
+    assert fluid == pytest.approx(displaced + h.gas_volume, rel=1e-9, abs=1e-12)
     assert h.pump_work > 0.0
 
 

@@ -20,6 +20,9 @@ Network (gauge pressures, reservoir = 0 Pa), per circuit k (0: FL+RR, 1: FR+RL, 
   (ABS return to the MC side) or, with the HSV open, from the MC (backup pressure build); in
   the latter their delivery falls as the suction drops below atmospheric, to zero where the
   fluid cavitates (``SUCTION_CAVITATION``), so the MC cannot be pulled below it.
+* Nor by the piston: below ``SUCTION_CAVITATION`` the MC holds a cavity (gas and vapour,
+  ``gas_volume``) at that pressure, which inflow or the advancing piston fills before the
+  liquid is compressed again.
 * In backup and hand-back the USV is closed and acts as the ESC's pressure-limiting valve: it
   relieves the circuit into the MC above ``usv_limit``; its check valve (``check_area``, as a
   real USV has in parallel) lets the MC feed the circuit whenever the MC is above it.
@@ -44,8 +47,9 @@ import numpy as np
 from ebooster_plant import kernels as kn
 from ebooster_plant.params import HydraulicParams
 
-#: Gauge pressure at which brake fluid outgasses and cavitates in a pump's suction (about
-#: 0.2 bar absolute; its vapour pressure is far lower, dissolved air comes out first) [Pa].
+#: Gauge pressure at which brake fluid outgasses and cavitates in a pump's suction or the MC
+#: (about 0.2 bar absolute; its vapour pressure is far lower, dissolved air comes out first)
+#: [Pa].
 SUCTION_CAVITATION = kn.SUCTION_CAVITATION
 
 
@@ -96,6 +100,9 @@ class Hydraulics:
     )
     reservoir_volume = kn.FloatSlot(
         "s", kn.H_RESERVOIR, "net fluid returned to the reservoir [m^3]"
+    )
+    gas_volume = kn.FloatSlot(
+        "s", kn.H_GAS, "cavity in the MC where it is held at SUCTION_CAVITATION [m^3]"
     )
     # Valve and pump commands (set by the HCU logic) and faults.
     inlet_closed = kn.view("_inlet_closed", "inlet valves closed (HOLD, DUMP)")

@@ -75,7 +75,8 @@ H_VW = 7  # 4 wheels
 H_VLPA = 11  # 2 accumulators
 H_USV_LIMIT = 13  # 2 circuits
 H_THROTTLE, H_PUMP_WORK, H_RESERVOIR = 15, 16, 17
-H_N = 18
+H_GAS = 18  # the MC's cavity volume [m^3] (hyd_step)
+H_N = 19
 F_INLET_CLOSED = 0  # 4
 F_OUTLET_OPEN = 4  # 4
 F_USV_CLOSED = 8  # 2
@@ -89,7 +90,8 @@ HP_PUMP_FLOW, HP_PUMP_STALL, HP_ACC_CAPACITY, HP_ACC_PRESSURE = range(11, 15)
 HP_PV = 15  # 4 wheels x (v_soft, p_soft, k_stiff)
 HP_N = 27
 HW_N = 44
-#: Gauge pressure at which brake fluid outgasses in a pump's suction (hydraulics.py) [Pa].
+#: Gauge pressure at which brake fluid outgasses and cavitates (hydraulics.py) [Pa]: the MC's
+#: floor (hyd_step) and where a pump's suction from it delivers nothing.
 SUCTION_CAVITATION = -0.8e5
 
 
@@ -356,7 +358,21 @@ def hyd_step(
         for k in range(2):
             if hf[F_USV_CLOSED + k]:
                 rhs_m -= hw[4 + k] * hw[42 + k]
-    pm = rhs_m / lhs_m
+    # Cavitation: brake fluid cannot be pulled below ~0.2 bar absolute (dissolved air comes
+    # out, then vapour), so the MC's pressure has that floor. A piston retracting faster than
+    # the cup seals, the ports or the circuits refill the chambers (the USVs closed in a
+    # backup, the rod still forward) leaves a cavity instead of a deeper vacuum: before, the
+    # MC went to -9.6 bar gauge (-8.6 bar absolute) at -94 mm/s and pulled the rod forward
+    # with ~430 N. The cavity's volume is a state: inflow first fills it, at the floor
+    # pressure, and only then compresses the liquid. The MC node's balance with it, over the
+    # step: lhs_m pm = rhs_m - (gas_0 - gas) / dt, gas >= 0.
+    gas = hs[H_GAS]
+    pm = (rhs_m - gas / dt) / lhs_m
+    if pm < SUCTION_CAVITATION:
+        hs[H_GAS] = gas - (rhs_m - lhs_m * SUCTION_CAVITATION) * dt
+        pm = SUCTION_CAVITATION
+    else:
+        hs[H_GAS] = 0.0
     for k in range(2):
         hw[26 + k] = hw[k] + hw[2 + k] * pm
     for j in range(4):
