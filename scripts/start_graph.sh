@@ -93,23 +93,25 @@ if (( emergency )); then EBOOSTER_RT_PRIORITY="$chain" start emergency_brake; fi
 if (( cmds )); then start command_player --scenario "$scenario"; fi
 plant_args=(-p "plant:scenario:=$scenario" "${plant_extra[@]}")
 if (( lockstep )); then
-  # The plant's hand-shake waits for every peer, so no discovery sleep is needed.
+  # The plant's hand-shake waits for every peer to answer its pre-roll tick.
   list="$(IFS=,; echo "${peers[*]}")"
   plant_args+=(-p plant:lockstep:=true -p "plant:lockstep_peers:=$list"
                -p plant:real_time:=false -p plant:epoch:=1767225600.0)
-else
-  # The clock starts when every node is up and the recorder has subscribed to their topics, not
-  # after a fixed pause: on a loaded machine the recorder (normal priority, the others under
-  # SCHED_FIFO) came up to 11 s after a 2 s pause, and that much of the run was not recorded.
-  # The plant itself then waits for the recorder to subscribe to its own topics.
-  rec=()
-  if (( record )); then
-    rec=(--recorder recorder)
-    plant_args+=(-p plant:start_after_subscribed:=recorder)
-  fi
-  if ! python -m ebooster_tools.wait_nodes --timeout 60 "${rec[@]}" "${peers[@]}"; then
-    echo "[start_graph] starting the plant without them" >&2
-  fi
+fi
+# The clock starts when every node is up and the recorder has subscribed to their topics, not
+# after a fixed pause: on a loaded machine the recorder (normal priority, the others under
+# SCHED_FIFO) came up to 11 s after a 2 s pause, and that much of the run was not recorded; in
+# lockstep an answered pre-roll tick and 2 s of settling did not prove it either (the recorder
+# finds topics by polling: one of two lockstep runs missed the inverse model's first
+# /ebooster/pressure_target). The plant itself then waits for the recorder to subscribe to its
+# own topics.
+rec=()
+if (( record )); then
+  rec=(--recorder recorder)
+  plant_args+=(-p plant:start_after_subscribed:=recorder)
+fi
+if ! python -m ebooster_tools.wait_nodes --timeout 60 "${rec[@]}" "${peers[@]}"; then
+  echo "[start_graph] starting the plant without them" >&2
 fi
 EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" "$S/start_node.sh" plant --ros-args \
   "${plant_args[@]}"

@@ -114,8 +114,8 @@ class PlantNode(Node):
         peers = str(self.declare_parameter("lockstep_peers", "", peers_desc).value)
         self.barrier = LockstepBarrier(self, [p for p in peers.replace(",", " ").split() if p])
         recorders_desc = ParameterDescriptor(
-            description="real time: start the clock once these nodes (comma-separated) have "
-            "subscribed to the plant's topics, 30 s at most [-]",
+            description="start the clock (lockstep: the pre-roll) once these nodes "
+            "(comma-separated) have subscribed to the plant's topics, 30 s at most [-]",
             read_only=True,
         )
         recorders = str(self.declare_parameter("start_after_subscribed", "", recorders_desc).value)
@@ -366,6 +366,8 @@ def run_lockstep(node: PlantNode, lean: LeanSpinner) -> None:
     """Advance sim time tick by tick, each when the peers have answered the last one."""
     plant = node.plant
     n_end = round(node.scenario.duration / plant.params.sim.state_period)
+    if node.start_after:
+        await_subscribers(node, node.start_after)
     start_lockstep(node, lean)
     start = time.monotonic()
     while rclpy.ok():
@@ -387,10 +389,11 @@ def run_lockstep(node: PlantNode, lean: LeanSpinner) -> None:
 
 
 def await_subscribers(node: PlantNode, names: list[str], timeout: float = 30.0) -> None:
-    """Real time: before the first tick, wait until each of ``names`` (the recorder) has
-    subscribed to every topic the plant publishes. The recorder finds topics by polling (every
-    0.5 s), and only once the plant is up; on a loaded 2-core machine it missed the first
-    0.8 s of /ebooster/state and 2.5 s of /vehicle/state. Sim time then starts from now."""
+    """Before the first tick (lockstep: before the pre-roll), wait until each of ``names``
+    (the recorder) has subscribed to every topic the plant publishes. The recorder finds
+    topics by polling (every 0.5 s), and only once the plant is up; on a loaded 2-core
+    machine it missed the first 0.8 s of /ebooster/state and 2.5 s of /vehicle/state. Real
+    time: sim time then starts from now."""
     topics = [p.topic_name for p in node.publishers]
     topics = [t for t in topics if t not in ("/rosout", "/parameter_events")]
     deadline = time.monotonic() + timeout
