@@ -56,6 +56,7 @@ inverse_model:
       jerk_acc: 10.0            # [m/s^3] the ACC limits its own jerk to the ISO envelope
       jerk_emergency: 50.0      # [m/s^3]
       release_jerk: 10.0        # [m/s^3]
+      command_spread_max: 0.025 # [s] a 50 Hz stream (20 ms) ramps through its steps; slower: held
       fallback_hold_time: 1.0   # [s] hold the last request 1 s after the last source expired
       fallback_jerk: 2.5        # [m/s^3] then ramp out at the ISO comfort jerk
       standstill_speed: 0.1     # [m/s]

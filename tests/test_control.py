@@ -334,6 +334,58 @@ def test_arbitration_tie_timeout_and_priority(inv_params) -> None:  # type: igno
     assert "unknown source" in m.submit(t, None, 1.0, 7, "acc", None)
 
 
+def test_a_50_hz_request_stream_ramps_instead_of_stepping(inv_params) -> None:  # type: ignore[no-untyped-def]
+    """The ACC's 50 Hz requests at the inverse model's 100 Hz: each is reached over the
+    source's 20 ms interval (two equal increments, a ramp), not in one step every other tick
+    (a 50 Hz staircase the pressure loop followed as I* chatter). A first request is only
+    jerk-limited, a stream slower than ``command_spread_max`` is not spread, nor is an
+    emergency function's (no latency added to it)."""
+    a = inv_params.arbitration
+    assert 0.02 <= a.command_spread_max < 0.1
+    m = BrakeRequestManager(inv_params)
+    m.set_vehicle(20.0, 0.0)
+    t, d = 0.0, 1.0
+    m.submit(t, None, d, SOURCE_ACC, "acc", None)  # the first: jerk-limited only
+    out = m.step(t, 0.01)
+    assert m.decel == pytest.approx(a.jerk_acc * 0.01)
+    for _ in range(60):  # reach 1.0 m/s^2
+        t += 0.01
+        if round(t / 0.01) % 2 == 0:
+            m.submit(t, None, d, SOURCE_ACC, "acc", None)
+        m.step(t, 0.01)
+    assert m.decel == pytest.approx(d)
+    incs = []
+    for k in range(40):  # +0.04 m/s^2 per 20 ms (2 m/s^3, below the jerk limit)
+        t += 0.01
+        if k % 2 == 0:
+            d += 0.04
+            m.submit(t, None, d, SOURCE_ACC, "acc", None)
+        before = m.decel
+        out = m.step(t, 0.01)
+        incs.append(m.decel - before)
+    assert out.mode == MODE_ACTIVE
+    # After the first interval (which starts from rest) every 10 ms tick moves by half a step.
+    assert incs[2:] == pytest.approx([0.02] * (len(incs) - 2), abs=1e-9)
+    # A 10 Hz stream (100 ms apart, beyond command_spread_max): each step at the jerk limit.
+    m2 = BrakeRequestManager(inv_params)
+    m2.set_vehicle(20.0, 0.0)
+    m2.submit(0.0, None, 1.0, SOURCE_EXTERNAL, "external", None)
+    for k in range(20):
+        m2.step(k * 0.01, 0.01)
+    m2.submit(0.2, None, 1.2, SOURCE_EXTERNAL, "external", None)
+    m2.step(0.2, 0.01)
+    assert m2.decel == pytest.approx(1.0 + a.jerk_external * 0.01)
+    # An emergency stream at 50 Hz: a small step is taken at once (within its jerk limit).
+    m3 = BrakeRequestManager(inv_params)
+    m3.set_vehicle(20.0, 0.0)
+    for k in range(40):
+        if k % 2 == 0:
+            m3.submit(k * 0.01, None, 2.0 if k < 30 else 2.3, SOURCE_EMERGENCY, "aeb", None)
+        m3.step(k * 0.01, 0.01)
+        if k == 30:
+            assert m3.decel == pytest.approx(2.3)
+
+
 def test_decel_feedback_corrects_and_is_bounded(inv_params) -> None:  # type: ignore[no-untyped-def]
     fb = inv_params.feedback
     m = BrakeRequestManager(inv_params)

@@ -123,6 +123,12 @@ class Arbitration:
     jerk_acc: float = param("m/s^3", "default jerk limit, ACC", 0.5, 1000)
     jerk_emergency: float = param("m/s^3", "default jerk limit, emergency", 0.5, 1000)
     release_jerk: float = param("m/s^3", "rate at which braking is released", 0.5, 1000)
+    command_spread_max: float = param(
+        "s",
+        "a request is reached over its source's command interval, at most this (0: off)",
+        0,
+        0.1,
+    )
     fallback_hold_time: float = param("s", "hold the last request after all sources expire", 0, 10)
     fallback_jerk: float = param("m/s^3", "then ramp the deceleration out at", 0.1, 100)
     standstill_speed: float = param("m/s", "below this the car counts as stopped", 0.01, 1)
@@ -301,6 +307,7 @@ class _Request:
     decel: float
     jerk: float
     received: float
+    spread: float = math.inf  # [m/s^3] rate that reaches it in one command interval
 
 
 @dataclass(frozen=True)
@@ -381,7 +388,19 @@ class BrakeRequestManager:
             if stamp - now > a.max_future:
                 return f"stamped {stamp - now:.3f} s in the future"
         default = (a.jerk_external, a.jerk_acc, a.jerk_emergency)[source]
-        self._req[source] = _Request(decel, jerk_limit or default, now)
+        # A stream of requests (the ACC's at 50 Hz) is a staircase at this node's 100 Hz: a
+        # step every other tick, whose 50 Hz and harmonics the pressure loop followed as I*
+        # chatter (3.1 A RMS in 40-90 Hz while the ACC brakes). Each request is reached over
+        # its source's interval instead, a ramp through the steps, unless the jerk limit is
+        # the slower; on average half an interval (10 ms) later. A first request, or one after
+        # a pause longer than ``command_spread_max``, is not spread, nor is an emergency
+        # function's: it gets no latency added (its own jerk limit shapes it).
+        prev = self._req.get(source)
+        spread = math.inf
+        interval = now - prev.received if prev is not None else math.inf
+        if source != SOURCE_EMERGENCY and 0.0 < interval <= a.command_spread_max:
+            spread = abs(decel - self.decel) / interval
+        self._req[source] = _Request(decel, jerk_limit or default, now, spread)
         return ""
 
     def set_vehicle(
@@ -448,7 +467,7 @@ class BrakeRequestManager:
         if self._req:
             src, req = max(self._req.items(), key=lambda kv: (kv[1].decel, kv[0]))
             self._winner = src
-            target, jerk = req.decel, req.jerk
+            target, jerk = req.decel, min(req.jerk, req.spread)
             mode = MODE_ACTIVE
             self._last_active = now
             self._last_decel_cmd = req.decel
