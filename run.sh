@@ -3,14 +3,22 @@
 # to bags/<scenario>-<time>/, and write the analysis (metrics + plots) to reports/<same name>/.
 #   ./run.sh [--real-time] [SCENARIO]      (default: full_speed_acc; see config/scenarios/)
 # By default the graph runs in lockstep (deterministic, as fast as the machine allows: on a
-# 2-core machine ~0.8 x real time); --real-time paces it to the wall clock, as another ADAS
-# stack publishing in real time needs (README, "Run modes").
+# 2-core machine 0.8-2.1 x real time by its load); --real-time paces it to the wall clock, as
+# another ADAS stack publishing in real time needs (README, "Run modes").
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 cd "$ROOT"
 mode=(--lockstep); pace="in lockstep"
-if [[ "${1:-}" == "--real-time" ]]; then mode=(); pace="in real time"; shift; fi
-scenario="${1:-full_speed_acc}"
+scenario=""
+for arg in "$@"; do
+  case "$arg" in
+    --real-time) mode=(); pace="in real time" ;;
+    -*) echo "unknown option '$arg'; usage: ./run.sh [--real-time] [SCENARIO]" >&2; exit 2 ;;
+    *) [[ -z "$scenario" ]] || { echo "one scenario only ('$scenario', '$arg')" >&2; exit 2; }
+       scenario="$arg" ;;
+  esac
+done
+scenario="${scenario:-full_speed_acc}"
 [[ -f "config/scenarios/$scenario.yaml" || -f "$scenario" ]] \
   || { echo "no scenario '$scenario'; have: $(ls config/scenarios | sed 's/.yaml//' | xargs)"; exit 2; }
 ./scripts/setup.sh

@@ -581,3 +581,23 @@ def test_flood_of_10khz_commands_does_not_starve_the_inverse_model(tmp_path: Pat
             cwd=ROOT,
             stdout=subprocess.DEVNULL,
         )
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--bogus"], "unknown option '--bogus'"),
+        (["full_speed_acc", "cut_in"], "one scenario only"),
+        (["no_such_scenario", "--real-time"], "no scenario 'no_such_scenario'"),
+    ],
+)
+def test_run_sh_refuses_bad_arguments_before_it_starts(args: list[str], says: str) -> None:
+    """./run.sh takes --real-time anywhere and one scenario; anything else is an error (exit
+    2, the reason said) before it sets up or starts a node (it once ran lockstep silently when
+    --real-time came after the scenario)."""
+    r = subprocess.run(
+        [str(ROOT / "run.sh"), *args], cwd=ROOT, capture_output=True, text=True, timeout=30
+    )
+    assert r.returncode == 2
+    assert says in r.stdout + r.stderr
+    assert "[setup]" not in r.stdout + r.stderr

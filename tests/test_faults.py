@@ -83,9 +83,10 @@ MATRIX = {
     "pressure_sensor_stuck": (PRESSURE_OFF, 0.020, 1.3),
     # Pressure sensor not trusted: position control on the learned PV curve.
     "pressure_sensor_dropout": (PRESSURE_OFF, 0.020, T_FAULT),
-    # A drift is found when it has moved the reading 0.8 mm of travel off the PV curve:
-    # at 20 bar/s about 0.4-0.5 s (detection time = band / drift rate).
-    "pressure_sensor_drift": (PRESSURE_OFF, 0.600, T_FAULT),
+    # A drift is found when it has moved the reading monitor.pv_band (0.3 mm of travel) off
+    # the level the rod rests at, or off the learned curve by the band plus its uncertainty:
+    # at 20 bar/s 0.22 s while holding, 0.33 s during a step (benchmarks/fault_matrix.py).
+    "pressure_sensor_drift": (PRESSURE_OFF, 0.450, T_FAULT),
     # A valve stuck closed while holding changes nothing until the next apply (1.3 s).
     "inlet_valve_stuck": (PRESSURE_OFF, 0.250, 1.3),
 }
