@@ -17,8 +17,9 @@ Timing mirrors the lockstep graph (README, "Run modes") on every hop but one:
   tests/fault_loop.py, benchmarks/bench_control.py and the speed loop's margins assume: the
   bound of a real ECU's computation and transport, a fraction of a sample). The lockstep
   graph's plant waits for the answer and runs its very next tick on it (no delay): offline
-  is 1 ms later there. On ``cut_out_stopped_car`` that alone leaves offline's stop 0.06 m
-  shorter than the graph's (6.53 / 6.59 m) and its effectiveness estimate 0.3 % lower.
+  is 1 ms later there. On ``cut_out_stopped_car`` the two stops end 0.02 m apart (6.65 m
+  short offline, 6.63 m on the graph; 6.53 / 6.59 m before the break-away friction
+  compensation and the inverse model's request ramp).
 
 Left out as well: the graph's nodes take time as float seconds since 1970 (the lockstep epoch
 is 1.77e9 s, one ulp 2.4e-7 s), offline as seconds since the start. With the 1 kHz hop applied
