@@ -385,6 +385,24 @@ def wait_for_acks(
     return pending
 
 
+def unsubscribed(node: Node, publishers: Iterable[str], recorders: Iterable[str]) -> list[str]:
+    """``recorder -> /topic`` for every topic one of the ``publishers`` (node names) publishes
+    that a recorder has not subscribed to yet, from this node's view of the ROS graph
+    (/rosout and /parameter_events aside). Used before a run's clock starts: by
+    ``ebooster_tools.wait_nodes`` for the other nodes' topics and by the plant for its own."""
+    names, recs = set(publishers), list(recorders)
+    out = []
+    for topic, _ in node.get_topic_names_and_types():
+        if topic == "/parameter_events" or topic.startswith("/rosout"):
+            continue
+        pubs = node.get_publishers_info_by_topic(topic)
+        if not any(p.node_name in names and p.node_name not in recs for p in pubs):
+            continue
+        subs = {s.node_name for s in node.get_subscriptions_info_by_topic(topic)}
+        out += [f"{r} -> {topic}" for r in recs if r not in subs]
+    return out
+
+
 def take_waiting(sub: Any) -> Iterator[tuple[Any, Any]]:
     """Every (message, info) already waiting on a subscription, taken without a wait set (a
     wait set's build is the main cost of a busy Python node)."""

@@ -46,6 +46,7 @@ from ebooster_common.node_tools import (
     ns_to_stamp,
     spin_node,
     stamp_to_ns,
+    unsubscribed,
 )
 from ebooster_common.paramspec import param
 from ebooster_plant.params import PlantParams
@@ -394,16 +395,9 @@ def await_subscribers(node: PlantNode, names: list[str], timeout: float = 30.0) 
     topics by polling (every 0.5 s), and only once the plant is up; on a loaded 2-core
     machine it missed the first 0.8 s of /ebooster/state and 2.5 s of /vehicle/state. Real
     time: sim time then starts from now."""
-    topics = [p.topic_name for p in node.publishers]
-    topics = [t for t in topics if t not in ("/rosout", "/parameter_events")]
     deadline = time.monotonic() + timeout
     while rclpy.ok():
-        missing = [
-            f"{n} -> {t}"
-            for t in topics
-            for n in names
-            if not any(i.node_name == n for i in node.get_subscriptions_info_by_topic(t))
-        ]
+        missing = unsubscribed(node, [node.get_name()], names)
         if not missing:
             break
         if time.monotonic() > deadline:

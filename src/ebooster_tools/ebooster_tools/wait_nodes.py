@@ -19,25 +19,16 @@ import sys
 import time
 from typing import Any
 
-IGNORED = ("/rosout", "/parameter_events")
-
 
 def missing(node: Any, names: list[str], recorder: str) -> list[str]:
     """What is not there yet: node names, then ``recorder -> /topic`` subscriptions."""
+    from ebooster_common.node_tools import unsubscribed
+
     up = {n for n, _ in node.get_node_names_and_namespaces()}
     out = [n for n in names if n not in up]
     if out or not recorder:
         return out
-    for topic, _ in node.get_topic_names_and_types():
-        if topic in IGNORED or topic.startswith("/rosout"):
-            continue
-        pubs = node.get_publishers_info_by_topic(topic)
-        if not any(p.node_name in names and p.node_name != recorder for p in pubs):
-            continue
-        subs = node.get_subscriptions_info_by_topic(topic)
-        if not any(s.node_name == recorder for s in subs):
-            out.append(f"{recorder} -> {topic}")
-    return out
+    return unsubscribed(node, names, [recorder])
 
 
 def main(argv: list[str] | None = None) -> int:
