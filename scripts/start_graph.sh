@@ -67,8 +67,11 @@ PY
 )" || exit 2
 fi
 export EBOOSTER_CPUS="$rest_cpus"
-if (( record )); then start recorder --ros-args -p "recorder:output:=$bag"; fi
-# Real-time runs: the 1 kHz loop (plant, controller) at SCHED_FIFO priority 20 where allowed
+if (( record )); then
+  EBOOSTER_RT_PRIORITY=0 start recorder --ros-args -p "recorder:output:=$bag"
+fi
+# Real-time runs: the loop threads (not the middleware's) of the 1 kHz pair (plant, controller)
+# at SCHED_FIFO priority 20 where allowed
 # (EBOOSTER_RT_PRIORITY=0 turns it off), the 100 Hz / 50 Hz chain above it (inverse model,
 # ACC planner, emergency brake) at 10 below that: on a loaded machine it kept its rate only
 # so. The recorder and the command player stay at normal priority; lockstep runs need none.
@@ -90,7 +93,7 @@ if (( acc )); then
     -p "acc_planner:set_speed:=$set_speed" -p "acc_planner:time_gap:=$time_gap"
 fi
 if (( emergency )); then EBOOSTER_RT_PRIORITY="$chain" start emergency_brake; fi
-if (( cmds )); then start command_player --scenario "$scenario"; fi
+if (( cmds )); then EBOOSTER_RT_PRIORITY=0 start command_player --scenario "$scenario"; fi
 plant_args=(-p "plant:scenario:=$scenario" "${plant_extra[@]}")
 if (( lockstep )); then
   # The plant's hand-shake waits for every peer to answer its pre-roll tick.

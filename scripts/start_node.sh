@@ -31,16 +31,30 @@ while [[ $# -gt 0 && "$1" != "--ros-args" ]]; do prog_args+=("$1"); shift; done
 [[ $# -gt 0 ]] && { shift; ros_args=("$@"); }
 export EBOOSTER_CONFIG="$ROOT/config"
 cd "$ROOT"
-# EBOOSTER_RT_PRIORITY=N (1-99): run the node under SCHED_FIFO priority N, as a real-time
-# deployment would (needs the right to: root or CAP_SYS_NICE; otherwise the node runs normally
-# and this says so). start_graph.sh sets it in real-time runs: 20 for the plant and the
-# controller, 10 for the inverse model, the ACC planner and the emergency brake.
+# EBOOSTER_RT_PRIORITY=N (1-99): the node runs its loop thread under SCHED_FIFO priority N, as
+# a real-time deployment would, and leaves the middleware's threads at normal priority
+# (ebooster_common/realtime.py says why). It needs the right to (root or CAP_SYS_NICE);
+# without it the node runs normally and says so. start_graph.sh sets it in real-time runs: 20
+# for the plant and the controller, 10 for the inverse model, the ACC planner and the
+# emergency brake.
 sched=()
-if [[ -n "${EBOOSTER_RT_PRIORITY:-}" && "${EBOOSTER_RT_PRIORITY}" != 0 ]]; then
-  if chrt -f "$EBOOSTER_RT_PRIORITY" true 2>/dev/null; then
-    sched=(chrt -f "$EBOOSTER_RT_PRIORITY")
+export EBOOSTER_RT_PRIORITY="${EBOOSTER_RT_PRIORITY:-0}"
+if [[ "$EBOOSTER_RT_PRIORITY" != 0 ]] && ! chrt -f "$EBOOSTER_RT_PRIORITY" true 2>/dev/null; then
+  echo "[start_node] $node: no right to SCHED_FIFO here; normal scheduling" >&2
+fi
+# The nodes talk over UDP, without Fast DDS's shared-memory transport (config/dds/
+# loopback_udp.xml says why: a visitor's new port would stall the sending loop up to 333 ms).
+# With the project's LOCALHOST discovery range that is the profile's loopback-only UDP (rmw_fastrtps
+# makes its own transports for LOCALHOST, so the range is handed to the profile); with SUBNET,
+# Fast DDS's built-in UDPv4. EBOOSTER_DDS_SHM=1 keeps shared memory, FASTRTPS_DEFAULT_PROFILES_FILE
+# a profile of the user's own.
+if [[ "${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}" == rmw_fastrtps_cpp && "${EBOOSTER_DDS_SHM:-0}" != 1 \
+      && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
+  if [[ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" == LOCALHOST ]]; then
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+    export FASTRTPS_DEFAULT_PROFILES_FILE="$ROOT/config/dds/loopback_udp.xml"
   else
-    echo "[start_node] $node: no right to SCHED_FIFO here; normal scheduling" >&2
+    export FASTDDS_BUILTIN_TRANSPORTS=UDPv4
   fi
 fi
 # EBOOSTER_CPUS=LIST (taskset syntax, e.g. 1 or 0,2-3): keep the node (all its threads) on
@@ -48,7 +62,7 @@ fi
 if [[ -n "${EBOOSTER_CPUS:-}" ]]; then
   taskset -c "$EBOOSTER_CPUS" true 2>/dev/null \
     || { echo "[start_node] $node: cannot run on CPUs '$EBOOSTER_CPUS'" >&2; exit 2; }
-  sched=(taskset -c "$EBOOSTER_CPUS" "${sched[@]}")
+  sched=(taskset -c "$EBOOSTER_CPUS")
 fi
 nohup "${sched[@]}" "$exe_path" "${prog_args[@]}" --ros-args -p use_sim_time:=true \
   "${params[@]}" "${ros_args[@]}" > "$RUN/logs/$node.log" 2>&1 &

@@ -40,6 +40,7 @@ from rclpy.qos import (
 )
 from rclpy.subscription import Subscription
 
+from ebooster_common import realtime
 from ebooster_common.paramspec import ConfigError, FieldSpec, field_specs, from_flat, to_flat
 
 T = TypeVar("T")
@@ -583,6 +584,27 @@ class LeanSpinner:
                     time.sleep(batch)
 
 
+def _real_time_loop(node: Node) -> None:
+    """The thread about to spin ``node`` under SCHED_FIFO when ``EBOOSTER_RT_PRIORITY`` asks
+    for it, and no other thread of the process (ebooster_common.realtime): called once the
+    node, its endpoints and the middleware's threads exist."""
+    try:
+        prio = realtime.requested_priority()
+    except ValueError as exc:
+        fatal(node, str(exc))
+    why = realtime.promote_this_thread(prio)
+    if why:
+        node.get_logger().warning(f"{why}; the loop runs at normal priority")
+    elif prio:
+        domain = node.context.get_domain_id()
+        receivers = realtime.promote_receivers(max(1, prio - 1), domain)
+        node.get_logger().info(
+            f"loop thread at SCHED_FIFO {prio}, the user-data receptions "
+            f"({', '.join(receivers) or 'none found'}) at {max(1, prio - 1)}, the middleware's "
+            "other threads at normal priority"
+        )
+
+
 def spin_node(
     factory: Callable[[], Node],
     args: list[str] | None = None,
@@ -613,6 +635,7 @@ def spin_node(
         gc.freeze()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        _real_time_loop(node)
         peer = getattr(node, "lockstep", None)
         if run is not None:
             run(node, executor)

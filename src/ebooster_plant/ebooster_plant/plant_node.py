@@ -48,6 +48,7 @@ from ebooster_common.node_tools import (
     stamp_to_ns,
     unsubscribed,
 )
+from ebooster_common.pacing import Pacer
 from ebooster_common.paramspec import param
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant, TickOutput
@@ -150,7 +151,9 @@ class PlantNode(Node):
         self.late_answer_ns: list[int] = []
         self.unanswered_ns: dict[int, int] = {}  # seq -> sent, until its answer comes
         self.late_tick_ns: list[int] = []
+        self.stalls: list[int] = []  # the ticks missed at each of late_tick_ns
         self._drive_state = BoosterState.DRIVE_OK
+        self._commanded = False  # a motor command has been applied since the start
         # One message per topic, refilled every tick (publish() serialises before returning;
         # building a PlantTruth costs ~35 us).
         self._st, self._tr = BoosterState(), PlantTruth()
@@ -191,12 +194,22 @@ class PlantNode(Node):
             )
             return
         self.plant.command_current(msg.current_ref)
+        self._commanded = True
 
     def _report_drive(self, state: int, backup: bool) -> None:
         """/diagnostics: the drive's watchdog or fault and the HCU backup taking over."""
         self._drive_state = state
         if state == BoosterState.DRIVE_OK:
             self.diag.clear_fault()
+            return
+        if state == BoosterState.DRIVE_WATCHDOG and not self._commanded:
+            # Power-up: the drive has not had its first command yet. Not a trip (nothing
+            # stopped answering); the HCU backup serves a brake request meanwhile.
+            self.diag.count(
+                "drive_awaiting_first_command",
+                "booster drive waiting for its first motor command; the HCU backup brakes "
+                "on the pressure target until then",
+            )
             return
         why = "watchdog: no motor command" if state == BoosterState.DRIVE_WATCHDOG else "fault"
         self.diag.count(f"drive_{'watchdog' if state == 1 else 'fault'}_trips")
@@ -409,6 +422,13 @@ def await_subscribers(node: PlantNode, names: list[str], timeout: float = 30.0) 
 
 
 def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
+    """Tick at the sensor period of wall time (``real_time``; otherwise as fast as the machine
+    allows). Sim time keeps to the wall clock: a tick is due at its deadline, and a loop that
+    wakes late (the process was not scheduled) integrates the ticks it missed without
+    publishing them, counts each as a late tick, and publishes the tick due now. Sim time
+    never falls behind the wall clock by more than one period, so the stamps another stack
+    takes from its system clock stay comparable, and the drive's watchdog and the sensors'
+    gap see the stall as the physics would: the commands in force are held meanwhile."""
     plant, opts = node.plant, node.opts
     if node.start_after:
         await_subscribers(node, node.start_after)
@@ -417,37 +437,41 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
     n_end = round(node.scenario.duration / period)
     start = time.monotonic()
     start_ns = time.time_ns()
-    worst = 0.0
+    pacer = Pacer(start, wall_period, n_end - 1)
+    next_report = 1000
     while rclpy.ok():
         lean.poll()  # the commands that arrived during the last period act from this tick
+        if opts.real_time:
+            missed = pacer.missed(time.monotonic(), plant.ticks)
+            if missed:
+                if opts.stats_file:
+                    node.late_tick_ns.append(time.time_ns())
+                    node.stalls.append(missed)
+                for _ in range(missed):
+                    plant.tick_samples()
         out = plant.tick()
         node.publish(out)
         if opts.real_time:
-            deadline = start + plant.ticks * wall_period
-            lag = time.monotonic() - deadline
-            if lag > 0.0:
-                if lag > wall_period:
-                    node.late_ticks += 1
-                    if opts.stats_file:
-                        node.late_tick_ns.append(time.time_ns() - round(lag * 1e9))
-                worst = max(worst, lag)
-            else:
-                time.sleep(-lag)
-        if plant.ticks % 1000 == 0:
+            ahead = pacer.wait(time.monotonic(), plant.ticks)
+            if ahead > 0.0:
+                time.sleep(ahead)
+        if plant.ticks >= next_report:
+            next_report += 1000
             node.diag.values["sim_time"] = f"{plant.t:.1f}"
-            node.diag.values["late_ticks"] = str(node.late_ticks)
-            node.diag.values["worst_lag_ms"] = f"{worst * 1e3:.2f}"
+            node.diag.values["late_ticks"] = str(pacer.late_ticks)
+            node.diag.values["worst_lag_ms"] = f"{pacer.worst_lag * 1e3:.2f}"
             elapsed = time.monotonic() - start
             node.diag.values["real_time_ratio"] = f"{plant.t / max(elapsed, 1e-9):.3f}"
         if opts.exit_at_end and plant.ticks >= n_end:
             node.get_logger().info(
-                f"scenario done at t={plant.t:.2f} s; late ticks {node.late_ticks}, "
-                f"worst lag {worst * 1e3:.2f} ms"
+                f"scenario done at t={plant.t:.2f} s; late ticks {pacer.late_ticks}, "
+                f"worst lag {pacer.worst_lag * 1e3:.2f} ms"
             )
             node.diag.publish()
             if opts.stats_file:
                 lean.poll(2_000_000)  # the answers to the last samples, taken as in the loop
-                write_stats(node, time.monotonic() - start, worst, start_ns)
+                node.late_ticks = pacer.late_ticks
+                write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
             break
 
 
@@ -479,6 +503,7 @@ def write_stats(node: PlantNode, elapsed: float, worst_lag: float, start_ns: int
         "worst_tick_lag_ms": worst_lag * 1e3,
         "late_answers_at_s": [(t - start_ns) * 1e-9 for t in node.late_answer_ns],
         "late_ticks_at_s": [(t - start_ns) * 1e-9 for t in node.late_tick_ns],
+        "ticks_missed_there": node.stalls,
         "unanswered_at_s": sorted((t - start_ns) * 1e-9 for t in unanswered),
         "start_ns": start_ns,
         "system_minus_monotonic_ns": time.time_ns() - time.monotonic_ns(),

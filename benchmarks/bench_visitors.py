@@ -1,0 +1,184 @@
+"""Visitors joining a braking real-time graph: the brake's figures with and without them.
+
+    python benchmarks/bench_visitors.py [--visitors N] [--quiet S] [--out FILE]
+
+One real-time run of ``tests/data/visitors.yaml`` (60 s: the ACC follows a lead that brakes
+and speeds up again every 15 s). For the first ``--quiet`` seconds nobody visits; then
+``--visitors`` processes of ``ebooster_tools.visitor`` (what the stock tools do: a node, a
+subscription to every topic, commands on /ebooster/decel_cmd and /ebooster/accel_cmd, every
+node's parameter and type-description services) come one after another. The run's figures
+are split at the first visitor's start: late ticks, the worst lag of a tick, drive-watchdog
+trips, monitor trips, FALLBACK targets and commands rejected as stamped in the future, per
+phase. Writes them to ``benchmarks/results/visitors.json`` (``--out``) and prints them.
+
+``tests/test_visitors.py`` runs the same (fewer seconds) and asserts the zero trips; this
+script keeps the timing figures, which depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from graph_run import ROOT, graph_env, wait_for_exit
+
+SCENARIO = ROOT / "tests" / "data" / "visitors.yaml"
+RESULTS = ROOT / "benchmarks" / "results" / "visitors.json"
+#: The graph's processes whose threads are checked (the 1 kHz pair under SCHED_FIFO).
+LOOP_NODES = ("plant", "pressure_controller")
+
+
+def _count_lines(log: Path, text: str) -> list[float]:
+    """The wall times [s since the epoch] of the log lines holding ``text`` (rclpy's
+    ``[LEVEL] [time] [node]: ...`` format)."""
+    out = []
+    if not log.exists():
+        return out
+    for line in log.read_text(errors="replace").splitlines():
+        if text in line:
+            try:
+                out.append(float(line.split("[", 2)[2].split("]", 1)[0]))
+            except (IndexError, ValueError):
+                out.append(float("nan"))
+    return out
+
+
+def visited_run(
+    tmp: Path,
+    visitors: int,
+    quiet: float,
+    scenario: Path = SCENARIO,
+    domain: int = 0,
+) -> dict[str, Any]:
+    """One run (see the module docstring); returns its figures and the visitors' reports."""
+    from ebooster_common.realtime import is_user_data_receiver, thread_scheduling
+
+    run_dir, bag, stats = tmp / "run", tmp / "bag", tmp / "timing.json"
+    env = graph_env(run_dir, domain)
+    start = [str(ROOT / "scripts/start_graph.sh"), str(scenario), str(bag), "--"]
+    start += ["-p", f"plant:stats_file:={stats}"]
+    reports: list[dict[str, Any]] = []
+    threads: dict[str, list[str]] = {}
+    try:
+        subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
+        plant_pid = int((run_dir / "plant.pid").read_text())
+        time.sleep(quiet)
+        for node in LOOP_NODES:
+            pid = int((run_dir / f"{node}.pid").read_text())
+            domain_id = int(env["ROS_DOMAIN_ID"])
+            threads[node] = [
+                f"{t.name}:{'FIFO' if t.policy == os.SCHED_FIFO else t.policy}:{t.priority}"
+                for t in thread_scheduling(pid)
+                if t.policy != os.SCHED_OTHER and not is_user_data_receiver(t.name, domain_id)
+            ]
+        first_visit = time.time()
+        for k in range(visitors):
+            try:
+                os.kill(plant_pid, 0)
+            except ProcessLookupError:
+                break  # the scenario ended first
+            out = tmp / f"visitor-{k}.json"
+            cmd = [sys.executable, "-m", "ebooster_tools.visitor", "--json", str(out)]
+            proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True)
+            rep = json.loads(out.read_text()) if out.exists() else {}
+            rep["returncode"], rep["stderr_tail"] = proc.returncode, proc.stderr[-2000:]
+            reports.append(rep)
+        last_visit = time.time()
+        if not wait_for_exit(plant_pid, 180.0):
+            raise TimeoutError("the plant did not finish the scenario")
+    finally:
+        subprocess.run(
+            [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
+        )
+    return _figures(run_dir, bag, stats, reports, threads, first_visit, last_visit)
+
+
+def _figures(
+    run_dir: Path,
+    bag: Path,
+    stats_file: Path,
+    reports: list[dict[str, Any]],
+    threads: dict[str, list[str]],
+    first_visit: float,
+    last_visit: float,
+) -> dict[str, Any]:
+    from ebooster_msgs.msg import MotorCommand, PressureTarget
+
+    from ebooster_tools.bag import BagReader
+
+    stats = json.loads(stats_file.read_text())
+    start_s = stats["start_ns"] * 1e-9
+    split = first_visit - start_s  # [s from the start of the run]
+    at = np.array(stats["late_ticks_at_s"])
+    missed = np.array(stats["ticks_missed_there"])
+    logs = run_dir / "logs"
+    trips = np.array(_count_lines(logs / "plant.log", "booster drive watchdog")) - start_s
+    future = np.array(_count_lines(logs / "inverse_model.log", "in the future")) - start_s
+    with BagReader(bag) as r:
+        data = r.read(
+            {"/ebooster/motor_cmd": ["monitor_level"], "/ebooster/pressure_target": ["mode"]}
+        )
+    t_cmd, cmd = data["/ebooster/motor_cmd"]
+    t_tgt, tgt = data["/ebooster/pressure_target"]
+    # bag log times are on the graph clock, which starts at the run's wall-clock start
+    t_cmd = t_cmd * 1e-9 - start_s
+    t_tgt = t_tgt * 1e-9 - start_s
+    monitor = t_cmd[cmd["monitor_level"] != MotorCommand.MONITOR_OK]
+    fallback = t_tgt[tgt["mode"] == PressureTarget.MODE_FALLBACK]
+
+    def phase(lo: float, hi: float) -> dict[str, Any]:
+        sel = (at >= lo) & (at < hi)
+        return {
+            "seconds": round(hi - lo, 1),
+            "late_ticks": int(missed[sel].sum()),
+            "stalls": int(sel.sum()),
+            "worst_stall_ms": float(missed[sel].max()) if sel.any() else 0.0,
+            "drive_watchdog_trips": int(((trips >= lo) & (trips < hi)).sum()),
+            "monitor_not_ok_commands": int(((monitor >= lo) & (monitor < hi)).sum()),
+            "fallback_targets": int(((fallback >= lo) & (fallback < hi)).sum()),
+            "rejected_future_stamps": int(((future >= lo) & (future < hi)).sum()),
+        }
+
+    end = stats["wall_time_s"]
+    return {
+        "run": {
+            "late_ticks": stats["late_ticks"],
+            "worst_tick_lag_ms": round(stats["worst_tick_lag_ms"], 3),
+            "answers_later_than_2ms": stats["answers_later_than_2ms"],
+            "latency_ms": stats["latency_ms"],
+        },
+        "without_visitors": phase(0.0, split),
+        "with_visitors": phase(split, min(end, last_visit - start_s + 1.0)),
+        "visitors": len(reports),
+        "visitor_reports": reports,
+        "other_realtime_threads": threads,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--visitors", type=int, default=12)
+    ap.add_argument("--quiet", type=float, default=15.0, help="[s] before the first visitor")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        res = visited_run(Path(d), a.visitors, a.quiet)
+    brief = {k: v for k, v in res.items() if k != "visitor_reports"}
+    brief["machine"] = {"cpus": os.cpu_count(), "load_1min_at_end": os.getloadavg()[0]}
+    brief["command"] = "python benchmarks/bench_visitors.py"
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(brief, indent=1) + "\n")
+    print(json.dumps(brief, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,49 @@
+"""Visitors: processes that do what the stock ROS 2 tools do join a braking real-time graph, one
+after another, and must not disturb the brake (benchmarks/bench_visitors.py keeps the timing
+figures; here the zero trips are asserted).
+
+Each visitor (ebooster_tools.visitor) creates a node, subscribes to every topic with the QoS
+``ros2 topic echo`` picks, publishes on /ebooster/decel_cmd and /ebooster/accel_cmd stamped
+with its own wall clock as ``ros2 topic pub`` does, calls every node's list / describe / get /
+set parameter services (as ``ros2 param``) and get_type_description, and leaves.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+
+import bench_visitors
+import pytest
+
+VISITORS = 10
+GRAPH_NODES = {"/plant", "/pressure_controller", "/inverse_model", "/acc_planner", "/recorder"}
+ALWAYS_FLOWING = ("/clock", "/ebooster/state", "/ebooster/motor_cmd", "/ebooster/pressure_target")
+
+
+@pytest.mark.graph
+def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
+    domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(231, 232)
+    res = bench_visitors.visited_run(tmp_path, VISITORS, quiet=5.0, domain=domain)
+    assert res["visitors"] == VISITORS, "the scenario ended before every visitor had come"
+    for rep in res["visitor_reports"]:
+        who = rep.get("node", "a visitor")
+        assert rep["returncode"] == 0, f"{who} failed: {rep['stderr_tail']}"
+        for topic in ALWAYS_FLOWING:
+            assert rep["received"].get(topic, 0) > 0, f"{who} received nothing on {topic}"
+        assert GRAPH_NODES <= set(rep["nodes"]), f"{who} visited only {rep['nodes']}"
+        assert rep["unanswered"] == [], f"{who}: services that did not answer"
+        # setting every writable parameter to the value it has is accepted; only the
+        # read-only one each visitor tries is refused, with the reason
+        for refusal in rep["refused"]:
+            assert "read-only" in refusal or "read only" in refusal, refusal
+    visited = res["with_visitors"]
+    assert visited["drive_watchdog_trips"] == 0, visited
+    assert visited["monitor_not_ok_commands"] == 0, visited
+    assert visited["fallback_targets"] == 0, visited
+    assert visited["rejected_future_stamps"] == 0, visited
+    assert res["without_visitors"]["monitor_not_ok_commands"] == 0, res["without_visitors"]
+    # the loop threads alone run under SCHED_FIFO, with the user-data receptions below them
+    for node, threads in res["other_realtime_threads"].items():
+        assert len(threads) == 1 and threads[0].endswith(":FIFO:20"), (node, threads)
