@@ -22,8 +22,8 @@ def test_a_late_wake_skips_the_missed_ticks_so_sim_time_keeps_to_the_wall_clock(
     n = p.missed(now, 11)
     assert n == 333
     done = 11 + n + 1  # the missed ticks integrated silently, then the one published
-    sim_time = done * 1e-3  # [s] since the start, stamped on the tick just published
-    assert 0.0 <= (now - 100.0) - sim_time + 1e-3 < 1e-3  # not a period behind
+    sim_time = done * 1e-3  # [s] since the start: the published sample's stamp (its end)
+    assert 0.0 <= sim_time - (now - 100.0) <= 1e-3 + 1e-9  # not behind the wall clock
     assert p.late_ticks == 333 and p.worst_lag == pytest.approx(0.333)
     assert p.wait(now, done) == pytest.approx(100.0 + done * 1e-3 - now)
     # no tick is skipped past the scenario's last one
