@@ -23,6 +23,9 @@
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>
+        <!-- 4 MiB (the kernel caps it at net.core.rmem_max; Fast DDS then warns and goes on):
+             the recorder, at normal priority, takes the 1 kHz streams in bursts -->
+        <receiveBufferSize>4194304</receiveBufferSize>
         <!-- participants found per host: as rmw_fastrtps's LOCALHOST range -->
         <maxInitialPeersRange>32</maxInitialPeersRange>
       </transport_descriptor>
