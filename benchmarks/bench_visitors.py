@@ -32,6 +32,8 @@ from graph_run import ROOT, graph_env, wait_for_exit
 
 SCENARIO = ROOT / "tests" / "data" / "visitors.yaml"
 RESULTS = ROOT / "benchmarks" / "results" / "visitors.json"
+#: What scripts/env.sh sets for the project's processes that a stock shell has not.
+STOCK_UNSET = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_BUILTIN_TRANSPORTS")
 #: The graph's processes whose threads are checked (the 1 kHz pair under SCHED_FIFO).
 LOOP_NODES = ("plant", "pressure_controller")
 
@@ -65,6 +67,10 @@ def visited_run(
     env = graph_env(run_dir, domain)
     start = [str(ROOT / "scripts/start_graph.sh"), str(scenario), str(bag), "--"]
     start += ["-p", f"plant:stats_file:={stats}"]
+    # the visitors as a stock ROS 2 shell has them: Fast DDS's own transports (shared memory
+    # and UDP), the LOCALHOST discovery range, on the graph's domain
+    stock = {k: v for k, v in env.items() if k not in STOCK_UNSET}
+    stock["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     reports: list[dict[str, Any]] = []
     threads: dict[str, list[str]] = {}
     try:
@@ -87,7 +93,7 @@ def visited_run(
                 break  # the scenario ended first
             out = tmp / f"visitor-{k}.json"
             cmd = [sys.executable, "-m", "ebooster_tools.visitor", "--json", str(out)]
-            proc = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True)
+            proc = subprocess.run(cmd, env=stock, cwd=ROOT, capture_output=True, text=True)
             rep = json.loads(out.read_text()) if out.exists() else {}
             rep["returncode"], rep["stderr_tail"] = proc.returncode, proc.stderr[-2000:]
             reports.append(rep)
@@ -155,6 +161,8 @@ def _figures(
             "answers_later_than_2ms": stats["answers_later_than_2ms"],
             "latency_ms": stats["latency_ms"],
         },
+        # power-up: the drive waits for its first command, which is no trip
+        "drive_watchdog_trips_first_second": int((trips < 1.0).sum()),
         "without_visitors": phase(0.0, split),
         "with_visitors": phase(split, min(end, last_visit - start_s + 1.0)),
         "visitors": len(reports),

@@ -42,21 +42,6 @@ export EBOOSTER_RT_PRIORITY="${EBOOSTER_RT_PRIORITY:-0}"
 if [[ "$EBOOSTER_RT_PRIORITY" != 0 ]] && ! chrt -f "$EBOOSTER_RT_PRIORITY" true 2>/dev/null; then
   echo "[start_node] $node: no right to SCHED_FIFO here; normal scheduling" >&2
 fi
-# The nodes talk over UDP, without Fast DDS's shared-memory transport (config/dds/
-# loopback_udp.xml says why: a visitor's new port would stall the sending loop up to 333 ms).
-# With the project's LOCALHOST discovery range that is the profile's loopback-only UDP (rmw_fastrtps
-# makes its own transports for LOCALHOST, so the range is handed to the profile); with SUBNET,
-# Fast DDS's built-in UDPv4. EBOOSTER_DDS_SHM=1 keeps shared memory, FASTRTPS_DEFAULT_PROFILES_FILE
-# a profile of the user's own.
-if [[ "${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}" == rmw_fastrtps_cpp && "${EBOOSTER_DDS_SHM:-0}" != 1 \
-      && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
-  if [[ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" == LOCALHOST ]]; then
-    export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
-    export FASTRTPS_DEFAULT_PROFILES_FILE="$ROOT/config/dds/loopback_udp.xml"
-  else
-    export FASTDDS_BUILTIN_TRANSPORTS=UDPv4
-  fi
-fi
 # EBOOSTER_CPUS=LIST (taskset syntax, e.g. 1 or 0,2-3): keep the node (all its threads) on
 # those CPUs; start_graph.sh sets it from EBOOSTER_LOOP_CPUS.
 if [[ -n "${EBOOSTER_CPUS:-}" ]]; then

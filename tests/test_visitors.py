@@ -44,6 +44,7 @@ def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
     assert visited["fallback_targets"] == 0, visited
     assert visited["rejected_future_stamps"] == 0, visited
     assert res["without_visitors"]["monitor_not_ok_commands"] == 0, res["without_visitors"]
+    assert res["drive_watchdog_trips_first_second"] == 0, "a trip reported at power-up"
     # the loop threads alone run under SCHED_FIFO, with the user-data receptions below them
     for node, threads in res["other_realtime_threads"].items():
         assert len(threads) == 1 and threads[0].endswith(":FIFO:20"), (node, threads)

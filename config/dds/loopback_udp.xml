@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Fast DDS profile of the graph's nodes (scripts/start_node.sh sets FASTRTPS_DEFAULT_PROFILES_FILE
+  Fast DDS profile of the project's processes (scripts/env.sh sets FASTRTPS_DEFAULT_PROFILES_FILE
   to it): UDP on the loopback interface only, no shared-memory transport, discovery by unicast to
   127.0.0.1 (what ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST gives, less shared memory).
 
@@ -24,7 +24,8 @@
           <address>127.0.0.1</address>
         </interfaceWhiteList>
         <!-- 4 MiB (the kernel caps it at net.core.rmem_max; Fast DDS then warns and goes on):
-             the recorder, at normal priority, takes the 1 kHz streams in bursts -->
+             a reader at normal priority (the recorder, a test's observer) takes the 1 kHz
+             streams in bursts, and a datagram the socket has no room for is lost -->
         <receiveBufferSize>4194304</receiveBufferSize>
         <!-- participants found per host: as rmw_fastrtps's LOCALHOST range -->
         <maxInitialPeersRange>32</maxInitialPeersRange>
