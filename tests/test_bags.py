@@ -15,12 +15,15 @@ from typing import Any
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
+import bagcheck
 from ebooster_tools import analyse, bagtool, compare, mcapio, synth
 from ebooster_tools.bag import (
     BagReader,
     BagWriter,
+    GraphClockWriter,
     bag_files,
     qos_dict,
     recover,
@@ -28,7 +31,7 @@ from ebooster_tools.bag import (
     scenario_epoch,
 )
 from ebooster_tools.bulk import get_path
-from ebooster_tools.typestore import project_typestore
+from ebooster_tools.typestore import msgdef, project_typestore
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -69,8 +72,8 @@ def test_round_trip_every_field_split_and_lz4(tmp_path: Path) -> None:
     w = BagWriter(bag, compression="lz4", chunk_size=64 * 1024, split_size=400_000)
     mt = "ebooster_msgs/msg/DecelerationCommand"
     mt2 = "geometry_msgs/msg/AccelStamped"
-    a = w.add_topic("/ebooster/decel_cmd", mt, ts.generate_msgdef(mt)[0], "", [qos_dict(True)])
-    b = w.add_topic("/ebooster/accel_cmd", mt2, ts.generate_msgdef(mt2)[0], "", [qos_dict(True)])
+    a = w.add_topic("/ebooster/decel_cmd", mt, msgdef(ts, mt), "", [qos_dict(True)])
+    b = w.add_topic("/ebooster/accel_cmd", mt2, msgdef(ts, mt2), "", [qos_dict(True)])
     cls, acc = ts.types[mt], ts.types[mt2]
     hdr, tm = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
     vec, tw = ts.types["geometry_msgs/msg/Vector3"], ts.types["geometry_msgs/msg/Accel"]
@@ -109,6 +112,78 @@ def test_round_trip_every_field_split_and_lz4(tmp_path: Path) -> None:
     with AnyReader([bag]) as ar:  # metadata and files readable by rosbags
         assert ar.message_count == 9000
         assert {c.topic for c in ar.connections} == {"/ebooster/decel_cmd", "/ebooster/accel_cmd"}
+
+
+def test_every_message_decodes_with_the_standard_ros2msg_parser(tmp_path: Path) -> None:
+    """Every message of every topic of a bag written by BagWriter, read with the `mcap`
+    package and decoded by mcap_ros2's DecoderFactory, equals the project's decoding field by
+    field; the schemas carry std_msgs/Header and builtin_interfaces/Time sections, as rosbag2
+    writes them (a ROS 1 ``time stamp`` fails: "Parsing for type time is not implemented")."""
+    bag = tmp_path / "std"
+    synth.write_synthetic_bag(bag, 3.0)
+    assert bagcheck.compare_with_project_decoder(bag) > 3000 * 60
+    ts = project_typestore()
+    text = msgdef(ts, "ebooster_msgs/msg/BoosterState")
+    assert "\nstd_msgs/Header header\n" in text
+    assert "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id" in text
+    assert "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec" in text
+
+
+def _log_times(path: Path) -> list[int]:
+    with path.open("rb") as f:
+        return [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+
+
+def test_log_time_never_decreases_within_a_file(tmp_path: Path) -> None:
+    """A message older than the file's newest (the graph's clock jumped back) starts a new
+    file; nothing is lost, every file is in order, rosbags reads the whole bag."""
+    ts = project_typestore()
+    mt = "rosgraph_msgs/msg/Clock"
+    bag = tmp_path / "jump"
+    times = [10, 20, 20, 30, 5, 6, 40, 1]
+    with BagWriter(bag, chunk_size=64) as w:
+        tid = w.add_topic("/clock", mt, msgdef(ts, mt), "", [qos_dict(True)])
+        for i, t in enumerate(times):
+            w.write(tid, t, bytes([0, 1, 0, 0, i, 0, 0, 0, 0, 0, 0, 0]))
+    files = bag_files(bag)
+    assert [_log_times(f) for f in files] == [[10, 20, 20, 30], [5, 6, 40], [1]]
+    with AnyReader([bag]) as ar:
+        assert ar.message_count == len(times)
+    with BagReader(bag) as r:
+        assert sorted(t for _, t, _ in r.raw_messages()) == sorted(times)
+
+
+def test_graph_clock_writer_holds_what_comes_before_the_first_clock(tmp_path: Path) -> None:
+    """Messages taken while the node clock reads 0 (use_sim_time, no /clock yet) get the
+    clock's first reading; without a clock, the hold's limit and close write them at the wall
+    clock's time (a later, earlier sim time then opens a new file): none is lost."""
+    ts = project_typestore()
+    mt = "rosgraph_msgs/msg/Clock"
+    bag = tmp_path / "gc"
+    w = BagWriter(bag)
+    tid = w.add_topic("/clock", mt, msgdef(ts, mt), "", [qos_dict(True)])
+    out = GraphClockWriter(w, limit=3)
+    t0, wall = 1_000_000_000_000, 1_000_000_004_000  # wall 4 us ahead of sim time
+    msg = [bytes([0, 1, 0, 0, i, 0, 0, 0, 0, 0, 0, 0]) for i in range(9)]
+    out.write(tid, 0, msg[0], wall)
+    out.write(tid, 0, msg[1], wall + 1)
+    assert w.message_count == 0
+    out.write(tid, t0, msg[2], wall + 2)
+    out.write(tid, t0 + 1000, msg[3], wall + 3)
+    for i in (4, 5, 6):  # the clock stops reading (a new node clock): the limit is 3
+        out.write(tid, 0, msg[i], wall + 10 + i)
+    assert out.released_at_wall == 3
+    out.write(tid, 0, msg[7], wall + 20)
+    out.close(wall + 30)
+    assert out.released_at_wall == 4
+    files = bag_files(bag)
+    assert [_log_times(f) for f in files] == [
+        [t0, t0, t0, t0 + 1000, wall + 16, wall + 16, wall + 16, wall + 30]
+    ]
+    with BagReader(bag) as r:
+        assert [raw for _, _, raw in r.raw_messages()] == msg[:8]
+    with pytest.raises(ValueError, match="limit must be >= 1"):
+        GraphClockWriter(w, limit=0)
 
 
 def test_bags_written_by_rosbags_and_bulk_equals_rosbags(tmp_path: Path) -> None:
@@ -180,7 +255,8 @@ def test_torn_file_is_read_and_recovered(tmp_path: Path) -> None:
     with mcapio.McapReader(f) as r:
         chunks = r.chunk_infos()
     assert len(chunks) >= 3
-    cut = chunks[-1].offset + chunks[-1].length // 2  # killed while writing the last chunk
+    last = chunks[-1]
+    cut = last.chunk_start_offset + last.chunk_length // 2  # killed while writing the last chunk
     f.write_bytes(f.read_bytes()[:cut])
     with BagReader(bag) as r:
         assert not r.complete
@@ -359,7 +435,7 @@ def test_bag_of_the_mcap_library_layout(tmp_path: Path) -> None:
     with f.open("wb") as fh:
         w = Writer(fh, chunk_size=20_000, compression=CompressionType.LZ4)
         w.start(profile="ros2", library="test")
-        sid = w.register_schema(mt, "ros2msg", ts.generate_msgdef(mt)[0].encode())
+        sid = w.register_schema(mt, "ros2msg", msgdef(ts, mt).encode())
         cid = w.register_channel("/ebooster/state", "cdr", sid, {"offered_qos_profiles": ""})
         for i, (_, t, raw) in enumerate(msgs):
             w.add_message(cid, log_time=t, data=raw, publish_time=t, sequence=i)
@@ -388,12 +464,8 @@ def test_commands_only_replay_drives_a_new_run(tmp_path: Path) -> None:
     synth.write_synthetic_bag(full, 5.0, topics=("/ebooster/state", "/ebooster/decel_cmd"))
     # the old run: its state samples, and commands from 3 s on (the new plant's first samples
     # reach the replayer after DDS discovery, which takes up to a second or two under load)
-    ts = project_typestore()
     with BagReader(full) as r, BagWriter(src) as w:
-        ids = {
-            t: w.add_topic(t, m.msgtype, ts.generate_msgdef(m.msgtype)[0], "", m.qos)
-            for t, m in r.topics.items()
-        }
+        ids = {t: w.add_topic(t, m.msgtype, m.msgdef, "", m.qos) for t, m in r.topics.items()}
         for topic, t, raw in r.raw_messages():
             if topic == "/ebooster/state" or t >= synth.T0_NS + 3_000_000_000:
                 w.write(ids[topic], t, raw)

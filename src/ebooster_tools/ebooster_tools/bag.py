@@ -1,14 +1,16 @@
 """rosbag2 bags (folder + metadata.yaml + .mcap files): writing, streaming reading, recovery.
 
-No ROS needed. Writing: :class:`BagWriter` puts raw CDR into MCAP files (:mod:`mcapio`) with
-chunk compression (zstd, lz4 or none), splits by size or duration (``<bag>_0.mcap``,
-``<bag>_1.mcap``, ... as ``ros2 bag record`` names them) and writes ``metadata.yaml`` (rosbag2
-version 9) at the start, at each split and on close, so a killed recorder still leaves a
-listed set of files. Reading: :class:`BagReader` takes a bag folder (with or without
-metadata.yaml) or one .mcap file, builds its types from the definitions embedded in the bag
-(rosbags' msg parser, no workspace needed) and streams chunk by chunk: bulk-decoded numpy
-columns per topic (:mod:`bulk`) or raw messages in time order (replay). :func:`recover` makes a
-killed recorder's bag whole.
+No ROS needed. Writing: :class:`BagWriter` puts raw CDR into MCAP files with
+``mcap.writer.Writer`` (ros2msg schemas with their dependency closure, chunk compression zstd,
+lz4 or none), splits by size or duration (``<bag>_0.mcap``, ``<bag>_1.mcap``, ... as ``ros2
+bag record`` names them) and writes ``metadata.yaml`` (rosbag2 version 9) at the start, at
+each split and on close, so a killed recorder still leaves a listed set of files;
+:class:`GraphClockWriter` is the recorder's write path (log_time on the graph's clock).
+Reading: :class:`BagReader` takes a bag folder (with or without metadata.yaml) or one .mcap
+file, builds its types from the definitions embedded in the bag (rosbags' msg parser, no
+workspace needed) and streams chunk by chunk (:mod:`mcapio`): bulk-decoded numpy columns per
+topic (:mod:`bulk`) or raw messages in time order (replay). :func:`recover` makes a killed
+recorder's bag whole.
 """
 
 from __future__ import annotations
@@ -18,10 +20,11 @@ import struct
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import yaml
+from mcap.writer import Writer
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -118,9 +121,15 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 class BagWriter:
-    """Writes a rosbag2 MCAP bag from raw CDR; see the module docstring.
+    """Writes a rosbag2 MCAP bag from raw CDR with ``mcap.writer.Writer``; see the module
+    docstring.
 
-    ``split_size`` [bytes] and ``split_duration`` [ns of log time]: 0 = no split.
+    A chunk closes when it holds ``chunk_size`` [bytes] or spans ``chunk_interval`` [ns of log
+    time], whichever first, or on :meth:`flush`; a closed chunk and its message indexes are
+    handed to the OS at once, so a SIGKILL loses at most the open chunk. ``split_size`` [bytes]
+    and ``split_duration`` [ns of log time]: start a new file (0 = never). log_time never
+    decreases within a file: a message older than the file's newest (the graph's clock jumped
+    back, e.g. a looped replay publishing /clock) starts a new file.
     """
 
     def __init__(
@@ -139,31 +148,41 @@ class BagWriter:
             raise ValueError(f"compression must be one of zstd, lz4 or '' (none): {compression!r}")
         if split_size < 0 or split_duration < 0:
             raise ValueError("split_size and split_duration must be >= 0")
+        if chunk_size <= 0 or chunk_interval <= 0:
+            raise ValueError("chunk_size and chunk_interval must be > 0")
         path.mkdir(parents=True)
         self.path = path
-        self.opts = (compression, chunk_size, chunk_interval)
+        self.compression = compression
+        self.chunk_size = chunk_size
+        self.chunk_interval = chunk_interval
         self.split_size = split_size
         self.split_duration = split_duration
         self.custom = dict(custom_data or {})
         self.topics: list[TopicMeta] = []
         self.files: list[FileStat] = []
-        self.writer: mcapio.McapWriter | None = None
+        self._f: BinaryIO | None = None
+        self._w: Writer | None = None
+        self._channels: dict[int, int] = {}  # topic id -> channel id in the open file
+        self._pending = 0  # bytes of message records in the open chunk
+        self._chunk_start = 0  # log time of the open chunk's first message
         self._open_file()
 
     def _open_file(self) -> None:
         name = f"{self.path.name}_{len(self.files)}.mcap"
-        c, size, interval = self.opts
-        self.writer = mcapio.McapWriter(self.path / name, c, size, interval)
+        self._f = (self.path / name).open("xb")
+        self._w = mcapio.writer(self._f, self.compression)
+        self._f.flush()
         self.files.append(FileStat(name))
+        self._channels = {}
         for i, t in enumerate(self.topics, start=1):
             self._declare(i, t)
         self.write_metadata()
 
     def _declare(self, tid: int, t: TopicMeta) -> None:
-        assert self.writer is not None
-        self.writer.add_schema(mcapio.Schema(tid, t.msgtype, "ros2msg", t.msgdef.encode()))
+        assert self._w is not None
+        sid = self._w.register_schema(t.msgtype, "ros2msg", t.msgdef.encode())
         meta = {"offered_qos_profiles": yaml.safe_dump(t.qos, sort_keys=False).strip()}
-        self.writer.add_channel(mcapio.Channel(tid, tid, t.name, "cdr", meta))
+        self._channels[tid] = self._w.register_channel(t.name, "cdr", sid, meta)
 
     def add_topic(
         self,
@@ -173,7 +192,8 @@ class BagWriter:
         rihs01: str = "",
         qos: list[dict[str, Any]] | None = None,
     ) -> int:
-        """Declare a topic; returns its id for :meth:`write`."""
+        """Declare a topic; returns its id for :meth:`write`. ``msgdef``: the ros2msg text
+        with its dependencies (:func:`ebooster_tools.typestore.msgdef`)."""
         if any(t.name == name for t in self.topics):
             raise ValueError(f"topic {name} added twice")
         t = TopicMeta(name, msgtype, msgdef, rihs01, list(qos or []))
@@ -183,56 +203,43 @@ class BagWriter:
         return len(self.topics)
 
     def write(self, topic_id: int, log_time: int, data: bytes) -> None:
-        w = self.writer
-        assert w is not None, "bag closed"
+        """One message, raw CDR, received at ``log_time`` [ns]."""
+        if self._w is None or self._f is None:
+            raise ValueError("bag closed")
         f = self.files[-1]
-        if (self.split_size and w.bytes_written + w.pending_bytes >= self.split_size) or (
-            self.split_duration and f.count and log_time - f.start >= self.split_duration
+        if f.count and (
+            log_time < f.end
+            or (self.split_size and self._f.tell() + self._pending >= self.split_size)
+            or (self.split_duration and log_time - f.start >= self.split_duration)
         ):
             self._close_file()
             self._open_file()
-            w = self.writer
-            assert w is not None
             f = self.files[-1]
-        w.write(topic_id, log_time, data)
-        self.topics[topic_id - 1].count += 1
+        assert self._w is not None
+        t = self.topics[topic_id - 1]
+        self._w.add_message(self._channels[topic_id], log_time, data, log_time, t.count)
+        t.count += 1
+        if not self._pending:
+            self._chunk_start = log_time
+        self._pending += len(data) + 31
         f.count += 1
-        if log_time < f.start:
-            f.start = log_time
-        if log_time > f.end:
-            f.end = log_time
-
-    def write_block(self, topic_id: int, log_times: np.ndarray, payload: np.ndarray) -> None:
-        """Many messages of one topic, one size, at once (see McapWriter.write_block)."""
-        w = self.writer
-        assert w is not None, "bag closed"
-        f = self.files[-1]
-        t0 = int(log_times[0])
-        if (self.split_size and w.bytes_written + w.pending_bytes >= self.split_size) or (
-            self.split_duration and f.count and t0 - f.start >= self.split_duration
-        ):
-            self._close_file()
-            self._open_file()
-            w = self.writer
-            assert w is not None
-            f = self.files[-1]
-        w.write_block(topic_id, log_times, payload)
-        n = len(log_times)
-        self.topics[topic_id - 1].count += n
-        f.count += n
-        f.start = min(f.start, int(np.min(log_times)))
-        f.end = max(f.end, int(np.max(log_times)))
+        f.start = min(f.start, log_time)
+        f.end = max(f.end, log_time)
+        if self._pending >= self.chunk_size or log_time - self._chunk_start >= self.chunk_interval:
+            self.flush()
 
     def flush(self) -> None:
-        """Close the open chunk now (the recorder calls it on a wall-clock timer, so a quiet
-        graph's last messages reach the disk too)."""
-        if self.writer is not None:
-            self.writer.flush_chunk()
+        """Close the open chunk and hand it to the OS now (the recorder calls it on a
+        wall-clock timer too, so a quiet graph's last messages reach the disk)."""
+        if self._w is not None and self._pending:
+            self._w.flush()  # type: ignore[no-untyped-call]
+            self._pending = 0
 
     def _close_file(self) -> None:
-        if self.writer is not None:
-            self.writer.close()
-            self.writer = None
+        if self._w is not None and self._f is not None:
+            self._w.finish()  # type: ignore[no-untyped-call]
+            self._f.close()
+        self._w, self._f, self._pending = None, None, 0
 
     def write_metadata(self) -> None:
         _write_atomic(
@@ -252,6 +259,52 @@ class BagWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class GraphClockWriter:
+    """A recorder's write path: each message's log_time is its receive time on the graph's
+    clock, the node clock's reading ``now_ns`` [ns] when it was taken from the subscription.
+
+    With ``use_sim_time`` the node clock reads 0 until the recorder's first /clock. Messages
+    received before then are held and written at the clock's first reading, the earliest time
+    on the graph's clock at which the recorder holds them. (Stamping them with the wall clock
+    instead puts them ahead of the sim time that follows, by the few ms sim time trails the
+    wall in a real-time run.) A hold is bounded: when ``limit`` messages wait, or on
+    :meth:`close`, the clock has not started and they are written at the wall clock's reading
+    ``wall_ns``; if sim time then starts behind it, the bag starts a new file there
+    (:class:`BagWriter`), so nothing is lost and log_time still never decreases in a file.
+    """
+
+    def __init__(self, writer: BagWriter, limit: int = 100_000) -> None:
+        if limit < 1:
+            raise ValueError(f"limit must be >= 1, got {limit}")
+        self.writer = writer
+        self.limit = limit
+        self.held: list[tuple[int, bytes]] = []
+        self.released_at_wall = 0  # messages written at the wall clock's time
+
+    def write(self, topic_id: int, now_ns: int, data: bytes, wall_ns: int) -> None:
+        if now_ns > 0:
+            if self.held:
+                self._release(now_ns)
+            self.writer.write(topic_id, now_ns, data)
+            return
+        self.held.append((topic_id, data))
+        if len(self.held) >= self.limit:
+            self.released_at_wall += len(self.held)
+            self._release(wall_ns)
+
+    def _release(self, t: int) -> None:
+        for tid, data in self.held:
+            self.writer.write(tid, t, data)
+        self.held = []
+
+    def close(self, wall_ns: int) -> None:
+        """Write what is held (at ``wall_ns``: the clock never started) and close the bag."""
+        if self.held:
+            self.released_at_wall += len(self.held)
+            self._release(wall_ns)
+        self.writer.close()
 
 
 def _natural(p: Path) -> tuple[Any, ...]:
@@ -388,24 +441,19 @@ class BagReader:
 
     def _chunks(
         self, topics: Sequence[str] | None, progress: Callable[[float], None] | None
-    ) -> Iterator[tuple[mcapio.Chunk, dict[int, str]]]:
+    ) -> Iterator[tuple[mcapio.ChunkData, dict[int, str]]]:
         sel = self._selected(topics)
         work = [(info, r, cmap, ids) for r, cmap, ids in sel if ids for info in r.chunk_infos()]
-        work.sort(key=lambda w: w[0].start_time)
-        total = sum(w[0].length for w in work) or 1
+        work.sort(key=lambda w: w[0].message_start_time)
+        total = sum(w[0].chunk_length for w in work) or 1
         done = 0
         for info, r, cmap, ids in work:
-            if not (set(info.index_offsets) & ids) and info.index_offsets:
-                done += info.length
+            done += info.chunk_length
+            if info.message_index_offsets and not (set(info.message_index_offsets) & ids):
                 continue
             yield r.read_chunk(info, ids), cmap
-            done += info.length
             if progress is not None:
                 progress(done / total)
-        for r, cmap, ids in sel:
-            if ids and getattr(r, "_loose_data", None):
-                loose = {c: a for c, a in r._loose_index.items() if c in ids}
-                yield mcapio.Chunk(r._loose_data, loose), cmap
 
     def batches(
         self,
@@ -420,7 +468,9 @@ class BagReader:
                 topic = cmap[cid]
                 offs = idx["off"].astype(np.int64)
                 sizes = mcapio.message_lengths(chunk, offs)
-                cols = self.decoder(topic).decode(buf, offs + 31, sizes, fields[topic])
+                cols = self.decoder(topic).decode(
+                    buf, mcapio.payload_offset(offs), sizes, fields[topic]
+                )
                 yield Batch(topic, idx["t"].astype(np.int64), cols)
 
     def read(
@@ -458,11 +508,11 @@ class BagReader:
             for cid, t, o, n in zip(
                 cids[order].tolist(),
                 idx["t"][order].tolist(),
-                offs.tolist(),
+                mcapio.payload_offset(offs).tolist(),
                 sizes.tolist(),
                 strict=True,
             ):
-                yield cmap[cid], t, data[o + 31 : o + 31 + n]
+                yield cmap[cid], t, data[o : o + n]
 
 
 def _ros2_name(name: str) -> str:

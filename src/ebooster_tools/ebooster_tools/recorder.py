@@ -1,15 +1,18 @@
 """Recorder node: writes every topic of the graph (or a chosen list) to a rosbag2 MCAP bag.
 
-Raw CDR as received (``raw=True`` subscriptions, no deserialise/serialise round trip), message
-definitions embedded, written by :class:`ebooster_tools.bag.BagWriter`: chunk compression
+Raw CDR as received (``raw=True`` subscriptions, no deserialise/serialise round trip), ros2msg
+definitions with their dependencies embedded, written by :class:`ebooster_tools.bag.BagWriter`
+(``mcap.writer.Writer``): chunk compression
 (``zstd`` default, ``lz4``, or ``none``), optional split by size or duration, each finished
 chunk (1 MiB or 1 s, whichever first) handed to the OS at once, metadata.yaml at start, at each
 split and on close. Topics are discovered every 0.5 s, so the recorder can be started before or
 after the nodes; each subscription matches the reliability of the topic's publishers (a
-reliable subscriber would not hear a best-effort publisher). Receive times are taken from the
-node's clock (sim time in the graph; the wall clock until the first /clock). SIGINT/SIGTERM
-close the bag cleanly; after a SIGKILL the bag is readable by this project's reader up to its
-last chunk and ``python -m ebooster_tools.bagtool recover BAG`` makes it whole for any reader.
+reliable subscriber would not hear a best-effort publisher). log_time is the receive time on
+the node's clock (sim time in the graph; what arrives before the first /clock is written at
+its value: :class:`ebooster_tools.bag.GraphClockWriter`), non-decreasing in each file.
+SIGINT/SIGTERM close the bag cleanly; after a SIGKILL the bag is readable by this project's
+reader up to its last chunk and ``python -m ebooster_tools.bagtool recover BAG`` makes it
+whole for any reader.
 
     ros2 run ebooster_tools recorder --ros-args -p output:=bags/run1 [-p topics:="['/a','/b']"]
         [-p compression:=lz4] [-p split_size_mb:=512] [-p split_duration_s:=600.0]
@@ -29,8 +32,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ebooster_common.lockstep import LockstepPeer
 from ebooster_common.node_tools import lean_subscription, spin_node, take_waiting
-from ebooster_tools.bag import BagWriter, qos_dict
-from ebooster_tools.typestore import ensure_type, project_typestore
+from ebooster_tools.bag import BagWriter, GraphClockWriter, qos_dict
+from ebooster_tools.typestore import ensure_type, msgdef, project_typestore
 
 
 class Recorder(Node):
@@ -84,6 +87,7 @@ class Recorder(Node):
             split_duration=round(split_s * 1e9),
             custom_data={"recorder": "ebooster_tools"},
         )
+        self.out = GraphClockWriter(self.writer)
         self.conns: dict[str, int | None] = {}
         self.subs: list[tuple[int, Any]] = []  # (topic id in the bag, subscription)
         self.count = 0
@@ -129,7 +133,7 @@ class Recorder(Node):
             tid = self.writer.add_topic(
                 topic,
                 msgtype,
-                self.store.generate_msgdef(msgtype)[0],
+                msgdef(self.store, msgtype),
                 self.store.hash_rihs01(msgtype),
                 [qos_dict(not best_effort, depth, latched)],
             )
@@ -152,33 +156,34 @@ class Recorder(Node):
         the subscription (the executor takes one message per subscription per wake-up; with
         batched wake-ups a 1 kHz topic would fall behind)."""
         clock = self.get_clock()
-        write = self.writer.write
+        write = self.out.write
         pre_roll = self.lockstep.pre_roll
 
         def cb(data: bytes) -> None:
             if pre_roll():
                 return  # lockstep: what arrives before the start tick may race discovery
-            write(tid, clock.now().nanoseconds or time.time_ns(), data)
+            write(tid, clock.now().nanoseconds, data, time.time_ns())
             for got in take_waiting(holder[0]):
-                write(tid, clock.now().nanoseconds or time.time_ns(), got[0])
+                write(tid, clock.now().nanoseconds, got[0], time.time_ns())
 
         return cb
 
     def destroy_node(self) -> None:
         """Write what is still queued on the subscriptions (a stop must not lose the tail of
         the run), close the bag (metadata, summary), then the node."""
-        now = time.time_ns()
         for tid, sub in [] if self.lockstep.pre_roll() else self.subs:
             try:
                 for got in take_waiting(sub):
-                    self.writer.write(tid, self.get_clock().now().nanoseconds or now, got[0])
+                    self.out.write(tid, self.get_clock().now().nanoseconds, got[0], time.time_ns())
             except Exception as exc:  # noqa: BLE001 - a context torn down: keep what we have
                 print(f"[recorder] could not drain {sub.topic_name}: {exc}", file=sys.stderr)
                 break
-        self.writer.close()
+        self.out.close(time.time_ns())
         n = self.writer.message_count
+        wall = self.out.released_at_wall
         print(
-            f"[recorder] wrote {n} messages, {len(self.writer.files)} file(s), to {self.path}",
+            f"[recorder] wrote {n} messages, {len(self.writer.files)} file(s), to {self.path}"
+            + (f" ({wall} at wall-clock time: no /clock came)" if wall else ""),
             file=sys.stderr,
         )
         super().destroy_node()

@@ -16,7 +16,7 @@ The signals repeat every ``PERIOD`` = 20 s (t = time since the start of the bag 
   /ebooster/pressure_target; 50 Hz /ebooster/decel_cmd; 1 Hz /diagnostics (variable layout).
 
 Messages are built in bulk as numpy structured arrays (the layout :mod:`bulk` computes from the
-definition), so an hour at 1 kHz is written in about a minute.
+definition) and written one second at a time in log-time order.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from scipy.signal import lfilter  # type: ignore[import-untyped]
 
 from ebooster_tools.bag import BagWriter, qos_dict
 from ebooster_tools.bulk import compile_layout
-from ebooster_tools.typestore import project_typestore
+from ebooster_tools.typestore import msgdef, project_typestore
 
 PERIOD = 20.0
 TAU = 0.05
@@ -201,17 +201,18 @@ def write_synthetic_bag(
 
     if writer == "ours":
         bw = BagWriter(path, compression=compression, custom_data={"generator": "synth"})
-        ids = {}
-        for tp in topics:
-            mt = TOPICS[tp][0]
-            ids[tp] = bw.add_topic(
-                tp, mt, ts.generate_msgdef(mt)[0], ts.hash_rihs01(mt), [qos_dict(TOPICS[tp][2])]
+        ids = {
+            tp: bw.add_topic(
+                tp,
+                TOPICS[tp][0],
+                msgdef(ts, TOPICS[tp][0]),
+                ts.hash_rihs01(TOPICS[tp][0]),
+                [qos_dict(TOPICS[tp][2])],
             )
+            for tp in topics
+        }
 
-        def emit(tp: str, t_ns: np.ndarray, rows: np.ndarray) -> None:
-            bw.write_block(ids[tp], t_ns, rows)
-
-        def emit_one(tp: str, t_ns: int, raw: bytes) -> None:
+        def emit(tp: str, t_ns: int, raw: bytes) -> None:
             bw.write(ids[tp], t_ns, raw)
 
         close = bw.close
@@ -222,19 +223,16 @@ def write_synthetic_bag(
         rw.open()
         conns = {tp: rw.add_connection(tp, TOPICS[tp][0], typestore=ts) for tp in topics}
 
-        def emit(tp: str, t_ns: np.ndarray, rows: np.ndarray) -> None:
-            for tt, r in zip(t_ns.tolist(), rows, strict=True):
-                rw.write(conns[tp], tt, r.tobytes())
-
-        def emit_one(tp: str, t_ns: int, raw: bytes) -> None:
+        def emit(tp: str, t_ns: int, raw: bytes) -> None:
             rw.write(conns[tp], t_ns, raw)
 
         close = rw.close
     else:
         raise ValueError(f"writer must be ours or rosbags, not {writer!r}")
     n_ms = round(duration * 1000)
-    for s0 in range(0, n_ms, 1000):  # one second per block
-        for tp in topics:
+    for s0 in range(0, n_ms, 1000):  # one second per block, written in log-time order
+        block: list[tuple[int, int, str, bytes]] = []
+        for order, tp in enumerate(topics):
             rate = TOPICS[tp][1]
             step = 1000 // rate
             k = np.arange(s0, min(s0 + 1000, n_ms), step, dtype=np.int64)
@@ -244,12 +242,18 @@ def write_synthetic_bag(
             t_ns = T0_NS + k * 1_000_000
             t = k / 1000.0
             if tp == "/diagnostics":
-                for kk, tn in zip(k.tolist(), t_ns.tolist(), strict=True):
-                    emit_one(tp, tn, diag(tn, kk / 1000.0))
+                raws = [
+                    diag(tn, kk / 1000.0) for kk, tn in zip(k.tolist(), t_ns.tolist(), strict=True)
+                ]
             else:
                 tpl, layout = tpls[tp]
-                emit(tp, t_ns, _block(tpl, layout, len(k), signals(tp, t, t_ns, duration, lag)))
+                rows = _block(tpl, layout, len(k), signals(tp, t, t_ns, duration, lag))
+                raws = [r.tobytes() for r in rows]
+            block += [(tn, order, tp, raw) for tn, raw in zip(t_ns.tolist(), raws, strict=True)]
             counts[tp] += len(k)
+        block.sort(key=lambda m: (m[0], m[1]))
+        for tn, _, tp, raw in block:
+            emit(tp, tn, raw)
         if progress is not None:
             progress(min(1.0, (s0 + 1000) / n_ms))
     close()

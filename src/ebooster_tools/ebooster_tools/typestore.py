@@ -62,6 +62,15 @@ def ensure_type(ts: Typestore, msgtype: str) -> bool:
     return msgtype in ts.fielddefs
 
 
+def msgdef(ts: Typestore, msgtype: str) -> str:
+    """The ros2msg definition of ``msgtype`` as rosbag2 embeds it in an MCAP schema: the type's
+    own fields, then each type of its dependency closure in a section opened by a line of 80
+    ``=`` and ``MSG: pkg/Name`` (``std_msgs/Header`` brings ``builtin_interfaces/Time``).
+    rosbags' ``generate_msgdef`` renders ROS 1 text (``time stamp``) unless asked for ROS 2.
+    """
+    return str(ts.generate_msgdef(msgtype, ros_version=2)[0])
+
+
 def project_typestore() -> Typestore:
     ts = get_typestore(Stores.ROS2_JAZZY)
     dirs = msg_dirs()
