@@ -9,7 +9,11 @@ decel commands at 50 Hz, diagnostics at 1 Hz, zstd chunks) of ``--short`` second
 * ``bulk decode``: ebooster_tools.bag.BagReader.batches, the same topics and fields as numpy
   columns;
 * ``analyse (load)``: the whole streaming load of ebooster_tools.analyse (decode + exact
-  accumulators + binned series), without figures.
+  accumulators + binned series), without figures;
+* before any decoding, every message of every topic taken out of the file: the ``mcap``
+  package's ``iter_messages`` (file order, log time and payload of each message into lists)
+  against ``ebooster_tools.mcapio`` (each chunk decompressed with its message indexes as numpy
+  arrays, payload offsets and lengths), the reason mcapio keeps its chunk reader.
 
 Part 2: a 1-hour bag of the same kind is analysed end to end (``python -m
 ebooster_tools.analyse``: metrics + figures + report) in a child process; wall time and the
@@ -35,7 +39,8 @@ import time
 from pathlib import Path
 
 from ebooster_tools.analyse import SPEC, load
-from ebooster_tools.bag import BagReader
+from ebooster_tools.bag import BagReader, bag_files
+from ebooster_tools.mcapio import McapReader, message_lengths, payload_offset
 from ebooster_tools.synth import write_synthetic_bag
 
 
@@ -71,6 +76,35 @@ def bench_bulk(bag: Path) -> tuple[float, float, int]:
     return time.perf_counter() - t0, time.process_time() - c0, n
 
 
+def bench_mcap_package(bag: Path) -> tuple[float, float, int]:
+    from mcap.reader import make_reader
+
+    c0, t0 = time.process_time(), time.perf_counter()
+    n = 0
+    for path in bag_files(bag):
+        out: dict[int, tuple[list[int], list[bytes]]] = {}
+        with path.open("rb") as f:
+            for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+                ts, data = out.setdefault(channel.id, ([], []))
+                ts.append(message.log_time)
+                data.append(message.data)
+                n += 1
+    return time.perf_counter() - t0, time.process_time() - c0, n
+
+
+def bench_mcapio(bag: Path) -> tuple[float, float, int]:
+    c0, t0 = time.process_time(), time.perf_counter()
+    n = 0
+    for path in bag_files(bag):
+        with McapReader(path) as r:
+            for chunk in r.chunks():
+                for idx in chunk.index.values():
+                    payload_offset(idx["off"])
+                    message_lengths(chunk, idx["off"])
+                    n += len(idx)
+    return time.perf_counter() - t0, time.process_time() - c0, n
+
+
 def bench_load(bag: Path) -> tuple[float, float]:
     c0, t0 = time.process_time(), time.perf_counter()
     load(bag, progress=False)
@@ -97,6 +131,17 @@ def part1(short: Path, seconds: float) -> None:
         ("analyse load (bulk+metrics)", t_load, c_load, n_rb),
     ):
         print(f"| {name:28s} | {t:8.2f} | {c:8.2f} | {n / c:12.0f} | {c_rb / c:15.1f} |")
+    t_pkg, c_pkg, n_pkg = bench_mcap_package(short)
+    t_io, c_io, n_io = bench_mcapio(short)
+    print(f"\nEvery message of every topic ({n_pkg}), before decoding:")
+    print(f"| {'reader':28s} | {'wall [s]':>8s} | {'cpu [s]':>8s} | {'msgs/s (cpu)':>12s} |")
+    print(f"|{'-' * 30}|{'-' * 10}|{'-' * 10}|{'-' * 14}|")
+    for name, t, c, n in (
+        ("mcap iter_messages", t_pkg, c_pkg, n_pkg),
+        ("mcapio chunks + indexes", t_io, c_io, n_io),
+    ):
+        print(f"| {name:28s} | {t:8.2f} | {c:8.2f} | {n / c:12.0f} |")
+    print(f"mcapio: {c_pkg / c_io:.0f} x fewer CPU seconds")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,6 +4,7 @@ project's own decoder (:class:`ebooster_tools.bag.BagReader`)."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -63,14 +64,46 @@ def _get(msg: Any, path: str) -> Any:
     return obj
 
 
+def _same_tree(defs: dict[str, Any], ours: Any, std: Any, where: str) -> int:
+    """A message deserialised by the project (rosbags dataclasses, numpy arrays) equals the
+    one mcap_ros2 decoded, every field of the definition ``defs`` gives, down to the leaves;
+    returns the leaves compared."""
+    if dataclasses.is_dataclass(ours):
+        n = 0
+        for name, _ in defs[ours.__msgtype__][1]:
+            n += _same_tree(defs, getattr(ours, name), getattr(std, name), f"{where}.{name}")
+        return n
+    if isinstance(ours, list):
+        assert len(ours) == len(std), where
+        return sum(
+            _same_tree(defs, a, b, f"{where}[{i}]") for i, (a, b) in enumerate(zip(ours, std))
+        )
+    if isinstance(ours, np.ndarray):
+        np.testing.assert_array_equal(ours, np.asarray(list(std), dtype=ours.dtype), where)
+        return len(ours)
+    assert ours == std, f"{where}: {ours!r} != {std!r}"
+    return 1
+
+
 def compare_with_project_decoder(bag: Path) -> int:
     """Every message of every topic decoded by mcap_ros2 equals, field by field, the project's
-    bulk decoder's columns (same count, same log times). Returns the values compared."""
+    decoding: its deserialiser (whole message, sequences included) and its bulk decoder's
+    columns (same count, same log times). Returns the values compared."""
     assert_schemas_ros2(bag)
     std = standard_messages(bag)
     checked = 0
     with BagReader(bag) as r:
         ours = r.read({t: None for t in r.topics})
+        defs = r.typestore.fielddefs
+        raw: dict[str, list[tuple[int, bytes]]] = {}
+        for topic, t, data in r.raw_messages():
+            raw.setdefault(topic, []).append((t, data))
+        for topic, msgs in raw.items():
+            rows = sorted(std[topic], key=lambda x: x[0])  # stable: file order among equal times
+            assert [t for t, _ in sorted(msgs, key=lambda x: x[0])] == [t for t, _ in rows]
+            for (t, data), (_, m) in zip(sorted(msgs, key=lambda x: x[0]), rows, strict=True):
+                mt = r.topics[topic].msgtype
+                checked += _same_tree(defs, r.deserialize(data, mt), m, f"{topic}@{t}")
     assert set(std) == set(ours), set(std) ^ set(ours)
     for topic, (t, cols) in ours.items():
         rows = sorted(std[topic], key=lambda x: x[0])  # stable: file order among equal times

@@ -16,6 +16,7 @@ import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 
+import bagcheck
 from conftest import CONFIG, run_graph
 from ebooster_common import scenario as scenario_mod
 from ebooster_tools import offline
@@ -95,6 +96,18 @@ def _assert_identical(bag_a: Path, bag_b: Path) -> None:
         assert len(a[topic]) == len(b[topic]), topic
         diff = next((i for i, (x, y) in enumerate(zip(a[topic], b[topic])) if x != y), None)
         assert diff is None, f"{topic}: runs differ from message {diff} on"
+
+
+@pytest.mark.graph
+def test_lockstep_bag_decodes_with_the_standard_ros2msg_parser(
+    lockstep_bags: tuple[Path, Path, Path],
+) -> None:
+    """Every message of every topic of a lockstep graph bag, read with the `mcap` package and
+    decoded by mcap_ros2's DecoderFactory, equals the project's decoding field by field, and
+    log_time never decreases in a file (tests/bagcheck.py)."""
+    bag = lockstep_bags[0]
+    assert bagcheck.compare_with_project_decoder(bag) > 3000 * 3 * 10
+    assert len(list(bag.glob("*.mcap"))) == 1  # no jump back of the clock opened a second file
 
 
 @pytest.mark.graph

@@ -17,6 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosbags.highlevel import AnyReader
 
+import bagcheck
 from conftest import CONFIG, ROOT, run_graph
 
 
@@ -235,3 +236,8 @@ def _smoke_once(tmp_path: Path) -> None:
                 f"{topic}: {measured:.1f} Hz (plant: late ticks, worst lag [ms] {timing})"
             )
     assert speeds[0] > 14.0 and min(speeds) < 7.0  # the lead slowed from 15 to 5 m/s; so did we
+    # standard tools: every message of every topic decoded by mcap_ros2 (mcap's reader) equals
+    # the project's decoding; log_time never decreases, in one file (the start of a real-time
+    # run, before the recorder's first /clock, neither goes back nor splits the bag)
+    assert bagcheck.compare_with_project_decoder(bag) > 15_000 * 3 * 10
+    assert len(list(bag.glob("*.mcap"))) == 1

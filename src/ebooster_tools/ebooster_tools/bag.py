@@ -29,7 +29,7 @@ from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_
 from rosbags.typesys.store import Typestore
 
 from ebooster_tools import mcapio
-from ebooster_tools.bulk import BulkDecoder
+from ebooster_tools.bulk import BulkDecoder, common_columns
 
 Columns = dict[str, np.ndarray]
 _Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available
@@ -486,7 +486,8 @@ class BagReader:
         for topic, bs in parts.items():
             t = np.concatenate([b.t for b in bs])
             order = np.argsort(t, kind="stable")
-            cols = {k: np.concatenate([b.columns[k] for b in bs])[order] for k in bs[0].columns}
+            names = common_columns([b.columns for b in bs])
+            cols = {k: np.concatenate([b.columns[k] for b in bs])[order] for k in names}
             out[topic] = (t[order], cols)
         return out
 

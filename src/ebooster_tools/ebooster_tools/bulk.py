@@ -209,7 +209,9 @@ class BulkDecoder:
     ) -> dict[str, np.ndarray]:
         """Columns for the messages at ``starts`` (byte offsets of the CDR) in ``buf`` (uint8).
 
-        ``fields=None`` decodes every field of the first layout met. Rows keep their order.
+        ``fields=None`` decodes every field that all the messages have (a variable layout,
+        e.g. a sequence of statuses of varying length, leaves the fields they share). Rows keep
+        their order.
         """
         n = len(starts)
         out: dict[str, np.ndarray] = {}
@@ -250,10 +252,15 @@ class BulkDecoder:
         order = np.concatenate([p[0] for p in parts])
         inv = np.empty(n, dtype=np.int64)
         inv[order] = np.arange(n)
-        for f in parts[0][1]:
+        for f in common_columns([p[1] for p in parts]):
             col = np.concatenate([p[1][f] for p in parts])
             out[f] = col[inv]
         return out
+
+
+def common_columns(parts: Sequence[dict[str, np.ndarray]]) -> list[str]:
+    """The column names every part has, in the first part's order."""
+    return [f for f in parts[0] if all(f in p for p in parts[1:])]
 
 
 def get_path(msg: Any, path: str) -> Any:

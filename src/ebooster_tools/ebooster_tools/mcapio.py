@@ -9,11 +9,11 @@ here, because the package cannot do them:
   the analysis needs a chunk's messages as arrays. :meth:`McapReader.read_chunk` returns the
   decompressed chunk and each channel's message index as a numpy (log time, offset) array,
   from which :mod:`ebooster_tools.bag` gathers a topic's payloads into one (n, size) array.
-  Measured on a 120 s synthetic bag (``benchmarks/bench_analyse.py --mcap-reader``, 780 000
-  messages of all topics, zstd; loaded 2-core machine, CPU seconds): ``mcap``'s
-  ``iter_messages`` with ``log_time_order=False``, taking only log time and payload, 6.9 s
-  (113 000 messages/s); these chunks and indexes 0.19 s (4.1 M messages/s), 36 x fewer CPU
-  seconds, before any decoding.
+  Measured on the 120 s synthetic bag of ``python benchmarks/bench_analyse.py --skip-long``
+  (510 120 messages of all topics, 21 MB zstd; 2-core machine under load, CPU seconds), every
+  message taken out before any decoding: ``mcap``'s ``iter_messages(log_time_order=False)``,
+  log time and payload into lists, 4.06 s (125 500 messages/s); these chunks with their numpy
+  indexes, payload offsets and lengths, 0.14 s (3.7 M messages/s): 29 x fewer CPU seconds.
 * **Files without a summary** (the writer was killed). ``SeekingReader`` needs the footer, and
   ``StreamReader`` stops with an error at the torn record and gives no file offsets. The scan
   here walks the record headers, keeps every chunk that is whole (with its message indexes
