@@ -308,7 +308,9 @@ def _env(tmp_path: Path) -> dict[str, str]:
     return env
 
 
-def _recorder(out: Path, env: dict[str, str], *extra: str) -> subprocess.Popen[bytes]:
+def _recorder(
+    out: Path, env: dict[str, str], *extra: str, topics: str = "['/ebooster/decel_cmd']"
+) -> subprocess.Popen[bytes]:
     exe = ROOT / "install/ebooster_tools/lib/ebooster_tools/recorder"
     return subprocess.Popen(
         [
@@ -319,7 +321,7 @@ def _recorder(out: Path, env: dict[str, str], *extra: str) -> subprocess.Popen[b
             "-p",
             "chunk_interval_s:=0.2",
             "-p",
-            "topics:=['/ebooster/decel_cmd']",
+            f"topics:={topics}",
             *extra,
         ],
         env=env,
@@ -416,6 +418,76 @@ def test_recorder_sigterm_sigkill_and_replay_timing(tmp_path: Path) -> None:
         assert (
             sum(c.msgcount for c in ar.connections if c.topic == "/ebooster/decel_cmd") == n_killed
         )
+
+
+@pytest.mark.graph
+def test_recorder_log_time_on_the_graph_clock_from_before_the_first_clock(tmp_path: Path) -> None:
+    """A recorder on sim time hears commands before any /clock, then a /clock that runs 1 s
+    behind the wall clock (sim time trails the wall in a real-time run, by a few ms there).
+    log_time is on the graph's clock and never decreases in the one file: the early commands
+    are written at the clock's first reading, not at their wall-clock receive time (which
+    lies ahead of the sim time that follows: the start of a real-time bag went back in time)."""
+    import rclpy
+    from ebooster_msgs.msg import DecelerationCommand
+    from rclpy.context import Context
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    env = _env(tmp_path)
+    bag = tmp_path / "clocked"
+    rec = _recorder(
+        bag,
+        env,
+        "-p",
+        "use_sim_time:=true",
+        topics="['/ebooster/decel_cmd', '/clock']",
+    )
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("clock_test_publisher", context=ctx)
+    reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    cmd_pub = node.create_publisher(DecelerationCommand, "/ebooster/decel_cmd", reliable)
+    clock_pub = node.create_publisher(Clock, "/clock", reliable)
+    sent_clock: list[int] = []
+    try:
+        deadline = time.monotonic() + 30.0
+        while cmd_pub.get_subscription_count() == 0 or clock_pub.get_subscription_count() < 2:
+            assert time.monotonic() < deadline, "the recorder did not subscribe"
+            time.sleep(0.1)  # the recorder's /clock topic and its node clock's time source
+        time.sleep(0.5)
+        for i in range(100):
+            if i >= 50:  # from here on, a graph clock 1 s behind the wall clock
+                t = time.time_ns() - 1_000_000_000
+                sent_clock.append(t)
+                c = Clock()
+                c.clock.sec, c.clock.nanosec = divmod(t, 1_000_000_000)
+                clock_pub.publish(c)
+            m = DecelerationCommand()
+            m.deceleration = float(i)
+            cmd_pub.publish(m)
+            time.sleep(0.01)
+        time.sleep(1.0)
+        rec.send_signal(signal.SIGINT)
+        assert rec.wait(timeout=20) == 0
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        if rec.poll() is None:
+            rec.kill()
+            rec.wait()
+    files = bag_files(bag)
+    assert len(files) == 1
+    with files[0].open("rb") as f:
+        got = [
+            (c.topic, m.log_time, m.data)
+            for _, c, m in make_reader(f).iter_messages(log_time_order=False)
+        ]
+    times = [t for _, t, _ in got]
+    assert times == sorted(times), "log_time went back within the file"
+    cmds = [(t, raw) for topic, t, raw in got if topic == "/ebooster/decel_cmd"]
+    assert len(cmds) == 100  # reliable: none lost, the held ones included
+    assert min(times) >= sent_clock[0] and max(times) <= sent_clock[-1]
+    assert cmds[0][0] == cmds[49][0]  # the 50 held: one stamp, the clock's first reading
 
 
 def test_bag_of_the_mcap_library_layout(tmp_path: Path) -> None:
