@@ -162,19 +162,22 @@ def test_graph_clock_writer_holds_what_comes_before_the_first_clock(tmp_path: Pa
     bag = tmp_path / "gc"
     w = BagWriter(bag)
     tid = w.add_topic("/clock", mt, msgdef(ts, mt), "", [qos_dict(True)])
-    out = GraphClockWriter(w, limit=3)
+    wall_now = [0]
+    out = GraphClockWriter(w, lambda: wall_now[0], limit=3)
     t0, wall = 1_000_000_000_000, 1_000_000_004_000  # wall 4 us ahead of sim time
     msg = [bytes([0, 1, 0, 0, i, 0, 0, 0, 0, 0, 0, 0]) for i in range(9)]
-    out.write(tid, 0, msg[0], wall)
-    out.write(tid, 0, msg[1], wall + 1)
+    out.write(tid, 0, msg[0])
+    out.write(tid, 0, msg[1])
     assert w.message_count == 0
-    out.write(tid, t0, msg[2], wall + 2)
-    out.write(tid, t0 + 1000, msg[3], wall + 3)
+    out.write(tid, t0, msg[2])
+    out.write(tid, t0 + 1000, msg[3])
+    wall_now[0] = wall + 16
     for i in (4, 5, 6):  # the clock stops reading (a new node clock): the limit is 3
-        out.write(tid, 0, msg[i], wall + 10 + i)
+        out.write(tid, 0, msg[i])
     assert out.released_at_wall == 3
-    out.write(tid, 0, msg[7], wall + 20)
-    out.close(wall + 30)
+    out.write(tid, 0, msg[7])
+    wall_now[0] = wall + 30
+    out.close()
     assert out.released_at_wall == 4
     files = bag_files(bag)
     assert [_log_times(f) for f in files] == [
@@ -183,7 +186,7 @@ def test_graph_clock_writer_holds_what_comes_before_the_first_clock(tmp_path: Pa
     with BagReader(bag) as r:
         assert [raw for _, _, raw in r.raw_messages()] == msg[:8]
     with pytest.raises(ValueError, match="limit must be >= 1"):
-        GraphClockWriter(w, limit=0)
+        GraphClockWriter(w, lambda: 0, limit=0)
 
 
 def test_bags_written_by_rosbags_and_bulk_equals_rosbags(tmp_path: Path) -> None:

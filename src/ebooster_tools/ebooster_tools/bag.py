@@ -222,9 +222,10 @@ class BagWriter:
         if not self._pending:
             self._chunk_start = log_time
         self._pending += len(data) + 31
+        if not f.count:
+            f.start = log_time
         f.count += 1
-        f.start = min(f.start, log_time)
-        f.end = max(f.end, log_time)
+        f.end = log_time  # never less than before in this file (checked above)
         if self._pending >= self.chunk_size or log_time - self._chunk_start >= self.chunk_interval:
             self.flush()
 
@@ -271,19 +272,23 @@ class GraphClockWriter:
     instead puts them ahead of the sim time that follows, by the few ms sim time trails the
     wall in a real-time run.) A hold is bounded: when ``limit`` messages wait, or on
     :meth:`close`, the clock has not started and they are written at the wall clock's reading
-    ``wall_ns``; if sim time then starts behind it, the bag starts a new file there
-    (:class:`BagWriter`), so nothing is lost and log_time still never decreases in a file.
+    (``wall_ns()``, read only then); if sim time then starts behind it, the bag starts a new
+    file there (:class:`BagWriter`), so nothing is lost and log_time still never decreases in
+    a file.
     """
 
-    def __init__(self, writer: BagWriter, limit: int = 100_000) -> None:
+    def __init__(
+        self, writer: BagWriter, wall_ns: Callable[[], int], limit: int = 100_000
+    ) -> None:
         if limit < 1:
             raise ValueError(f"limit must be >= 1, got {limit}")
         self.writer = writer
+        self.wall_ns = wall_ns
         self.limit = limit
         self.held: list[tuple[int, bytes]] = []
         self.released_at_wall = 0  # messages written at the wall clock's time
 
-    def write(self, topic_id: int, now_ns: int, data: bytes, wall_ns: int) -> None:
+    def write(self, topic_id: int, now_ns: int, data: bytes) -> None:
         if now_ns > 0:
             if self.held:
                 self._release(now_ns)
@@ -292,18 +297,19 @@ class GraphClockWriter:
         self.held.append((topic_id, data))
         if len(self.held) >= self.limit:
             self.released_at_wall += len(self.held)
-            self._release(wall_ns)
+            self._release(self.wall_ns())
 
     def _release(self, t: int) -> None:
         for tid, data in self.held:
             self.writer.write(tid, t, data)
         self.held = []
 
-    def close(self, wall_ns: int) -> None:
-        """Write what is held (at ``wall_ns``: the clock never started) and close the bag."""
+    def close(self) -> None:
+        """Write what is held (at the wall clock's time: the clock never started) and close
+        the bag."""
         if self.held:
             self.released_at_wall += len(self.held)
-            self._release(wall_ns)
+            self._release(self.wall_ns())
         self.writer.close()
 
 

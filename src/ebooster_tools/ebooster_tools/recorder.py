@@ -87,7 +87,7 @@ class Recorder(Node):
             split_duration=round(split_s * 1e9),
             custom_data={"recorder": "ebooster_tools"},
         )
-        self.out = GraphClockWriter(self.writer)
+        self.out = GraphClockWriter(self.writer, time.time_ns)
         self.conns: dict[str, int | None] = {}
         self.subs: list[tuple[int, Any]] = []  # (topic id in the bag, subscription)
         self.count = 0
@@ -162,9 +162,10 @@ class Recorder(Node):
         def cb(data: bytes) -> None:
             if pre_roll():
                 return  # lockstep: what arrives before the start tick may race discovery
-            write(tid, clock.now().nanoseconds, data, time.time_ns())
+            now = clock.now().nanoseconds  # one reading for the messages taken in this wake-up
+            write(tid, now, data)
             for got in take_waiting(holder[0]):
-                write(tid, clock.now().nanoseconds, got[0], time.time_ns())
+                write(tid, now, got[0])
 
         return cb
 
@@ -174,11 +175,11 @@ class Recorder(Node):
         for tid, sub in [] if self.lockstep.pre_roll() else self.subs:
             try:
                 for got in take_waiting(sub):
-                    self.out.write(tid, self.get_clock().now().nanoseconds, got[0], time.time_ns())
+                    self.out.write(tid, self.get_clock().now().nanoseconds, got[0])
             except Exception as exc:  # noqa: BLE001 - a context torn down: keep what we have
                 print(f"[recorder] could not drain {sub.topic_name}: {exc}", file=sys.stderr)
                 break
-        self.out.close(time.time_ns())
+        self.out.close()
         n = self.writer.message_count
         wall = self.out.released_at_wall
         print(
