@@ -107,10 +107,8 @@ class ChunkData:
 
 
 class McapReader:
-    """One MCAP file: its summary when the footer is intact, else a scan up to the torn tail.
-
-    After a scan ``complete`` is False and ``valid_end`` is the file offset after the last whole
-    chunk; what follows is the torn tail of a killed writer.
+    """One MCAP file: its summary when the footer is intact, else a scan up to the torn tail
+    (then ``complete`` is False: what follows the last whole chunk is a killed writer's).
     """
 
     def __init__(self, path: Path) -> None:
@@ -121,15 +119,12 @@ class McapReader:
             raise McapError(f"{path}: not an MCAP file (bad magic)")
         self.summary = Summary()
         self.complete = False
-        self.valid_end = 0
         size = path.stat().st_size
         try:
             self.complete = self._read_summary()
         except (LibraryMcapError, ValueError, struct.error, EOFError):
             self.complete = False
-        if self.complete:
-            self.valid_end = size
-        else:
+        if not self.complete:
             self.summary = Summary()
             self._scan(size)
 
@@ -214,13 +209,11 @@ class McapReader:
                     s.channels[ch.id] = ch
                 pending = None
             pos += 9 + n
-        self.valid_end = pos
         if s.chunks:
             # The newest chunk's message indexes may be torn or missing (the writer was killed
             # between the chunk and its indexes): its records are indexed instead.
             last = s.chunks[-1]
             last.message_index_offsets, last.message_index_length = {}, 0
-            self.valid_end = last.chunk_start_offset + last.chunk_length
         for info in s.chunks:  # schemas and channels a writer put inside its chunks
             if set(info.message_index_offsets) - set(s.channels) or not info.message_index_offsets:
                 for rec in breakup_chunk(self._chunk(info)):
