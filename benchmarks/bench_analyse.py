@@ -13,7 +13,7 @@ decel commands at 50 Hz, diagnostics at 1 Hz, zstd chunks) of ``--short`` second
 * before any decoding, every message of every topic taken out of the file: the ``mcap``
   package's ``iter_messages`` (file order, log time and payload of each message into lists)
   against ``ebooster_tools.mcapio`` (each chunk decompressed with its message indexes as numpy
-  arrays, payload offsets and lengths), the reason mcapio keeps its chunk reader.
+  arrays, payload offsets and lengths), the reason for mcapio's own chunk reader.
 
 Part 2: a 1-hour bag of the same kind is analysed end to end (``python -m
 ebooster_tools.analyse``: metrics + figures + report) in a child process; wall time and the
