@@ -4,7 +4,9 @@ the params files (value): one markdown table per node, on stdout.
     python scripts/param_tables.py pressure_controller inverse_model
 
 A node's table lists every parameter it declares (ebooster_common.node_tools.declare_params
-with these classes); paste it over the table in the package README.
+with these classes); paste it over the table in the package README. Every parameter is
+read-only at run time (``ros2 param set`` is refused with the reason) except the ACC's
+``set_speed`` and ``time_gap``.
 """
 
 from __future__ import annotations
@@ -18,7 +20,20 @@ from ebooster_common import paramspec
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _classes(node: str) -> list[type]:
+#: The nodes whose parameters come from param specs (tests/test_parameters.py checks them on
+#: the running graph against these tables' classes).
+NODES = (
+    "plant",
+    "pressure_controller",
+    "inverse_model",
+    "acc_planner",
+    "emergency_brake",
+    "recorder",
+)
+
+
+def classes(node: str) -> list[type]:
+    """The parameter classes ``node`` declares (ebooster_common.node_tools.declare_params)."""
     if node == "pressure_controller":
         from ebooster_control.cascade import ControllerParams
         from ebooster_control.monitor import MonitorConfig
@@ -41,10 +56,16 @@ def _classes(node: str) -> list[type]:
         from ebooster_plant.plant_node import PlantNodeOptions
 
         return [PlantParams, PlantNodeOptions]
+    if node == "recorder":
+        from ebooster_tools.recorder import RecorderOptions
+
+        return [RecorderOptions]
     raise SystemExit(f"param_tables: no node {node!r}")
 
 
 def _value(v: object) -> str:
+    if v == "":
+        return "''"
     if isinstance(v, float):
         return f"{v:g}"
     if isinstance(v, (list, tuple)):
@@ -59,18 +80,28 @@ def _range(f: paramspec.FieldSpec) -> str:
 
 
 def table(node: str) -> str:
-    values = paramspec.read_params_file(ROOT / "config" / f"{node}.yaml", node)
+    """The node's table: the params file's values (a tool without one: the defaults)."""
+    path = ROOT / "config" / f"{node}.yaml"
+    values = paramspec.read_params_file(path, node) if path.exists() else {}
     out = ["| parameter | value | unit | range | meaning |", "|---|---|---|---|---|"]
-    for cls in _classes(node):
+    for cls in classes(node):
         for f in paramspec.field_specs(cls):
-            v = _value(values[f.name]) if f.name in values else "(set by the scripts)"
+            if f.name in values:
+                v = _value(values[f.name])
+            elif f.default is not paramspec.REQUIRED:
+                v = f"{_value(f.default)} (default)"
+            else:
+                v = "(set by the scripts)"
             out.append(f"| `{f.name}` | {v} | {f.unit or '-'} | {_range(f)} | {f.description} |")
     return "\n".join(out)
 
 
 def main(argv: list[str]) -> int:
     for node in argv or ["pressure_controller", "inverse_model"]:
-        print(f"`config/{node}.yaml` (node `{node}`):\n\n{table(node)}\n")
+        where = (
+            f"`config/{node}.yaml`" if (ROOT / "config" / f"{node}.yaml").exists() else "defaults"
+        )
+        print(f"{where} (node `{node}`):\n\n{table(node)}\n")
     return 0
 
 

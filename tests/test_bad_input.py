@@ -32,6 +32,7 @@ from conftest import CONFIG, ROOT, make_scenario
 from ebooster_common import paramspec
 from ebooster_control.cascade import MODE_FAULT, ControllerInput, PressureController
 from ebooster_control.inverse_model import (
+    REJECT_REASONS,
     SOURCE_EXTERNAL,
     BrakeRequestManager,
     pressure_for_deceleration,
@@ -42,31 +43,82 @@ NOW = 1_000.0  # [s] node clock of the core cases
 
 # --- the ROS-free cores ---------------------------------------------------------------------
 BAD_COMMANDS = [
-    # (what, decel, stamp, source, source_id, jerk, frame, reason pattern)
-    ("nan decel", math.nan, NOW, SOURCE_EXTERNAL, "external", None, "", "non-finite"),
-    ("+inf decel", math.inf, NOW, SOURCE_EXTERNAL, "external", None, "", "non-finite"),
-    ("-inf decel", -math.inf, NOW, SOURCE_EXTERNAL, "external", None, "", "non-finite"),
-    ("negative decel", -1.0, NOW, SOURCE_EXTERNAL, "external", None, "", "outside"),
-    ("absurd decel 50", 50.0, NOW, SOURCE_EXTERNAL, "external", None, "", "outside"),
-    ("stale stamp", 2.0, NOW - 1.0, SOURCE_EXTERNAL, "external", None, "", "stale"),
-    ("future stamp", 2.0, NOW + 1.0, SOURCE_EXTERNAL, "external", None, "", "future"),
-    ("nan stamp", 2.0, math.nan, SOURCE_EXTERNAL, "external", None, "", "non-finite stamp"),
-    ("wrong frame", 2.0, NOW, SOURCE_EXTERNAL, "external", None, "map", "frame"),
-    ("unknown source", 2.0, NOW, 7, "external", None, "", "unknown source"),
-    ("not allow-listed", 2.0, NOW, SOURCE_EXTERNAL, "intruder", None, "", "allow-list"),
-    ("nan jerk", 2.0, NOW, SOURCE_EXTERNAL, "external", math.nan, "", "jerk"),
-    ("zero jerk", 2.0, NOW, SOURCE_EXTERNAL, "external", 0.0, "", "jerk"),
+    # (what, decel, stamp, source, source_id, jerk, frame, reason pattern, reason key)
+    (
+        "nan decel",
+        math.nan,
+        NOW,
+        SOURCE_EXTERNAL,
+        "external",
+        None,
+        "",
+        "non-finite",
+        "non_finite",
+    ),
+    (
+        "+inf decel",
+        math.inf,
+        NOW,
+        SOURCE_EXTERNAL,
+        "external",
+        None,
+        "",
+        "non-finite",
+        "non_finite",
+    ),
+    (
+        "-inf decel",
+        -math.inf,
+        NOW,
+        SOURCE_EXTERNAL,
+        "external",
+        None,
+        "",
+        "non-finite",
+        "non_finite",
+    ),
+    ("negative decel", -1.0, NOW, SOURCE_EXTERNAL, "external", None, "", "outside", "range"),
+    ("absurd decel 50", 50.0, NOW, SOURCE_EXTERNAL, "external", None, "", "outside", "range"),
+    ("stale stamp", 2.0, NOW - 1.0, SOURCE_EXTERNAL, "external", None, "", "stale", "stale"),
+    ("future stamp", 2.0, NOW + 1.0, SOURCE_EXTERNAL, "external", None, "", "future", "future"),
+    (
+        "nan stamp",
+        2.0,
+        math.nan,
+        SOURCE_EXTERNAL,
+        "external",
+        None,
+        "",
+        "non-finite stamp",
+        "non_finite",
+    ),
+    ("wrong frame", 2.0, NOW, SOURCE_EXTERNAL, "external", None, "map", "frame", "frame"),
+    ("unknown source", 2.0, NOW, 7, "external", None, "", "unknown source", "source"),
+    (
+        "not allow-listed",
+        2.0,
+        NOW,
+        SOURCE_EXTERNAL,
+        "intruder",
+        None,
+        "",
+        "allow-list",
+        "allow_list",
+    ),
+    ("nan jerk", 2.0, NOW, SOURCE_EXTERNAL, "external", math.nan, "", "jerk", "jerk"),
+    ("zero jerk", 2.0, NOW, SOURCE_EXTERNAL, "external", 0.0, "", "jerk", "jerk"),
 ]
 
 
 @pytest.mark.parametrize("case", BAD_COMMANDS, ids=[c[0] for c in BAD_COMMANDS])
 def test_inverse_model_core_rejects_bad_commands(case: tuple[Any, ...], inv_params: Any) -> None:
-    _, decel, stamp, source, sid, jerk, frame, pattern = case
+    _, decel, stamp, source, sid, jerk, frame, pattern, reason = case
     m = BrakeRequestManager(inv_params)
     m.set_vehicle(10.0, 0.0)  # moving: no standstill hold
-    assert m.submit(NOW - 0.01, NOW - 0.01, 1.0, SOURCE_EXTERNAL, "external", None) == ""
+    assert m.submit(NOW - 0.01, NOW - 0.01, 1.0, SOURCE_EXTERNAL, "external", None) is None
     why = m.submit(NOW, stamp, decel, source, sid, jerk, frame)
-    assert pattern in why
+    assert why is not None and pattern in why.text
+    assert why.reason == reason and reason in REJECT_REASONS
     # Safe output: the earlier good request stands; the target is what 1 m/s^2 needs at most.
     p_max, _, _ = pressure_for_deceleration(inv_params.vehicle, 1.0, 10.0, 0.0)
     for k in range(50):
@@ -79,7 +131,7 @@ def test_inverse_model_core_zero_stamp_is_now_and_bad_vehicle_state_kept(
     inv_params: Any,
 ) -> None:
     m = BrakeRequestManager(inv_params)
-    assert m.submit(NOW, None, 2.0, SOURCE_EXTERNAL, "external", None) == ""
+    assert m.submit(NOW, None, 2.0, SOURCE_EXTERNAL, "external", None) is None
     m.set_vehicle(12.0, 0.0)
     m.set_vehicle(math.nan, math.nan, math.nan)
     assert m.speed == 12.0 and m.grade == 0.0
@@ -277,12 +329,14 @@ def test_inverse_model_node_rejects_counts_and_stays_released() -> None:
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 5.0)
         now = time.time()
         sent = 0
-        for _what, decel, stamp, source, sid, jerk, frame, _ in BAD_COMMANDS:
+        by_reason = {r: 0 for r in REJECT_REASONS}
+        for _what, decel, stamp, source, sid, jerk, frame, _, reason in BAD_COMMANDS:
             m = DecelerationCommand(deceleration=decel, source=source, source_id=sid)
             if math.isfinite(stamp):
                 _stamp(m.header, now + (stamp - NOW))
             else:
                 continue  # a ROS stamp is integer: it cannot be non-finite
+            by_reason[reason] += 1
             m.header.frame_id = frame
             if jerk is not None:
                 m.is_defined_jerk_limit, m.jerk_limit = True, jerk
@@ -296,6 +350,7 @@ def test_inverse_model_node_rejects_counts_and_stays_released() -> None:
         _stamp(a.header, now)
         pub_a.publish(a)
         sent += 1
+        by_reason["non_finite"] += 1
         assert spin_until(
             ex, lambda: node.diag.counts["rejected_commands"] >= sent and len(targets) > 20, 10.0
         )
@@ -306,6 +361,9 @@ def test_inverse_model_node_rejects_counts_and_stays_released() -> None:
         assert spin_until(ex, lambda: node.diag.counts["zero_stamp_as_now"] == 1, 5.0)
         d = diagnostics(node, helper, ex)
         assert d["rejected_commands"] == str(sent)
+        # Each reason counted on its own, every reason listed (0: none of that kind).
+        assert {r: int(d[f"rejected_commands.{r}"]) for r in REJECT_REASONS} == by_reason
+        assert all(by_reason.values())  # the cases cover every reason
         assert "accel_cmd" in d["rejected_commands.last"]  # names the input and the reason
         assert "non-finite" in d["rejected_commands.last"]
         assert d["zero_stamp_as_now"] == "1"

@@ -330,8 +330,10 @@ def test_arbitration_tie_timeout_and_priority(inv_params) -> None:  # type: igno
     # The external request (4.0, sent at 0.01 s) wins until 0.01 + timeout_external.
     ext = [tt for tt, src in seen if src == SOURCE_EXTERNAL]
     assert max(ext) == pytest.approx(0.01 + a.timeout_external, abs=0.011)
-    assert "jerk limit" in m.submit(t, None, 1.0, SOURCE_ACC, "acc", -1.0)
-    assert "unknown source" in m.submit(t, None, 1.0, 7, "acc", None)
+    jerk = m.submit(t, None, 1.0, SOURCE_ACC, "acc", -1.0)
+    assert jerk is not None and jerk.reason == "jerk" and "jerk limit" in jerk.text
+    unknown = m.submit(t, None, 1.0, 7, "acc", None)
+    assert unknown is not None and unknown.reason == "source" and "unknown source" in unknown.text
 
 
 def test_a_50_hz_request_stream_ramps_instead_of_stepping(inv_params) -> None:  # type: ignore[no-untyped-def]

@@ -206,7 +206,7 @@ def test_command_loss_holds_then_ramps_out(inv_params: Any) -> None:
     dt, t = 0.01, 0.0
     m.set_vehicle(20.0, 0.0)
     for _ in range(100):  # 1 s of 3 m/s^2 requests at 100 Hz
-        assert m.submit(t, t, 3.0, SOURCE_EXTERNAL, "external", None) == ""
+        assert m.submit(t, t, 3.0, SOURCE_EXTERNAL, "external", None) is None
         out = m.step(t, dt)
         t += dt
     assert out.mode == MODE_ACTIVE and out.deceleration_request == pytest.approx(3.0)

@@ -5,7 +5,9 @@ from __future__ import annotations
 import gc
 import inspect
 import math
+import signal
 import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
@@ -32,6 +34,7 @@ from rclpy.executors import (
 )
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -40,7 +43,14 @@ from rclpy.qos import (
 )
 from rclpy.subscription import Subscription
 
-from ebooster_common.paramspec import ConfigError, FieldSpec, field_specs, from_flat, to_flat
+from ebooster_common.paramspec import (
+    REQUIRED,
+    ConfigError,
+    FieldSpec,
+    field_specs,
+    from_flat,
+    to_flat,
+)
 
 T = TypeVar("T")
 
@@ -88,31 +98,45 @@ def lean_subscription(
 
 
 _PTYPE = {
-    float: ParameterType.PARAMETER_DOUBLE,
-    int: ParameterType.PARAMETER_INTEGER,
-    bool: ParameterType.PARAMETER_BOOL,
-    str: ParameterType.PARAMETER_STRING,
-    tuple: ParameterType.PARAMETER_DOUBLE_ARRAY,
+    (float, float): ParameterType.PARAMETER_DOUBLE,
+    (int, int): ParameterType.PARAMETER_INTEGER,
+    (bool, bool): ParameterType.PARAMETER_BOOL,
+    (str, str): ParameterType.PARAMETER_STRING,
+    (tuple, float): ParameterType.PARAMETER_DOUBLE_ARRAY,
+    (tuple, str): ParameterType.PARAMETER_STRING_ARRAY,
 }
 
 
-def _descriptor(spec: FieldSpec) -> ParameterDescriptor:
+def descriptor(spec: FieldSpec) -> ParameterDescriptor:
+    """The ROS descriptor of a parameter: type, description with the unit, read-only flag, and
+    for a double or an integer with both bounds finite its range, of the parameter's own type
+    (``ros2 param describe`` shows them; rclpy enforces them on a set).
+
+    A range's bounds must be Python floats for a FloatingPointRange and ints for an
+    IntegerRange: the generated C conversion of a message reads a float64 field with
+    ``PyFloat_AS_DOUBLE``, unchecked, so an int there is sent as the bits of the int object's
+    size field (``to_value`` 10 arrived as 5e-324), and with ``ROS_PYTHON_CHECK_FIELDS=1``
+    the message's constructor raises."""
     d = ParameterDescriptor(
         name=spec.name,
-        type=_PTYPE[spec.kind],
+        type=_PTYPE[spec.kind, spec.item],
         description=f"{spec.description} [{spec.unit}]",
         read_only=spec.read_only,
     )
-    finite = math.isfinite(spec.lo) and math.isfinite(spec.hi)
-    if spec.kind is float and finite:
-        d.floating_point_range = [FloatingPointRange(from_value=spec.lo, to_value=spec.hi)]
-    if spec.kind is int and finite:
+    if not (math.isfinite(spec.lo) and math.isfinite(spec.hi)):
+        return d
+    if spec.kind is float:
+        d.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
+        ]
+    elif spec.kind is int:
         d.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=1)]
     return d
 
 
 def declare_params(node: Node, cls: type[T]) -> T:
-    """Declare one ROS parameter per field of ``cls``; every one must come from a params file.
+    """Declare one ROS parameter per field of ``cls`` (:func:`descriptor`); every one without
+    a default must come from a params file or the command line.
 
     Exits the process with a message naming each missing or invalid parameter (a node must
     not start on a guessed configuration).
@@ -121,11 +145,20 @@ def declare_params(node: Node, cls: type[T]) -> T:
     missing: list[str] = []
     overrides = node._parameter_overrides  # noqa: SLF001 (rclpy keeps the params file here)
     for spec in field_specs(cls):
-        if spec.name not in overrides:
+        if spec.name in overrides:
+            value = overrides[spec.name].value
+            if spec.kind is float and type(value) is int:
+                # ``-p x:=512`` / ``x: 0`` for a double: the same number (rclpy declares the
+                # override, not the value given)
+                value = float(value)
+                overrides[spec.name] = Parameter(spec.name, value=value)
+        elif spec.default is not REQUIRED:
+            value = list(spec.default) if spec.kind is tuple else spec.default
+        else:
             missing.append(spec.name)
             continue
         try:
-            p = node.declare_parameter(spec.name, overrides[spec.name].value, _descriptor(spec))
+            p = node.declare_parameter(spec.name, value, descriptor(spec))
         except (
             rclpy.exceptions.InvalidParameterValueException,
             rclpy.exceptions.InvalidParameterTypeException,
@@ -452,6 +485,11 @@ def serve_executor(executor: SingleThreadedExecutor) -> int:
 #: services get their turn (a flood on one topic must not starve them; what is left is taken
 #: in the same burst).
 PER_WAKE = 20
+#: LeanSpinner: a wait that does not block (the plant's look at each 1 kHz tick, the waits
+#: within a burst) looks at the services at most this often [s of wall time]; a blocking wait
+#: always does. A node's seven services (parameters, type description) in every wait cost
+#: the plant's poll ~4 us of CPU per tick (22 -> 26 us), idle; a request waits <= 10 ms more.
+SERVICE_PERIOD = 0.01
 
 
 class LeanSpinner:
@@ -477,6 +515,7 @@ class LeanSpinner:
         self._others = False  # a service was ready in a wait since the last serve
         self._timers: list[Any] = []  # the timers ready in the last wait, not yet called
         self._next_slow = 0  # monotonic [ns]: the executor's next pass for QoS events
+        self._next_services = 0  # monotonic [ns]: the next non-blocking wait with services
 
     def _wait_set(self) -> Any:
         n = self._node
@@ -491,7 +530,8 @@ class LeanSpinner:
 
     def wait(self, timeout_ns: int) -> list[Subscription]:
         """The subscriptions with messages, in creation order, after waiting up to
-        ``timeout_ns`` (0: just look) for a message, a timer or a service request."""
+        ``timeout_ns`` (0: just look) for a message, a timer or a service request (a look
+        includes the services once every :data:`SERVICE_PERIOD`)."""
         ws = self._wait_set()
         subs, timers, services = self._entities
         ws.clear_entities()
@@ -499,10 +539,17 @@ class LeanSpinner:
             ws.add_subscription(sub.handle)
         for tmr in timers:
             ws.add_timer(tmr.handle)
-        for srv in services:
-            ws.add_service(srv.handle)
+        with_services = timeout_ns != 0
+        if not with_services and services:
+            now = time.monotonic_ns()
+            with_services = now >= self._next_services
+            if with_services:
+                self._next_services = now + round(SERVICE_PERIOD * 1e9)
+        if with_services:
+            for srv in services:
+                ws.add_service(srv.handle)
         ws.wait(timeout_ns)
-        if ws.get_ready_entities("service"):
+        if with_services and ws.get_ready_entities("service"):
             self._others = True
         due = ws.get_ready_entities("timer")
         if due:
@@ -583,6 +630,38 @@ class LeanSpinner:
                     time.sleep(batch)
 
 
+#: What an rclpy call raises when the context is shut down under it: rclpy's signal handler
+#: shuts the context down from its own thread, so a SIGINT/SIGTERM may end a publish, a wait
+#: or an executor pass in the main thread with one of these before KeyboardInterrupt arrives.
+SHUTDOWN_ERRORS = (_rclpy.RCLError, InvalidHandle, ShutdownException, ExternalShutdownException)
+
+
+def _ignore_stop_signals() -> None:
+    """From here on the process is leaving: a second SIGINT/SIGTERM (a user's second Ctrl-C,
+    stop_node.sh's SIGTERM after SIGINT) must not cut the exit path (last acknowledgements, a
+    recorder closing its bag, the controller storing its PV model) with a traceback."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def _leave(node: Node) -> None:
+    """The exit path: wait for the last acknowledgements, destroy the node. Errors of a context
+    that a signal shut down meanwhile are the stop itself, not a failure."""
+    try:
+        # a node that ends by itself (the plant at the scenario's end) exits next: its last
+        # reliable messages (the final /diagnostics) must reach the recorder first
+        late = wait_for_acks(node)
+        if late:
+            print(
+                f"[{node.get_name()}] not acknowledged at exit: {', '.join(late)}", file=sys.stderr
+            )
+        node.destroy_node()
+    except SHUTDOWN_ERRORS:
+        if node.context.ok():
+            raise
+
+
 def spin_node(
     factory: Callable[[], Node],
     args: list[str] | None = None,
@@ -591,7 +670,8 @@ def spin_node(
     """The Jazzy entry idiom: init, spin, shut down cleanly on Ctrl-C or external shutdown.
 
     ``run(node, executor)`` replaces the default spin (the plant's own loop); by default a node
-    with a ``lockstep`` peer spins through it (ebooster_common.lockstep)."""
+    with a ``lockstep`` peer spins through it (ebooster_common.lockstep). SIGINT and SIGTERM,
+    at any moment after ``rclpy.init``, end it with exit code 0 and no traceback."""
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     try:
@@ -620,20 +700,17 @@ def spin_node(
             peer.spin(executor)
         else:
             executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
+    except SHUTDOWN_ERRORS:
+        if rclpy.ok():
+            raise  # not a stop: the context is still up
     except SystemExit as exc:
         return int(exc.code or 0)
     finally:
+        _ignore_stop_signals()
         if node is not None:
-            # a node that ends by itself (the plant at the scenario's end) exits next: its last
-            # reliable messages (the final /diagnostics) must reach the recorder first
-            late = wait_for_acks(node)
-            if late:
-                print(
-                    f"[{node.get_name()}] not acknowledged at exit: {', '.join(late)}",
-                    file=sys.stderr,
-                )
-            node.destroy_node()
-        rclpy.try_shutdown()
+            _leave(node)
+        rclpy.try_shutdown()  # puts back the handlers rclpy found at init
+        _ignore_stop_signals()
     return 0

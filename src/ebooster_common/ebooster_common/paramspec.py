@@ -3,9 +3,13 @@
 A parameter set is a frozen dataclass whose fields are declared with :func:`param`; nested
 dataclasses make dotted names (``motor.resistance``), the same names a ROS 2 params file gives
 when its YAML is nested. One definition serves three readers: the node declares a ROS parameter
-per field (type, description with the unit, range), the offline runner reads the same YAML file,
-and tests build sets from plain dicts. No field has a default: a missing key is an error that
-names the key, never a silent fallback.
+per field (type, description with the unit, range, read-only flag), the offline runner reads
+the same YAML file, and tests build sets from plain dicts. A field of a node's configuration
+has no default: a missing key is an error that names the key, never a silent fallback. Only a
+tool's options, which have no params file (the recorder's), are declared with ``default=``.
+
+Types: ``float``, ``int``, ``bool``, ``str``, ``tuple[float, ...]`` (a ROS double array) and
+``tuple[str, ...]`` (a string array).
 """
 
 from __future__ import annotations
@@ -26,6 +30,15 @@ class ConfigError(ValueError):
     """A parameter set is incomplete or a value is out of its range."""
 
 
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+#: The default of a parameter that has none (it must be given).
+REQUIRED: Any = _Required()
+
+
 @dataclasses.dataclass(frozen=True)
 class FieldSpec:
     """Description of one scalar or list parameter."""
@@ -37,6 +50,8 @@ class FieldSpec:
     lo: float
     hi: float
     read_only: bool
+    item: type = float  # a tuple's element type (float or str)
+    default: Any = REQUIRED  # a default: a tool's options only (see the module docstring)
 
 
 def param(
@@ -45,19 +60,21 @@ def param(
     lo: float = -math.inf,
     hi: float = math.inf,
     read_only: bool = True,
+    default: Any = REQUIRED,
 ) -> Any:
     """Declare a dataclass field as a parameter with a unit, a description and a range."""
-    return dataclasses.field(
-        metadata={"unit": unit, "description": description, "lo": lo, "hi": hi, "ro": read_only}
-    )
+    md = {"unit": unit, "description": description, "lo": lo, "hi": hi, "ro": read_only}
+    if default is REQUIRED:
+        return dataclasses.field(metadata=md)
+    return dataclasses.field(default=default, metadata=md)
 
 
-def _kind(tp: Any) -> type:
+def _kind(tp: Any) -> tuple[type, type]:
+    """(kind, element type): the scalar's own type twice, (tuple, float|str) for a tuple."""
     if tp in (float, int, bool, str):
-        return tp  # type: ignore[no-any-return]
-    origin = getattr(tp, "__origin__", None)
-    if origin is tuple:
-        return tuple
+        return tp, tp
+    if getattr(tp, "__origin__", None) is tuple and tp.__args__[0] in (float, str):
+        return tuple, tp.__args__[0]
     raise TypeError(f"unsupported parameter type {tp!r}")
 
 
@@ -80,8 +97,24 @@ def _field_specs(cls: Any, prefix: str) -> tuple[FieldSpec, ...]:
         md = f.metadata
         if "unit" not in md:
             raise TypeError(f"{cls.__name__}.{f.name} is not declared with param()")
+        kind, item = _kind(tp)
+        # The bounds as floats whatever was written (``param(..., 0, 10)`` gives ints; a
+        # descriptor's range must be of the parameter's own type, see node_tools.descriptor).
+        lo, hi = float(md["lo"]), float(md["hi"])
+        if kind is int and not all(b.is_integer() for b in (lo, hi) if math.isfinite(b)):
+            raise TypeError(f"{cls.__name__}.{f.name}: integer parameter with bounds {lo}, {hi}")
         out.append(
-            FieldSpec(name, _kind(tp), md["unit"], md["description"], md["lo"], md["hi"], md["ro"])
+            FieldSpec(
+                name,
+                kind,
+                md["unit"],
+                md["description"],
+                lo,
+                hi,
+                md["ro"],
+                item,
+                REQUIRED if f.default is dataclasses.MISSING else f.default,
+            )
         )
     return tuple(out)
 
@@ -95,6 +128,10 @@ def _coerce(spec: FieldSpec, value: Any) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"{spec.name}: expected a string, got {value!r}")
         return value
+    if spec.kind is tuple and spec.item is str:
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise ConfigError(f"{spec.name}: expected a list of strings, got {value!r}")
+        return tuple(value)
     if spec.kind is tuple:
         if not isinstance(value, (list, tuple)) or not value:
             raise ConfigError(f"{spec.name}: expected a non-empty list of numbers, got {value!r}")
@@ -126,8 +163,10 @@ def _check_range(spec: FieldSpec, v: float) -> None:
 
 
 def from_flat(cls: type[T], flat: Mapping[str, Any], prefix: str = "") -> T:
-    """Build a parameter set from dotted keys; every field is required and checked."""
-    missing = [s.name for s in field_specs(cls, prefix) if s.name not in flat]
+    """Build a parameter set from dotted keys; every field without a default is required;
+    every value is checked."""
+    specs = field_specs(cls, prefix)
+    missing = [s.name for s in specs if s.name not in flat and s.default is REQUIRED]
     if missing:
         raise ConfigError(f"{cls.__name__}: missing parameter(s): {', '.join(missing)}")
     return _build(cls, flat, prefix)
@@ -143,7 +182,7 @@ def _build(cls: type[T], flat: Mapping[str, Any], prefix: str) -> T:
             kwargs[f.name] = _build(tp, flat, name + ".")  # type: ignore[arg-type]
         else:
             spec = next(s for s in field_specs(cls, prefix) if s.name == name)
-            kwargs[f.name] = _coerce(spec, flat[name])
+            kwargs[f.name] = _coerce(spec, flat[name] if name in flat else spec.default)
     obj = cls(**kwargs)
     check = getattr(obj, "validate", None)
     if check is not None:

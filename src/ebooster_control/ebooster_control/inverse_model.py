@@ -90,6 +90,17 @@ SOURCE_EXTERNAL, SOURCE_ACC, SOURCE_EMERGENCY = 0, 1, 2
 SOURCE_NAMES = ("external", "acc", "emergency")
 MODE_RELEASE, MODE_ACTIVE, MODE_HOLD, MODE_FALLBACK = range(4)
 G = 9.80665
+#: Why a request is refused, as /diagnostics counts it (``rejected_commands.<reason>``).
+REJECT_REASONS = (
+    "source",
+    "allow_list",
+    "frame",
+    "non_finite",
+    "range",
+    "jerk",
+    "stale",
+    "future",
+)
 
 
 @dataclass(frozen=True)
@@ -311,6 +322,15 @@ class _Request:
 
 
 @dataclass(frozen=True)
+class Rejection:
+    """A refused request: ``reason`` one of :data:`REJECT_REASONS`, ``text`` what was wrong
+    with it (value and limit)."""
+
+    reason: str
+    text: str
+
+
+@dataclass(frozen=True)
 class TargetOutput:
     pressure: float
     deceleration: float
@@ -362,31 +382,33 @@ class BrakeRequestManager:
         source_id: str,
         jerk_limit: float | None,
         frame_id: str = "",
-    ) -> str:
-        """Offer a request. Returns '' when accepted, else the reason it was rejected.
+    ) -> Rejection | None:
+        """Offer a request. Returns None when accepted, else why it was rejected.
 
         ``stamp`` None means a zero stamp ("now"). Times in seconds on the node's clock.
         """
         a = self.p.arbitration
         if source not in (SOURCE_EXTERNAL, SOURCE_ACC, SOURCE_EMERGENCY):
-            return f"unknown source {source}"
+            return Rejection("source", f"unknown source {source}")
         if not self.allowed(source_id):
-            return f"source_id {source_id!r} is not on the allow-list"
+            return Rejection("allow_list", f"source_id {source_id!r} is not on the allow-list")
         if frame_id not in ("", "base_link"):
-            return f"frame {frame_id!r} is not base_link"
+            return Rejection("frame", f"frame {frame_id!r} is not base_link")
         if not math.isfinite(decel):
-            return "non-finite deceleration"
+            return Rejection("non_finite", "non-finite deceleration")
         if decel < 0.0 or decel > a.max_deceleration:
-            return f"deceleration {decel:.3g} m/s^2 outside [0, {a.max_deceleration}]"
+            return Rejection(
+                "range", f"deceleration {decel:.3g} m/s^2 outside [0, {a.max_deceleration}]"
+            )
         if jerk_limit is not None and not (math.isfinite(jerk_limit) and jerk_limit > 0.0):
-            return f"jerk limit {jerk_limit!r} must be finite and > 0"
+            return Rejection("jerk", f"jerk limit {jerk_limit!r} must be finite and > 0")
         if stamp is not None:
             if not math.isfinite(stamp):
-                return "non-finite stamp"
+                return Rejection("non_finite", "non-finite stamp")
             if now - stamp > a.max_age:
-                return f"stale: stamped {now - stamp:.3f} s ago"
+                return Rejection("stale", f"stale: stamped {now - stamp:.3f} s ago")
             if stamp - now > a.max_future:
-                return f"stamped {stamp - now:.3f} s in the future"
+                return Rejection("future", f"stamped {stamp - now:.3f} s in the future")
         default = (a.jerk_external, a.jerk_acc, a.jerk_emergency)[source]
         # A stream of requests (the ACC's at 50 Hz) is a staircase at this node's 100 Hz: a
         # step every other tick, whose 50 Hz and harmonics the pressure loop followed as I*
@@ -401,7 +423,7 @@ class BrakeRequestManager:
         if source != SOURCE_EMERGENCY and 0.0 < interval <= a.command_spread_max:
             spread = abs(decel - self.decel) / interval
         self._req[source] = _Request(decel, jerk_limit or default, now, spread)
-        return ""
+        return None
 
     def set_vehicle(
         self,

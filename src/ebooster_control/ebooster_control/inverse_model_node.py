@@ -6,8 +6,10 @@ Inputs: /ebooster/decel_cmd (ebooster_msgs/DecelerationCommand), /ebooster/accel
 for the brake-effectiveness estimate), and, for the estimate's gate only, /ebooster/state (the
 drive's state and the HCU backup flag) and /ebooster/motor_cmd (the pressure controller's
 monitor level): the estimate learns only while the booster alone brakes and is trusted.
-Publishes the target at 100 Hz. Every rejected request is counted by reason on /diagnostics; a
-zero stamp means "now" and is counted too.
+Publishes the target at 100 Hz. Every rejected request is counted on /diagnostics, in all
+(``rejected_commands``, the last one's reason in ``rejected_commands.last``) and by reason
+(``rejected_commands.<reason>``, ``inverse_model.REJECT_REASONS``: source, allow_list, frame,
+non_finite, range, jerk, stale, future); a zero stamp means "now" and is counted too.
 """
 
 from __future__ import annotations
@@ -37,7 +39,12 @@ from ebooster_common.node_tools import (
     stamp_to_ns,
     take_waiting,
 )
-from ebooster_control.inverse_model import SOURCE_EXTERNAL, BrakeRequestManager, InverseModelParams
+from ebooster_control.inverse_model import (
+    REJECT_REASONS,
+    SOURCE_EXTERNAL,
+    BrakeRequestManager,
+    InverseModelParams,
+)
 
 PERIOD = 0.01
 FLOOD_PER_TICK = 20  # more commands than this per tick (2 kHz) are reported as a flood
@@ -59,6 +66,9 @@ class InverseModelNode(Node):
         self.params = declare_params(self, InverseModelParams)
         self.core = BrakeRequestManager(self.params)
         self.diag = Diagnostics(self, "ebooster_control", refresh=self._report_learned)
+        # The rejections in all and by reason, on every report from the start (0: none yet).
+        for key in ("rejected_commands", *(f"rejected_commands.{r}" for r in REJECT_REASONS)):
+            self.diag.counts[key] = 0
         self.pub = lean_publisher(self, PressureTarget, "/ebooster/pressure_target", QOS_COMMAND)
         lean_subscription(
             self, DecelerationCommand, "/ebooster/decel_cmd", self._on_decel, QOS_COMMAND
@@ -99,10 +109,11 @@ class InverseModelNode(Node):
         why = self.core.submit(
             self._now(), self._stamp(header), decel, source, source_id, jerk, header.frame_id
         )  # type: ignore[attr-defined]
-        if why:
-            self.diag.count("rejected_commands", f"{source_id or source}: {why}")
-        else:
+        if why is None:
             self.diag.count(f"accepted_{source_id or source}")
+            return
+        self.diag.count(f"rejected_commands.{why.reason}")
+        self.diag.count("rejected_commands", f"{source_id or source}: {why.text}")
 
     def _on_decel(self, msg: DecelerationCommand, info: dict[str, int] | None = None) -> None:
         self._offered.observe(f"{msg.source}:{msg.source_id}", info)

@@ -90,7 +90,10 @@ QOS_SENSOR_OUT = QoSProfile(
 
 class PlantNode(Node):
     def __init__(self) -> None:
-        super().__init__("plant", start_parameter_services=False)
+        # The parameter services as every node serves them (ros2 param list/describe/get/set):
+        # the loop's look at each tick skips them but every 10 ms (node_tools.SERVICE_PERIOD),
+        # so nobody calling them costs the loop nothing.
+        super().__init__("plant")
         self.opts = declare_params(self, PlantNodeOptions)
         params = declare_params(self, PlantParams)
         cfg = os.environ.get("EBOOSTER_CONFIG", os.path.join(os.getcwd(), "config"))

@@ -14,15 +14,14 @@ import argparse
 import os
 import sys
 
-import rclpy
 from ebooster_msgs.msg import DecelerationCommand
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from ebooster_common import scenario as scenario_mod
 from ebooster_common.lockstep import LockstepPeer
-from ebooster_common.node_tools import QOS_COMMAND, wait_for_acks
+from ebooster_common.node_tools import QOS_COMMAND, spin_node, wait_for_acks
 
 
 def _profile(points: tuple[tuple[float, float], ...], t: float) -> float:
@@ -86,22 +85,16 @@ def main(args: list[str] | None = None) -> int:
         points, duration, sid = ((0.0, ns.decel),), ns.duration, ns.source_id or "cli"
     else:
         ap.error("give --scenario or --decel")
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = CommandPlayer(points, duration, ns.rate, sid)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
+
+    def run(node: CommandPlayer, executor: SingleThreadedExecutor) -> None:
         node.lockstep.spin(executor, until=lambda: node.done)
         # the profile's last commands may still be in the send queue: the subscribers (the
-        # inverse model, a recorder) get them before this process exits
+        # inverse model, a recorder) get them before the lockstep peer leaves and the process
+        # exits
         wait_for_acks(node, [node.pub])
         node.lockstep.leave()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    return spin_node(lambda: CommandPlayer(points, duration, ns.rate, sid), args, run=run)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,8 @@ reliable subscriber would not hear a best-effort publisher). Receive times are t
 node's clock (sim time in the graph; the wall clock until the first /clock). SIGINT/SIGTERM
 close the bag cleanly; after a SIGKILL the bag is readable by this project's reader up to its
 last chunk and ``python -m ebooster_tools.bagtool recover BAG`` makes it whole for any reader.
+The parameters (:class:`RecorderOptions`) are read at start and read-only: ``ros2 param set``
+is refused with the reason.
 
     ros2 run ebooster_tools recorder --ros-args -p output:=bags/run1 [-p topics:="['/a','/b']"]
         [-p compression:=lz4] [-p split_size_mb:=512] [-p split_duration_s:=600.0]
@@ -20,6 +22,7 @@ from __future__ import annotations
 import signal
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,9 +31,35 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ebooster_common.lockstep import LockstepPeer
-from ebooster_common.node_tools import lean_subscription, spin_node, take_waiting
+from ebooster_common.node_tools import declare_params, lean_subscription, spin_node, take_waiting
+from ebooster_common.paramspec import ConfigError, param
 from ebooster_tools.bag import BagWriter, qos_dict
 from ebooster_tools.typestore import ensure_type, project_typestore
+
+
+@dataclass(frozen=True)
+class RecorderOptions:
+    """The recorder's parameters: all read-only (a bag's layout is chosen once, at start)."""
+
+    output: str = param("-", "bag directory to create (required; must not exist)", default="")
+    topics: tuple[str, ...] = param("-", "topics to record (['']: every topic)", default=("",))
+    compression: str = param("-", "chunk compression: zstd, lz4 or none", default="zstd")
+    split_size_mb: float = param(
+        "MB", "start a new file at this size (0: never)", 0, 1e6, default=0.0
+    )
+    split_duration_s: float = param(
+        "s", "start a new file after this much time (0: never)", 0, 1e6, default=0.0
+    )
+    chunk_size_kb: int = param("KiB", "close a chunk at this size", 1, 65536, default=1024)
+    chunk_interval_s: float = param(
+        "s", "close a chunk after this much wall time", 0.01, 60.0, default=1.0
+    )
+
+    def validate(self) -> None:
+        if not self.output:
+            raise ConfigError("parameter 'output' (bag directory) is required")
+        if self.compression not in ("zstd", "lz4", "none", ""):
+            raise ConfigError(f"compression {self.compression!r}: zstd, lz4 or none")
 
 
 class Recorder(Node):
@@ -39,40 +68,15 @@ class Recorder(Node):
         # In a lockstep run the plant waits until the recorder has drained each tick's data.
         # (answers every 0.1 s of sim time: far within its queues' depth of 1000)
         self.lockstep = LockstepPeer(self, every_tick=False, answer_period=0.1)
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", [""])
-        self.declare_parameter("compression", "zstd")
-        self.declare_parameter("split_size_mb", 0.0)
-        self.declare_parameter("split_duration_s", 0.0)
-        self.declare_parameter("chunk_size_kb", 1024)
-        self.declare_parameter("chunk_interval_s", 1.0)
-        out = self.get_parameter("output").value
-        if not out:
-            self.get_logger().fatal("parameter 'output' (bag directory) is required")
-            raise SystemExit(2)
-        self.only = [t for t in self.get_parameter("topics").value if t]
-        self.path = Path(out)
+        opts = declare_params(self, RecorderOptions)
+        self.only = [t for t in opts.topics if t]
+        self.path = Path(opts.output)
         if self.path.exists():
             self.get_logger().fatal(f"{self.path} exists; choose a new bag directory")
             raise SystemExit(2)
-        comp = str(self.get_parameter("compression").value)
-        comp = "" if comp in ("none", "") else comp
-        split_mb = float(self.get_parameter("split_size_mb").value)
-        split_s = float(self.get_parameter("split_duration_s").value)
-        chunk_kb = int(self.get_parameter("chunk_size_kb").value)
-        chunk_s = float(self.get_parameter("chunk_interval_s").value)
-        if comp not in ("zstd", "lz4", "") or split_mb < 0 or split_s < 0:
-            self.get_logger().fatal(
-                f"invalid options: compression {comp!r} (zstd|lz4|none), split_size_mb "
-                f"{split_mb} and split_duration_s {split_s} (>= 0)"
-            )
-            raise SystemExit(2)
-        if not (1 <= chunk_kb <= 65536) or not (0.01 <= chunk_s <= 60.0):
-            self.get_logger().fatal(
-                f"invalid chunk_size_kb {chunk_kb} (1..65536) or chunk_interval_s {chunk_s} "
-                "(0.01..60)"
-            )
-            raise SystemExit(2)
+        comp = "" if opts.compression == "none" else opts.compression
+        split_mb, split_s = opts.split_size_mb, opts.split_duration_s
+        chunk_kb, chunk_s = opts.chunk_size_kb, opts.chunk_interval_s
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.store = project_typestore()
         self.writer = BagWriter(
