@@ -487,8 +487,9 @@ def serve_executor(executor: SingleThreadedExecutor) -> int:
 PER_WAKE = 20
 #: LeanSpinner: a wait that does not block (the plant's look at each 1 kHz tick, the waits
 #: within a burst) looks at the services at most this often [s of wall time]; a blocking wait
-#: always does. A node's seven services (parameters, type description) in every wait cost
-#: the plant's poll ~4 us of CPU per tick (22 -> 26 us), idle; a request waits <= 10 ms more.
+#: always does. A node's seven services (parameters, type description) in every wait cost a
+#: plant-shaped node's idle poll 4-7 us of CPU (best 24 -> 29-31 us; every 10 ms: 24 us as
+#: without them; benchmarks/bench_services_poll.py); a request waits <= 10 ms more.
 SERVICE_PERIOD = 0.01
 
 
@@ -632,8 +633,18 @@ class LeanSpinner:
 
 #: What an rclpy call raises when the context is shut down under it: rclpy's signal handler
 #: shuts the context down from its own thread, so a SIGINT/SIGTERM may end a publish, a wait
-#: or an executor pass in the main thread with one of these before KeyboardInterrupt arrives.
+#: or an executor pass in the main thread with one of these.
 SHUTDOWN_ERRORS = (_rclpy.RCLError, InvalidHandle, ShutdownException, ExternalShutdownException)
+
+
+def _sigint_as_shutdown() -> None:
+    """SIGINT stops a node as SIGTERM does: rclpy's handler (installed by ``rclpy.init`` over
+    this one, which it then calls) shuts the context down and the node's loop, which checks
+    the context, returns. Python's own KeyboardInterrupt is not raised: it lands at whatever
+    bytecode runs, and inside a C callback it cannot be caught (numba loading its kernels
+    through llvmlite's object-cache callback: ``Exception ignored``, then SIGSEGV)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, lambda *_: None)
 
 
 def _ignore_stop_signals() -> None:
@@ -671,10 +682,14 @@ def spin_node(
 
     ``run(node, executor)`` replaces the default spin (the plant's own loop); by default a node
     with a ``lockstep`` peer spins through it (ebooster_common.lockstep). SIGINT and SIGTERM,
-    at any moment after ``rclpy.init``, end it with exit code 0 and no traceback."""
+    from here on, end it with exit code 0 and no traceback."""
+    _sigint_as_shutdown()
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     try:
+        # Built first: an executor built on a context that a signal has just shut down fails
+        # half-way, and rclpy's Executor.__del__ then prints an AttributeError traceback.
+        executor = SingleThreadedExecutor()
         node = factory()
         # The compiled kernels' machine code, loaded now and not at their first call in the
         # loop (ebooster_common.arrays.load_compiled: ~0.5 s for the first, then ms each);
@@ -691,7 +706,6 @@ def spin_node(
         # collection in the plant took up to 35 ms, a stall in a 1 kHz loop.
         gc.collect()
         gc.freeze()
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
         peer = getattr(node, "lockstep", None)
         if run is not None:
@@ -701,7 +715,7 @@ def spin_node(
         else:
             executor.spin()
     except KeyboardInterrupt:
-        pass
+        pass  # a node's own signal handler may raise it (the recorder's for SIGTERM)
     except SHUTDOWN_ERRORS:
         if rclpy.ok():
             raise  # not a stop: the context is still up

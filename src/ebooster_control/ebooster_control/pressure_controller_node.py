@@ -28,7 +28,6 @@ from ebooster_common.node_tools import (
     guard_subscriptions,
     lean_publisher,
     lean_subscription,
-    runtime_updates,
     spin_node,
     stamp_to_ns,
 )
@@ -53,13 +52,13 @@ QOS_STATE = QoSProfile(
 class PressureControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("pressure_controller")
+        # Every parameter is read-only (the cascade and its monitor are configured once, at
+        # start): ros2 param set is refused with the reason.
         self.params = declare_params(self, ControllerParams)
-        # The plausibility monitor (monitor.py) runs in front of the cascade; its parameters
-        # are read-only and declared before the run-time update callback exists.
+        # The plausibility monitor (monitor.py) runs in front of the cascade.
         mon = declare_params(self, MonitorConfig).monitor
         self.core = PressureController(self.params)
         self.monitor = PlausibilityMonitor(mon, self.params.nominal)
-        runtime_updates(self, ControllerParams, lambda: self.params, self._apply)
         self.diag = Diagnostics(self, "ebooster_control", refresh=self._keep_curve)
         self._store: CurveStore | None = None
         self._writer = ThreadPoolExecutor(1, thread_name_prefix="pv_store")
@@ -145,10 +144,6 @@ class PressureControllerNode(Node):
             except (StoreError, OSError) as exc:
                 self.get_logger().error(f"PV model not stored in {st.path}: {exc}")
         super().destroy_node()
-
-    def _apply(self, p: ControllerParams) -> None:
-        self.params = p
-        self.core.configure(p)
 
     def _on_target(self, msg: PressureTarget) -> None:
         if not math.isfinite(msg.pressure) or msg.pressure < 0.0 or msg.mode > 3:

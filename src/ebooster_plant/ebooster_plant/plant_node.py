@@ -91,8 +91,8 @@ QOS_SENSOR_OUT = QoSProfile(
 class PlantNode(Node):
     def __init__(self) -> None:
         # The parameter services as every node serves them (ros2 param list/describe/get/set):
-        # the loop's look at each tick skips them but every 10 ms (node_tools.SERVICE_PERIOD),
-        # so nobody calling them costs the loop nothing.
+        # the loop's look at each tick includes them every 10 ms only (node_tools.
+        # SERVICE_PERIOD): idle, they cost the loop no measurable CPU.
         super().__init__("plant")
         self.opts = declare_params(self, PlantNodeOptions)
         params = declare_params(self, PlantParams)
