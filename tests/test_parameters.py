@@ -70,8 +70,8 @@ def _check(spec: paramspec.FieldSpec, d: ParameterDescriptor) -> None:
 
 def test_descriptors_carry_the_declared_ranges_through_serialisation() -> None:
     """Every node's descriptors, serialised as the parameter services send them and read back:
-    a double's range in floats, an integer's in ints, equal to the declared bounds (ints given
-    to a FloatingPointRange went out as 0.0 .. 5e-324)."""
+    a double's range in floats, an integer's in ints, equal to the declared bounds (an int
+    given to a FloatingPointRange goes out as 5e-324: node_tools.descriptor)."""
     n = 0
     for node in NODES:
         for spec in _specs(node).values():

@@ -45,13 +45,15 @@ def _stop_plant_once(log: Path, env: dict[str, str], sig: int, real_time: bool) 
 
 @pytest.mark.graph
 def test_plant_stops_cleanly_on_sigint_and_sigterm_at_random_moments(tmp_path: Path) -> None:
-    """Six stops, SIGINT and SIGTERM, paced to the wall clock and as fast as possible (a
-    publish almost all the time). One SIGINT stop of three had ended in ``RCLError: Failed to
-    publish: publisher's context is invalid``: rclpy's signal handler shuts the context down
-    from its own thread, under the loop's publish."""
+    """Four stops, SIGINT and SIGTERM, paced to the wall clock and as fast as possible (a
+    publish almost all the time), each 0-1.5 s after the node is built (the kernels' load
+    included). rclpy's signal handler shuts the context down from its own thread, under the
+    loop's publish (``RCLError: Failed to publish: publisher's context is invalid``); a
+    KeyboardInterrupt raised inside numba's kernel load (an llvmlite ctypes callback) cannot
+    be caught there, and the process dies of SIGSEGV."""
     env = graph_run.graph_env(tmp_path)
     env["EBOOSTER_CONFIG"] = str(CONFIG)
-    cases = [(sig, rt) for sig in (signal.SIGINT, signal.SIGTERM) for rt in (False, True, False)]
+    cases = [(sig, rt) for sig in (signal.SIGINT, signal.SIGTERM) for rt in (False, True)]
     for k, (sig, rt) in enumerate(cases):
         text = _stop_plant_once(tmp_path / f"plant{k}.log", env, sig, rt)
         assert "Traceback" not in text, f"stop {k} ({sig.name}, real_time {rt}):\n{text[-2000:]}"

@@ -115,7 +115,7 @@ def descriptor(spec: FieldSpec) -> ParameterDescriptor:
     A range's bounds must be Python floats for a FloatingPointRange and ints for an
     IntegerRange: the generated C conversion of a message reads a float64 field with
     ``PyFloat_AS_DOUBLE``, unchecked, so an int there is sent as the bits of the int object's
-    size field (``to_value`` 10 arrived as 5e-324), and with ``ROS_PYTHON_CHECK_FIELDS=1``
+    size field (``to_value`` 10 goes out as 5e-324), and with ``ROS_PYTHON_CHECK_FIELDS=1``
     the message's constructor raises."""
     d = ParameterDescriptor(
         name=spec.name,
