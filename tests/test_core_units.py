@@ -112,14 +112,18 @@ def test_inverse_model_by_hand(inv_params) -> None:  # type: ignore[no-untyped-d
 def test_arbitration_and_rejection(inv_params) -> None:  # type: ignore[no-untyped-def]
     m = BrakeRequestManager(inv_params)
     m.set_vehicle(20.0, 0.0)
-    assert m.submit(10.0, 10.0, 2.0, SOURCE_ACC, "acc", None) == ""
-    assert m.submit(10.0, None, 1.0, SOURCE_EXTERNAL, "external", None) == ""
-    assert "allow-list" in m.submit(10.0, 10.0, 1.0, SOURCE_EXTERNAL, "intruder", None)
-    assert "outside" in m.submit(10.0, 10.0, 50.0, SOURCE_EXTERNAL, "external", None)
-    assert "non-finite" in m.submit(10.0, 10.0, math.nan, SOURCE_EXTERNAL, "external", None)
-    assert "stale" in m.submit(10.0, 8.0, 1.0, SOURCE_EXTERNAL, "external", None)
-    assert "future" in m.submit(10.0, 11.0, 1.0, SOURCE_EXTERNAL, "external", None)
-    assert "frame" in m.submit(10.0, 10.0, 1.0, SOURCE_EXTERNAL, "external", None, "map")
+    assert m.submit(10.0, 10.0, 2.0, SOURCE_ACC, "acc", None) is None
+    assert m.submit(10.0, None, 1.0, SOURCE_EXTERNAL, "external", None) is None
+    for (stamp, decel, sid, frame), reason, text in (
+        ((10.0, 1.0, "intruder", ""), "allow_list", "allow-list"),
+        ((10.0, 50.0, "external", ""), "range", "outside"),
+        ((10.0, math.nan, "external", ""), "non_finite", "non-finite"),
+        ((8.0, 1.0, "external", ""), "stale", "stale"),
+        ((11.0, 1.0, "external", ""), "future", "future"),
+        ((10.0, 1.0, "external", "map"), "frame", "frame"),
+    ):
+        why = m.submit(10.0, stamp, decel, SOURCE_EXTERNAL, sid, None, frame)
+        assert why is not None and why.reason == reason and text in why.text
     out = None
     for k in range(100):  # 1 s at 100 Hz: jerk-limited rise to the strongest request (2.0)
         m.submit(10.0 + k * 0.01, None, 2.0, SOURCE_ACC, "acc", None)

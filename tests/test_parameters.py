@@ -147,7 +147,7 @@ class Client:
         self.ex.add_node(self.node)
         self._clients: dict[tuple[str, str], Any] = {}
 
-    def call(self, node: str, service: str, request: Any, timeout: float = 20.0) -> Any:
+    def call(self, node: str, service: str, request: Any, timeout: float = 60.0) -> Any:
         from rcl_interfaces import srv
 
         srv_type = {
@@ -209,8 +209,8 @@ def _set(client: Client, node: str, name: str, value: Any) -> Any:
 def graph(
     tmp_path_factory: pytest.TempPathFactory,
 ) -> Iterator[tuple[Client, Path, dict[str, str]]]:
-    """One real-time graph of every node (start_graph.sh, no bag), for every check here; then
-    stopped as a user stops it (SIGINT to each node, stop_graph.sh)."""
+    """One real-time graph of every node, the recorder included (start_graph.sh), for every
+    check here; then stopped as a user stops it (SIGINT to each node, stop_graph.sh)."""
     tmp = tmp_path_factory.mktemp("params")
     sc = tmp / "parameters.yaml"
     sc.write_text(yaml.safe_dump(SCENARIO))
@@ -219,16 +219,7 @@ def graph(
     client = Client(int(env["ROS_DOMAIN_ID"]))
     try:
         subprocess.run(
-            [str(ROOT / "scripts/start_graph.sh"), str(sc), str(tmp / "bag"), "--no-record"],
-            check=True,
-            env=env,
-            cwd=ROOT,
-            stdout=subprocess.DEVNULL,
-        )
-        # the recorder is not part of a --no-record graph: started on its own, on that domain
-        subprocess.run(
-            [str(ROOT / "scripts/start_node.sh"), "recorder", "--ros-args"]
-            + ["-p", f"output:={tmp / 'bag'}"],
+            [str(ROOT / "scripts/start_graph.sh"), str(sc), str(tmp / "bag")],
             check=True,
             env=env,
             cwd=ROOT,
