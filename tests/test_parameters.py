@@ -17,6 +17,7 @@ from typing import Any
 import pytest
 import rclpy
 import yaml
+from rcl_interfaces import srv
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -124,7 +125,7 @@ SCENARIO = {
     "road": {"mu": 1.0, "grade": 0.0},
     "ego": {"speed": 15.0},
     "vehicles": [{"id": 1, "gap": 40.0, "speed": [[0, 15.0], [120, 15.0]]}],
-    "acc": {"enabled": True, "set_speed": 20.0, "time_gap": 1.8},
+    "acc": {"enabled": True, "set_speed": 20.0, "time_gap": 1.8},  # 1.8: a time_gap option
     "emergency": {"enabled": True},
     "commands": [[0.0, 0.0], [120.0, 0.0]],
 }
@@ -134,6 +135,14 @@ ROS_OWN = {"use_sim_time", "start_type_description_service"}
 WIRING = {"lockstep", "lockstep_peers", "start_after_subscribed"}
 #: Parameters rclpy applies at run time itself.
 RCLPY_LIVE = {"use_sim_time"}
+
+
+SERVICES = {
+    "list_parameters": srv.ListParameters,
+    "describe_parameters": srv.DescribeParameters,
+    "get_parameters": srv.GetParameters,
+    "set_parameters": srv.SetParameters,
+}
 
 
 class Client:
@@ -147,15 +156,9 @@ class Client:
         self.ex.add_node(self.node)
         self._clients: dict[tuple[str, str], Any] = {}
 
-    def call(self, node: str, service: str, request: Any, timeout: float = 60.0) -> Any:
-        from rcl_interfaces import srv
-
-        srv_type = {
-            "list_parameters": srv.ListParameters,
-            "describe_parameters": srv.DescribeParameters,
-            "get_parameters": srv.GetParameters,
-            "set_parameters": srv.SetParameters,
-        }[service]
+    def call(self, node: str, service: str, timeout: float = 60.0, **request: Any) -> Any:
+        """Call ``/<node>/<service>`` with a request of these fields; its response."""
+        srv_type = SERVICES[service]
         key = (node, service)
         if key not in self._clients:
             self._clients[key] = self.node.create_client(srv_type, f"/{node}/{service}")
@@ -164,7 +167,7 @@ class Client:
         while not cli.service_is_ready():
             assert time.monotonic() < deadline, f"/{node}/{service} not served"
             self.ex.spin_once(timeout_sec=0.1)
-        future = cli.call_async(request)
+        future = cli.call_async(srv_type.Request(**request))
         self.ex.spin_until_future_complete(
             future, timeout_sec=max(0.1, deadline - time.monotonic())
         )
@@ -174,18 +177,6 @@ class Client:
     def close(self) -> None:
         self.node.destroy_node()
         rclpy.shutdown(context=self.ctx)
-
-
-def _request(service: str, **fields: Any) -> Any:
-    from rcl_interfaces import srv
-
-    cls = {
-        "list_parameters": srv.ListParameters,
-        "describe_parameters": srv.DescribeParameters,
-        "get_parameters": srv.GetParameters,
-        "set_parameters": srv.SetParameters,
-    }[service]
-    return cls.Request(**fields)
 
 
 def _value(v: Any) -> Any:
@@ -199,9 +190,7 @@ def _set(client: Client, node: str, name: str, value: Any) -> Any:
     from rclpy.parameter import Parameter
 
     p = Parameter(name, value=value).to_parameter_msg()
-    (res,) = client.call(
-        node, "set_parameters", _request("set_parameters", parameters=[p])
-    ).results
+    (res,) = client.call(node, "set_parameters", parameters=[p]).results
     return res
 
 
@@ -238,15 +227,13 @@ def test_every_node_serves_its_declared_descriptors(graph: tuple[Any, ...]) -> N
     its value of that type, and nothing the node would accept and then ignore is writable."""
     client = graph[0]
     for node in GRAPH_NODES:
-        listed = client.call(node, "list_parameters", _request("list_parameters"))
+        listed = client.call(node, "list_parameters")
         names = sorted(listed.result.names)
         specs = _specs(node) if node in NODES else {}
         assert set(specs) <= set(names), f"{node}: {set(specs) - set(names)} not served"
         assert set(names) - set(specs) <= ROS_OWN | WIRING, f"{node}: undeclared {names}"
-        descs = client.call(
-            node, "describe_parameters", _request("describe_parameters", names=names)
-        ).descriptors
-        values = client.call(node, "get_parameters", _request("get_parameters", names=names))
+        descs = client.call(node, "describe_parameters", names=names).descriptors
+        values = client.call(node, "get_parameters", names=names)
         for name, d, v in zip(names, descs, values.values, strict=True):
             assert d.name == name
             if name in specs:
@@ -273,22 +260,18 @@ def test_parameter_sets_through_the_service(graph: tuple[Any, ...]) -> None:
     ):
         res = _set(client, node, name, value)
         assert not res.successful and "read-only" in res.reason, (node, name, res.reason)
-    old = _value(
-        client.call(
-            "acc_planner", "get_parameters", _request("get_parameters", names=["set_speed"])
-        ).values[0]
-    )
+    old = _value(client.call("acc_planner", "get_parameters", names=["set_speed"]).values[0])
     res = _set(client, "acc_planner", "set_speed", 100.0)
     assert not res.successful and "set_speed" in res.reason
-    got = client.call(
-        "acc_planner", "get_parameters", _request("get_parameters", names=["set_speed"])
-    )
+    got = client.call("acc_planner", "get_parameters", names=["set_speed"])
     assert _value(got.values[0]) == old
     gaps = yaml.safe_load((CONFIG / "acc_planner.yaml").read_text())
     options = gaps["acc_planner"]["ros__parameters"]["time_gap_options"]
-    new = next(g for g in options if abs(g - SCENARIO["acc"]["time_gap"]) > 0.05)  # type: ignore[operator]
-    res = _set(client, "acc_planner", "time_gap", float(new))
+    new = float(next(g for g in options if g != 1.8))  # another option than the scenario's
+    res = _set(client, "acc_planner", "time_gap", new)
     assert res.successful, res.reason
+    got = client.call("acc_planner", "get_parameters", names=["time_gap"])
+    assert _value(got.values[0]) == new
     seen: list[float] = []
     client.node.create_subscription(
         AccStatus, "/acc/status", lambda m: seen.append(m.time_gap), 10
