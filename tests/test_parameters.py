@@ -115,6 +115,23 @@ def test_integer_parameter_bounds_must_be_integers() -> None:
         paramspec.field_specs(Bad)
 
 
+def test_recorder_options_defaults_and_bad_values() -> None:
+    """A tool's options (the recorder's, no params file): defaults for what is not given, each
+    value checked, a clear error for a missing output or an unknown compression."""
+    from ebooster_tools.recorder import RecorderOptions
+
+    opts = paramspec.from_flat(RecorderOptions, {"output": "bags/x"})
+    assert (opts.topics, opts.compression, opts.chunk_size_kb) == (("",), "zstd", 1024)
+    with pytest.raises(paramspec.ConfigError, match="'output'.*required"):
+        paramspec.from_flat(RecorderOptions, {})
+    with pytest.raises(paramspec.ConfigError, match="compression 'gzip'"):
+        paramspec.from_flat(RecorderOptions, {"output": "x", "compression": "gzip"})
+    with pytest.raises(paramspec.ConfigError, match="chunk_size_kb = 0"):
+        paramspec.from_flat(RecorderOptions, {"output": "x", "chunk_size_kb": 0})
+    with pytest.raises(paramspec.ConfigError, match="topics: expected a list of strings"):
+        paramspec.from_flat(RecorderOptions, {"output": "x", "topics": [1.0]})
+
+
 # --- the real processes ----------------------------------------------------------------------
 #: Every node of the graph: ACC and the emergency brake on, an open-loop command profile of
 #: zero deceleration for the whole run (the command player stays up).
