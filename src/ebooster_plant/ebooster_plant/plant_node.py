@@ -91,7 +91,10 @@ QOS_SENSOR_OUT = QoSProfile(
 
 class PlantNode(Node):
     def __init__(self) -> None:
-        super().__init__("plant", start_parameter_services=False)
+        # The parameter services as every node serves them (ros2 param list/describe/get/set):
+        # the loop's look at each tick includes them every 10 ms only (node_tools.
+        # SERVICE_PERIOD): idle, they cost the loop no measurable CPU.
+        super().__init__("plant")
         self.opts = declare_params(self, PlantNodeOptions)
         params = declare_params(self, PlantParams)
         cfg = os.environ.get("EBOOSTER_CONFIG", os.path.join(os.getcwd(), "config"))
