@@ -132,6 +132,38 @@ def test_recorder_options_defaults_and_bad_values() -> None:
         paramspec.from_flat(RecorderOptions, {"output": "x", "topics": [1.0]})
 
 
+def test_lean_spinner_looks_answer_parameter_services() -> None:
+    """The plant's loop only looks (``poll()``, no blocking wait) at each tick, and includes
+    the services in a look every ``SERVICE_PERIOD``: a ``ros2 param get`` is answered by
+    those looks alone (rclpy's executor pass every ``slow_period`` is 60 s away here)."""
+    from ebooster_common.node_tools import LeanSpinner
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or 161)
+    try:
+        node = Node("lean_services", context=ctx)
+        node.declare_parameter("x", 2.5)
+        served = SingleThreadedExecutor(context=ctx)
+        served.add_node(node)
+        lean = LeanSpinner(node, served, slow_period=60.0)
+        helper = Node("lean_services_client", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(helper)
+        cli = helper.create_client(srv.GetParameters, "/lean_services/get_parameters")
+        assert cli.wait_for_service(timeout_sec=10.0)
+        lean.poll()  # the first look also runs the executor's slow pass: the next in 60 s
+        future = cli.call_async(srv.GetParameters.Request(names=["x"]))
+        deadline = time.monotonic() + 10.0
+        while not future.done() and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.0)
+            lean.poll()
+            time.sleep(0.001)  # a 1 kHz loop's looks
+        assert future.done()
+        assert _value(future.result().values[0]) == 2.5
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
 # --- the real processes ----------------------------------------------------------------------
 #: Every node of the graph: ACC and the emergency brake on, an open-loop command profile of
 #: zero deceleration for the whole run (the command player stays up).
