@@ -138,6 +138,8 @@ def tick_by_tick(sc: Scenario, monitor: bool) -> tuple[offline.Trace, Plausibili
         veh = plant.vehicle
         row = (out.t, veh.v, veh.a, gap, lead_speed, p_target, plant.hyd.p_w[0], decel)
         rows.append((*row, veh.x, float(takeover), decel_aeb, pending, b.motor_speed))
+        e = plant.energy_account()
+        rows[-1] += (plant.booster.motor_speed, e.electrical, e.copper)
     return offline.Trace.from_table(np.array(rows)), mon
 
 

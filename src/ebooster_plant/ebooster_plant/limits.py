@@ -134,6 +134,47 @@ def _crossing(ts: list[float], ps: list[float], level: float) -> float:
     return math.nan
 
 
+def _settled_plant(params: PlantParams, p_start: float) -> Plant:
+    """The still plant, held at ``p_start`` [Pa] by the rig until its rod stands still."""
+    plant = _still_plant(params)
+    if p_start > 0.0:
+        rig = PressureRig(plant)
+        still = 0.0
+        for _ in range(round(_SETTLE_TIMEOUT / plant.dt)):
+            rig.step(p_start)
+            still = still + plant.dt if plant.booster.v == 0.0 else 0.0
+            if still >= _SETTLE_STILL and plant.t > 0.1:
+                break
+        else:
+            raise RuntimeError(f"the plant did not settle at {p_start / 1e5:.1f} bar")
+    return plant
+
+
+def pressure_release_limit(params: PlantParams, p_target: float, p_start: float) -> float:
+    """The plant's fastest release p_start -> p_target (Pa, p_target < p_start): the time [s]
+    until the front-left wheel pressure falls to ``p_target`` with I* = -current_limit from
+    the first step on (the rod retracted as hard as the drive allows; the wheels' fluid then
+    flows back through the inlet valves and the USVs). ValueError for non-finite pressures,
+    p_target < 0 or p_target >= p_start; RuntimeError when the wheel does not get there."""
+    if not (math.isfinite(p_target) and math.isfinite(p_start)):
+        raise ValueError(f"pressures must be finite (p_target={p_target}, p_start={p_start})")
+    if not 0.0 <= p_target < p_start:
+        raise ValueError(f"need 0 <= p_target = {p_target} Pa < p_start = {p_start} Pa")
+    plant = _settled_plant(params, p_start)
+    t0 = plant.t
+    i_max = params.motor.current_limit
+    p_prev, t_prev = plant.hyd.p_w[0], 0.0
+    for _ in range(round(_RISE_TIMEOUT / plant.dt)):
+        plant.command_current(-i_max)
+        plant.step()
+        p_w, t = plant.hyd.p_w[0], plant.t - t0
+        if p_w <= p_target:
+            frac = 1.0 if p_prev == p_w else (p_prev - p_target) / (p_prev - p_w)
+            return t_prev + frac * (t - t_prev)
+        p_prev, t_prev = p_w, t
+    raise RuntimeError(f"the plant did not release to {p_target / 1e5:.1f} bar")
+
+
 def pressure_step_limit(params: PlantParams, p_target: float, p_start: float = 0.0) -> StepLimit:
     """The plant's fastest p_start -> p_target step at the drive's limits (pressures in Pa).
 
@@ -153,19 +194,8 @@ def pressure_step_limit(params: PlantParams, p_target: float, p_start: float = 0
             f"p_target = {p_target / 1e5:.1f} bar is beyond what the {params.motor.current_limit}"
             f" A current limit can hold ({reach / 1e5:.1f} bar with margin)"
         )
-    plant = _still_plant(params)
+    plant = _settled_plant(params, p_start)
     dt = plant.dt
-    if p_start > 0.0:
-        rig = PressureRig(plant)
-        still = 0.0
-        n_max = round(_SETTLE_TIMEOUT / dt)
-        for _ in range(n_max):
-            rig.step(p_start)
-            still = still + dt if plant.booster.v == 0.0 else 0.0
-            if still >= _SETTLE_STILL and plant.t > 0.1:
-                break
-        else:
-            raise RuntimeError(f"the plant did not settle at {p_start / 1e5:.1f} bar")
     p0_w, p0_m = plant.hyd.p_w[0], plant.hyd.p_mc
     t0 = plant.t
     i_max = params.motor.current_limit

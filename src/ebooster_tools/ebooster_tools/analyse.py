@@ -8,7 +8,10 @@ MCAP). Messages are bulk-decoded chunk by chunk (:mod:`ebooster_tools.bulk`); me
 bounded: the exact extremes and the pressure-error sums are accumulated at the full rate,
 while the series kept for figures and the time-based metrics are bin means of at most
 ``MAX_POINTS`` samples per topic (a 1 kHz topic is kept at full rate up to 6 min of bag, at
-100 Hz in a 1-hour bag). Missing topics or fields are left out of the metrics, not guessed.
+100 Hz in a 1-hour bag). The actuator figures (``ebooster_tools.actuator_metrics``: I* above
+10 Hz, motor reversals, request and ego jerk, energy) need the full rate: their few columns
+are kept whole as float32 (``FULL_RATE``, ~90 MB per hour of bag). Missing topics or fields
+are left out of the metrics, not guessed.
 
 Figures: ``summary.png`` (speed and gap, pressure, currents), the paper's ``fig7_pressure.png``
 (pressure following: target vs wheel pressure and the error), ``fig8_step.png`` (the largest
@@ -35,6 +38,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ebooster_tools import actuator_metrics
 from ebooster_tools.bag import BagReader
 
 MAX_POINTS = 360_000
@@ -82,6 +86,13 @@ SPEC: dict[str, tuple[str, ...]] = {
         "set_speed",
         "time_gap",
     ),
+}
+#: Columns kept at the full rate for the actuator figures (topic -> fields).
+FULL_RATE: dict[str, tuple[str, ...]] = {
+    "/plant/truth": ("motor_speed", "vehicle_acceleration", "electrical_energy"),
+    "/ebooster/motor_cmd": ("current_ref",),
+    "/ebooster/pressure_target": ("pressure",),
+    "/ebooster/decel_cmd": ("deceleration", "source"),
 }
 #: Integer/flag fields: a bin keeps its largest value (a fault or a flag is not averaged away).
 DISCRETE = {
@@ -203,6 +214,7 @@ class Run:
     series: dict[str, dict[str, np.ndarray]]
     exact: Exact
     info: dict[str, Any]
+    full: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # ``FULL_RATE``
 
     def has(self, topic: str, *fields: str) -> bool:
         s = self.series.get(topic)
@@ -239,6 +251,7 @@ def load(bag: Path, progress: bool = True, max_points: int = MAX_POINTS) -> Run:
             fields[t] = [*(fields[t] or ()), *STAMP]
         binners = {t: Binner(max(1, math.ceil(r.topics[t].count / max_points))) for t in fields}
         ex = Exact()
+        full: dict[str, dict[str, list[np.ndarray]]] = {t: {} for t in FULL_RATE if t in fields}
         tgt_t: list[np.ndarray] = []
         tgt_p: list[np.ndarray] = []
         pending: list[tuple[np.ndarray, np.ndarray]] = []
@@ -270,6 +283,16 @@ def load(bag: Path, progress: bool = True, max_points: int = MAX_POINTS) -> Run:
                 st = c.pop(STAMP[0]).astype(np.int64) * 1_000_000_000 + c.pop(STAMP[1])
                 b.t = np.where(st > 0, st, b.t)
             binners[b.topic].add(b.t, c)
+            if b.topic in full:
+                keep = full[b.topic]
+                keep.setdefault("t", []).append(b.t)
+                for f in FULL_RATE[b.topic]:
+                    if f in c:
+                        keep.setdefault(f, []).append(c[f].astype(np.float32))
+                if b.topic == "/plant/truth" and "wheel_pressure" in c:
+                    keep.setdefault("wheel_pressure", []).append(
+                        c["wheel_pressure"][:, 0].astype(np.float32)
+                    )
             if b.topic == "/plant/truth":
                 for f in ("vehicle_speed", "vehicle_acceleration", "current_q", "mc_pressure"):
                     if f in c:
@@ -314,7 +337,15 @@ def load(bag: Path, progress: bool = True, max_points: int = MAX_POINTS) -> Run:
             "decode": {t: dict(d.stats) for t, d in r._decoders.items()},
             "complete": r.complete,
         }
-    return Run(bag.name, t0, series, ex, info)
+    whole = {
+        topic: {
+            f: (np.concatenate(v) - t0) * 1e-9 if f == "t" else np.concatenate(v)
+            for f, v in cols.items()
+        }
+        for topic, cols in full.items()
+        if cols
+    }
+    return Run(bag.name, t0, series, ex, info, whole)
 
 
 # ---- metrics --------------------------------------------------------------------------------
@@ -461,7 +492,48 @@ def metrics(run: Run, standstill_distance: float = math.nan) -> dict[str, Any]:
         m["backup_active_s"] = float(np.sum(bs["backup_active"] > 0) * dt_s)
         m["drive_not_ok_s"] = float(np.sum(bs["drive_state"] > 0) * dt_s)
     m.update(_acc_metrics(run, standstill_distance))
+    m.update(actuator_figures(run))
     return m
+
+
+def actuator_figures(run: Run) -> dict[str, float]:
+    """``actuator_metrics.figures`` on the full-rate columns, every input held onto the
+    truth's time base (requests outside the emergency source; the truth's true motor
+    speed for the reversals, the truth's energy; no copper loss: the bag does not carry it)."""
+    tr = run.full.get("/plant/truth")
+    if tr is None or "wheel_pressure" not in tr or len(tr["t"]) < 2:
+        return {}
+    t = tr["t"]
+    kw: dict[str, Any] = {"p_wheel": tr["wheel_pressure"].astype(float)}
+    if "motor_speed" in tr:
+        kw["motor_speed"] = tr["motor_speed"].astype(float)
+    if "vehicle_acceleration" in tr:
+        kw["accel"] = tr["vehicle_acceleration"].astype(float)
+    if "electrical_energy" in tr:
+        kw["electrical_energy"] = tr["electrical_energy"].astype(float)
+    mc = run.full.get("/ebooster/motor_cmd")
+    if mc is not None and "current_ref" in mc:
+        kw["current_ref"] = _hold(mc["t"], mc["current_ref"].astype(float), t)
+    tg = run.full.get("/ebooster/pressure_target")
+    if tg is not None and "pressure" in tg:
+        kw["p_target"] = _hold(tg["t"], tg["pressure"].astype(float), t)
+    dc = run.full.get("/ebooster/decel_cmd")
+    if dc is not None and "deceleration" in dc:
+        d = dc["deceleration"].astype(float)
+        try:  # the workspace's source numbering (absent: every request counts)
+            emergency_source = importlib.import_module(
+                "ebooster_control.inverse_model"
+            ).SOURCE_EMERGENCY
+        except ImportError:
+            emergency_source = None
+        if "source" in dc and emergency_source is not None:
+            em = dc["source"].astype(int) == emergency_source
+            emergency = _hold(dc["t"], np.where(em, d, 0.0), t)
+            kw["emergency"] = emergency
+            kw["decel_cmd"] = _hold(dc["t"][~em], d[~em], t)
+        else:
+            kw["decel_cmd"] = _hold(dc["t"], d, t)
+    return {f"actuator_{k}": v for k, v in actuator_metrics.figures(t, **kw).items()}
 
 
 def _shares(mode: np.ndarray, names: tuple[str, ...]) -> dict[str, float]:

@@ -82,7 +82,7 @@ from ebooster_plant import kernels as kn
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import BoosterSample, Plant
 from ebooster_plant.world import Profile
-from ebooster_tools import acc_metrics
+from ebooster_tools import acc_metrics, actuator_metrics
 
 Array = NDArray[np.float64]
 
@@ -104,6 +104,9 @@ class Trace:
     decel_emergency: Array  # emergency request [m/s^2]
     current_ref: Array  # I*: the controller's answer to the tick's sample [A]
     motor_speed: Array  # the motor speed of that sample (sensor, /ebooster/state) [rad/s]
+    motor_speed_true: Array  # the true motor speed at the tick's end (analysis only) [rad/s]
+    electrical_energy: Array  # into the drive since the start (analysis only) [J]
+    copper_energy: Array  # dissipated in the windings since the start (analysis only) [J]
 
     @classmethod
     def from_table(cls, table: Array) -> Trace:
@@ -117,7 +120,8 @@ class Trace:
 # Columns of the trace table (Trace's fields in order).
 T_T, T_SPEED, T_ACCEL, T_GAP, T_LEAD_SPEED, T_P_TARGET, T_P_WHEEL, T_DECEL = range(8)
 T_POSITION, T_TAKEOVER, T_EMERGENCY, T_CURRENT, T_MOTOR_SPEED = range(8, 13)
-T_N = 13
+T_MOTOR_SPEED_TRUE, T_ELECTRICAL, T_COPPER = range(13, 16)
+T_N = 16
 
 
 @njit_calling(kn, ck, pid_module, pva, tables)
@@ -227,6 +231,9 @@ def run_ticks(
         r[T_P_TARGET], r[T_P_WHEEL], r[T_DECEL] = target, hs[kn.H_PW], decel
         r[T_POSITION], r[T_TAKEOVER], r[T_EMERGENCY] = x, takeover, decel_emergency
         r[T_CURRENT], r[T_MOTOR_SPEED] = pending, motor_speed
+        bs, bp = plant_args[8], plant_args[9]
+        r[T_MOTOR_SPEED_TRUE] = bs[kn.B_V] * bp[kn.BP_N_RATIO]
+        r[T_ELECTRICAL], r[T_COPPER] = plant_args[5][0], plant_args[6][kn.M_COPPER]
     return pending, current_ref, last_cmd_t
 
 
@@ -459,6 +466,23 @@ def figures(sc: scenario_mod.Scenario, tr: Trace, config: Path) -> dict[str, acc
     )
 
 
+def actuator_figures(sc: scenario_mod.Scenario, tr: Trace) -> dict[str, float]:
+    """The actuator's figures of an offline run (``actuator_metrics.figures`` on the trace:
+    the true motor speed for the reversals, the ADAS request for its rate)."""
+    return actuator_metrics.figures(
+        tr.t,
+        p_wheel=tr.p_wheel,
+        current_ref=tr.current_ref,
+        motor_speed=tr.motor_speed_true,
+        p_target=tr.p_target,
+        decel_cmd=tr.decel_cmd,
+        emergency=tr.decel_emergency if sc.emergency_enabled else None,
+        accel=tr.accel,
+        electrical_energy=tr.electrical_energy,
+        copper_energy=tr.copper_energy,
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Run a scenario offline (no DDS)")
     ap.add_argument("scenario")
@@ -471,6 +495,8 @@ def main(argv: list[str] | None = None) -> int:
     for k, x in figs.items():
         if x is not None:
             print(f"  {k:24s} {acc_metrics.format_figure(x)}")
+    for k, y in actuator_figures(sc, tr).items():
+        print(f"  {k:24s} {y:.4g}")
     verdicts = acc_metrics.check(figs, sc.limits, bool(sc.vehicles))
     for v in verdicts:
         val = "-" if v.value is None else f"{v.value:.3g}"
