@@ -13,7 +13,8 @@ booster (stiffness, friction), each after its own learning brake (bench_control
 ``LEARNING_BRAKE``) and as the first brake after an adaptation reset. t10 / t90: from the
 step to 10 % / 90 % of the step; each is divided by the same time of that plant's physical
 limit (``ebooster_plant.limits``: full current from the first step, up or down, stopped at
-that level), so a softer plant is judged against its own, slower limit.
+that level), so a softer plant is judged against its own, slower limit. The release's is the
+full-reverse-current release, not a strict bound (``pressure_release_limit``).
 
 Quiet: each ACC scenario of config/scenarios/ (``acc.enabled``) run offline
 (``ebooster_tools.offline``), its ``actuator_metrics`` figures (I* above 10 Hz, reversals
@@ -142,7 +143,8 @@ def response_table(res: dict[str, Any]) -> list[str]:
         " ratio | spread worst t10 / t90 ratio | spread first brake worst | goals met |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for step, plants in res.items():
+    for step in [f"{a}->{b}" for a, b in STEPS if f"{a}->{b}" in res]:
+        plants = res[step]
         a, b = (float(x) for x in step.split("->"))
         nom = plants["nominal"]["learned"]
         fb = plants["nominal"]["first"]
@@ -211,7 +213,8 @@ def markdown(data: dict[str, Any]) -> str:
             "",
             "Times from the step to 10 % and 90 % of it on the true front-left wheel pressure;"
             " ratios against the same time of the plant's physical limit"
-            " (`ebooster_plant.limits`, full current up or down). *This controller* after a"
+            " (`ebooster_plant.limits`, full current up or down; down, not a strict bound)."
+            " *This controller* after a"
             " learning brake, *first brake* after an adaptation reset; *spread*: the corners"
             " acting on the booster (stiffness +-15 %, friction +-30 %), each against its own"
             f" limit. Goals: t90 ratio <= {GOAL_T90}, t10 ratio <= {GOAL_T10}, overshoot <="

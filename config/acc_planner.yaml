@@ -20,11 +20,14 @@ acc_planner:
     # >= 20 m/s. The jerk limits keep 12 % in hand for the actuator's overshoot of a ramp.
     decel_low_speed: 5.0        # [m/s^2] ISO 22179 at <= 5 m/s
     decel_high_speed: 3.5       # [m/s^2] ISO 15622 at >= 20 m/s
-    jerk_low_speed: 4.4         # [m/s^3] ISO: 5.0
+    jerk_low_speed: 2.2         # [m/s^3] ISO: 5.0; comfort 2.5 in both directions (a passenger
+                                #     feels a release as a lurch), with the same 12 % margin
     jerk_high_speed: 2.2        # [m/s^3] ISO: 2.5
     stop_decel: 1.0             # [m/s^2] comfort profile of the final stop at d_0
     k_stop: 1.0                 # [1/s]
     approach_speed: 3.0         # [m/s] roll up to the stop point at most this fast
+    stop_jerk: 1.0              # [m/s^3] comfort stop: deceleration <= sqrt(2 j v), ~0.45 m/s^2 at
+                                #     the 0.1 m/s standstill speed (comfort 2.5 m/s^3, margin)
     gap_accel_max: 0.6          # [m/s^2] close a large gap at most ~0.8 m/s faster than the lead
     gap_decel_max: 1.0          # [m/s^2] drop back from a cut-in at ~1.3 m/s (a_safe keeps d_0)
     approach_factor: 1.2        # [-] far approach: brake 1.2 x the kinematic need, not at the limit

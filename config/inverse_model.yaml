@@ -61,4 +61,6 @@ inverse_model:
       fallback_jerk: 2.5        # [m/s^3] then ramp out at the ISO comfort jerk
       standstill_speed: 0.1     # [m/s]
       hold_pressure: 1.5e+06    # [Pa] 15 bar holds the car on 8 % with margin
+      hold_pressure_rate: 5.0e+05  # [Pa/s] 5 bar/s from the stop's pressure (~0.5 m/s^3 of request
+                                   #     while the car still rolls; 15 bar within 2-3 s of a stop)
       allowed_sources: "acc,aeb,external,accel_cmd,cli,replay,scenario"

@@ -53,7 +53,8 @@ pressure_controller:
       acceleration: 6000.0       # [rad/s^2] feed-forward trajectory braking / release
       build_acceleration: 30000.0  # [rad/s^2] speeding up in a build (i_qc1 ~32 A; I* 72 A on 50->120 bar)
       port_travel: 0.0019        # [m] nominal dead travel 1.4 mm + port closing + margin
-      port_speed: 100.0          # [rad/s] through the ports (-> 32 mm/s at the rod)
+      port_speed: 100.0          # [rad/s] through the ports after a take-over (-> 32 mm/s at the rod)
+      build_port_speed: 200.0    # [rad/s] through the ports in a build (63 mm/s at the rod; README)
       port_open_travel: 0.0006   # [m] nominal dead travel 1.4 mm - port closing 0.3 - margin 0.5: wide open below
       pressure_max: 1.6e+07      # [Pa] 160 bar
       pressure_rate_up: 1.2e+08  # [Pa/s] 1200 bar/s

@@ -469,6 +469,24 @@ def test_step_0_80_time_to_90_against_the_physical_limit(params) -> None:  # typ
     assert f["overshoot"] <= 1.0
 
 
+@pytest.mark.parametrize("p_end", [10e5, 20e5, 50e5])
+def test_step_dead_time_against_the_physical_limit(params, p_end: float) -> None:  # type: ignore[no-untyped-def]
+    """The first brake's time from a step from rest to 10 % of it within 1.85 x the plant's own
+    (full current from the first step; measured 1.74, 1.62, 1.51 x at 10, 20, 50 bar): in a
+    build the feed-forward crosses the compensation ports at ``build_port_speed`` (200 rad/s).
+    At 100 rad/s the first 10 % took 2.84, 2.39, 1.98 x the limit's time. Overshoot <= 1 bar
+    (measured <= 0.05 bar)."""
+    pp, cp = params
+    st = bench.StepTest("step", 0.0, p_end)
+    f = bench.step_figures(
+        bench.pressure_loop(pp, cp, st.profile(), st.duration, bench.PRESSURE_TEST_PERIOD), st
+    )
+    lim = bench.physical_times(pp, p_end)
+    assert lim is not None
+    assert f["t10"] <= 1.85 * lim[0]
+    assert f["overshoot"] <= 1.0
+
+
 def test_sine_1hz(params) -> None:  # type: ignore[no-untyped-def]
     pp, cp = params
     sn = bench.SINES[0]

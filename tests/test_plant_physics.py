@@ -21,7 +21,12 @@ import pytest
 from conftest import make_scenario
 from ebooster_common import paramspec
 from ebooster_plant.hcu import NORMAL
-from ebooster_plant.limits import PressureRig, pressure_step_limit, static_pressure_reach
+from ebooster_plant.limits import (
+    PressureRig,
+    pressure_release_limit,
+    pressure_step_limit,
+    static_pressure_reach,
+)
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import EnergyAccount, Plant
 
@@ -317,3 +322,15 @@ def test_step_limit_rejects_bad_requests(plant_params) -> None:  # type: ignore[
     assert 150e5 < reach < 250e5
     with pytest.raises(ValueError, match="current limit can hold"):
         pressure_step_limit(plant_params, reach)
+
+
+def test_release_limit_is_fast_and_ordered(plant_params) -> None:  # type: ignore[no-untyped-def]
+    """The 80 -> 20 bar release at full reverse current: the wheel falls through 74 bar (10 %
+    of the step) before 26 bar (90 %), both within tens of milliseconds."""
+    t10 = pressure_release_limit(plant_params, 74e5, 80e5)
+    t90 = pressure_release_limit(plant_params, 26e5, 80e5)
+    assert 0.0 < t10 < t90 < 0.1
+    with pytest.raises(ValueError, match="p_target"):
+        pressure_release_limit(plant_params, 30e5, 20e5)
+    with pytest.raises(ValueError, match="finite"):
+        pressure_release_limit(plant_params, math.nan, 20e5)

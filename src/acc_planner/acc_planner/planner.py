@@ -102,6 +102,7 @@ class AccParams:
     stop_decel: float = param("m/s^2", "comfort deceleration a_stop of the stop profile", 0.3, 3)
     k_stop: float = param("1/s", "speed gain k_stop of the stop-point law", 0.1, 5.0)
     approach_speed: float = param("m/s", "stop-point law: roll up at most this fast", 0.5, 5.0)
+    stop_jerk: float = param("m/s^3", "comfort stop: deceleration <= sqrt(2 j v)", 0.5, 5.0)
     gap_accel_max: float = param("m/s^2", "cap a_gap of the gap term (gap too large)", 0.1, 3)
     gap_decel_max: float = param("m/s^2", "cap b_gap of the gap term (gap too small)", 0.1, 5)
     approach_factor: float = param("-", "c_app: braking vs kinematic need, far approach", 1, 2)
@@ -258,7 +259,7 @@ class AccPlanner:
                 fb = p.k_stop * (min(v_ref, p.approach_speed) - v)
             else:
                 fb = min(0.0, p.k_stop * (v_ref - v))
-            a_stop = fb - v * v / (2.0 * max(s, 0.05))
+            a_stop = max(fb - v * v / (2.0 * max(s, 0.05)), -math.sqrt(2.0 * p.stop_jerk * v))
             if tgt.range_rate < 0.0:
                 ttc = rng / -tgt.range_rate
             need = required_deceleration(v, rng, tgt.range_rate, a_lead, p.takeover_margin)
@@ -279,7 +280,10 @@ class AccPlanner:
             st = FOLLOW if tgt is not None and a_follow < a_cruise else CRUISE
         self.state = st
         if st == HOLD:
+            # Still rolling: the comfort stop's bound until the car stands (then the hold).
             a_req = -p.hold_deceleration
+            if v > 0.0:
+                a_req = max(a_req, -math.sqrt(2.0 * p.stop_jerk * v))
         elif st == STOPPING:
             a_req = min(a_cruise, a_stop)
         elif tgt is not None:

@@ -166,7 +166,12 @@ class Limits:
         "rad/s^2", "motor acceleration of the feed-forward trajectory", 100, 1e6
     )
     port_travel: float = param("m", "travel until the MC compensation ports are shut", 0, 0.005)
-    port_speed: float = param("rad/s", "feed-forward speed limit until port_travel", 1, 2000)
+    port_speed: float = param(
+        "rad/s", "feed-forward speed limit until port_travel (after a take-over)", 1, 2000
+    )
+    build_port_speed: float = param(
+        "rad/s", "feed-forward speed limit until port_travel in a build", 1, 2000
+    )
     build_acceleration: float = param(
         "rad/s^2", "feed-forward trajectory speeding up to a higher pressure", 100, 1e6
     )
@@ -328,6 +333,7 @@ class PressureController:
         pa[ck.P_HOLD_MAX] = lim.target_hold_max
         pa[ck.P_STATIC], pa[ck.P_STRIBECK_SPEED] = n.static_friction, n.stribeck_speed
         pa[ck.P_BREAKAWAY_SPEED] = lim.breakaway_speed
+        pa[ck.P_BUILD_PORT_SPEED] = lim.build_port_speed
         pa[ck.P_FEEDFORWARD], pa[ck.P_FRICTION_COMP] = feat.feedforward, feat.friction_compensation
         pa[ck.P_LOAD_COMP], pa[ck.P_INERTIA_COMP] = (
             feat.load_compensation,

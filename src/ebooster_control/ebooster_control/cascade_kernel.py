@@ -71,7 +71,8 @@ P_FEEDFORWARD, P_FRICTION_COMP, P_LOAD_COMP, P_INERTIA_COMP, P_SCHEDULING = rang
 P_PEDAL_THRESHOLD, P_RELATIVE_GAIN, P_RELATIVE_TARGET, P_FEEDFORWARD_LEAD = range(33, 37)
 P_STATIC, P_STRIBECK_SPEED, P_BREAKAWAY_SPEED = range(37, 40)  # break-away compensation
 P_PV_N, P_SCHEDULE_N = 40, 41  # table lengths
-P_TABLES = 42  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
+P_BUILD_PORT_SPEED = 42  # the feed-forward's speed through the ports in a build
+P_TABLES = 43  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
 
 
 def params_size(pv_points: int, schedule_points: int) -> int:
@@ -417,16 +418,16 @@ def controller_step(
         v_ff = 0.9 * p[P_SPEED] / n
         # No request: retract to the rest stop (the ports open, the wheels release).
         y_goal = feedforward_goal(s, p, p_lead) if p_ref > 0.0 else 0.0
-        # Through the compensation ports slowly: a fast approach traps extra fluid in the
-        # circuits (the ports throttle it), which then shows as overshoot.
-        # Wide open (up to port_open_travel) they vent the fluid at any speed, and it flows
-        # back out of the wheels once the rod slows: fast there, braking so that it is at
-        # port_speed by port_open_travel.
-        # Not after a take-over from the HCU backup (wheels it filled, fluid it left in the
-        # circuit): the rod meets them on the way, slow (hand-back overshoot).
+        # Through the compensation ports in a build at ``build_port_speed``, about the
+        # speed limit: what a fast crossing traps in the circuits (the ports throttle it)
+        # the PV adaptation learns as an offset. Wide open (up to port_open_travel) they
+        # vent the fluid at any speed: fast there, braking so that the rod is at the port
+        # speed by port_open_travel. After a take-over from the HCU backup (wheels it
+        # filled, fluid it left in the circuit) the rod meets them on the way: slowly, at
+        # ``port_speed`` (hand-back overshoot).
         fast = not takeover and offset >= 0.0
         if y_prev < p[P_PORT_TRAVEL] and y_goal > y_prev:
-            v_port = p[P_PORT_SPEED] / n
+            v_port = (p[P_BUILD_PORT_SPEED] if fast else p[P_PORT_SPEED]) / n
             to_window = 0.0
             if fast:
                 to_window = p[P_PORT_OPEN] - y_prev

@@ -133,6 +133,9 @@ class Arbitration:
     fallback_jerk: float = param("m/s^3", "then ramp the deceleration out at", 0.1, 100)
     standstill_speed: float = param("m/s", "below this the car counts as stopped", 0.01, 1)
     hold_pressure: float = param("Pa", "least pressure while holding at standstill", 0, 1e7)
+    hold_pressure_rate: float = param(
+        "Pa/s", "the hold pressure is approached from the stop's pressure at this rate", 1e4, 1e9
+    )
     allowed_sources: str = param("-", "comma-separated source_id allow-list ('*': any)")
 
 
@@ -344,6 +347,7 @@ class BrakeRequestManager:
         self._p_model = 0.0  # target pressure through the brake's nominal lag [Pa]
         self._x_f = 0.0  # ... as nominal brake deceleration, through the low-pass [m/s^2]
         self._stopped_since = math.inf  # sim time the car came to a stop [s]
+        self._hold_floor = 0.0  # the standstill's least pressure, ramping to hold_pressure [Pa]
         self._applied_since = math.inf  # sim time the target rose above the push-out [s]
         self._drive_decel = 0.0  # the reported drive torque's push, low-passed [m/s^2]
         self._booster_own = True  # the newest booster sample: the booster alone brakes
@@ -489,8 +493,15 @@ class BrakeRequestManager:
         self.decel = rate_limit(self.decel, target, jerk, down, dt)
         p, achieved, limited = self._pressure(mode, stopped, dt)
         if stopped and self.decel > 0.0:
+            # The hold pressure ramps in from the pressure the car stopped with: a step to it
+            # while the car still rolls below standstill_speed would end the stop in a lurch.
             mode = MODE_HOLD
-            p = max(p, a.hold_pressure)
+            if self._hold_floor <= 0.0:
+                self._hold_floor = min(p, a.hold_pressure)
+            self._hold_floor = min(a.hold_pressure, self._hold_floor + a.hold_pressure_rate * dt)
+            p = max(p, self._hold_floor)
+        else:
+            self._hold_floor = 0.0
         if self.decel <= 0.0 and mode != MODE_HOLD:
             mode = MODE_RELEASE if mode != MODE_FALLBACK else mode
         theta = self.effectiveness

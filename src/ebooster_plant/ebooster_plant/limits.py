@@ -151,11 +151,14 @@ def _settled_plant(params: PlantParams, p_start: float) -> Plant:
 
 
 def pressure_release_limit(params: PlantParams, p_target: float, p_start: float) -> float:
-    """The plant's fastest release p_start -> p_target (Pa, p_target < p_start): the time [s]
-    until the front-left wheel pressure falls to ``p_target`` with I* = -current_limit from
-    the first step on (the rod retracted as hard as the drive allows; the wheels' fluid then
-    flows back through the inlet valves and the USVs). ValueError for non-finite pressures,
-    p_target < 0 or p_target >= p_start; RuntimeError when the wheel does not get there."""
+    """The plant's release p_start -> p_target at full reverse current (Pa, p_target <
+    p_start): the time [s] until the front-left wheel pressure falls to ``p_target`` with
+    I* = -current_limit from the first step on. Unlike the rise this is not a strict bound:
+    the wheels drain through the inlet valves and the USVs into the MC, and a rod that
+    retracts faster than they drain leaves the MC at its cavitation floor, so that the
+    orifices, not the drive, set the pace (measured: 80 -> 26 bar 44 ms at 90 A, 40 ms at
+    30 A). ValueError for non-finite pressures, p_target < 0 or p_target >= p_start;
+    RuntimeError when the wheel does not get there."""
     if not (math.isfinite(p_target) and math.isfinite(p_start)):
         raise ValueError(f"pressures must be finite (p_target={p_target}, p_start={p_start})")
     if not 0.0 <= p_target < p_start:
