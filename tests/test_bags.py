@@ -159,6 +159,13 @@ def test_analysis_against_hand_values(tmp_path: Path) -> None:
     e = np.asarray(err)
     assert m["pressure_rms_error_bar"] == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-6)
     assert m["pressure_max_abs_error_bar"] == pytest.approx(np.abs(e).max(), rel=1e-6)
+    # actuator figures (full rate): the 2 m/s^2 command step is 20 m/s^3 over 100 ms, the
+    # energy 10 J/s, a 0.2 Hz I* has nothing above 10 Hz, a rotor at rest never reverses
+    assert m["actuator_request_rate_max_mps3"] == pytest.approx(20.0, rel=1e-6)
+    assert m["actuator_electrical_energy_j"] == pytest.approx(10.0 * (dur - 0.001), rel=1e-5)
+    assert m["actuator_current_hf_rms_a"] < 0.05
+    assert m["actuator_reversals_per_s"] == 0.0
+    assert m["actuator_ego_jerk_max_mps3"] == pytest.approx(5 * w * w, rel=0.02)
     for png in ("summary", "fig7_pressure", "fig8_step", "fig10_following", "current", "modes"):
         p = out / f"{png}.png"
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
