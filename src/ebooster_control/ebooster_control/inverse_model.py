@@ -15,7 +15,8 @@ older than its source's timeout (``timeout_external``, ``source_timeout`` for AC
 priority (EMERGENCY > ACC > EXTERNAL). The winner is jerk-limited (the request's own limit if it
 defines one, else the source's default). When the last source times out while braking, the
 deceleration is held for ``fallback_hold_time`` and then ramped out at ``fallback_jerk``; at
-standstill the brakes stay held (the car must not roll away).
+standstill the brakes stay held (the car must not roll away) at no less than ``hold_pressure``,
+which ramps in from the stop's pressure at ``hold_pressure_rate`` (no lurch at the stop).
 
 Brake effectiveness estimate (``EffectivenessEstimator``; the nominal mass and pad mu are never
 exact: +40 % payload and +-20 % pad mu are normal, together 0.57-1.2 x the nominal deceleration
