@@ -153,6 +153,16 @@ def _figures(
             "rejected_future_stamps": int(((future >= lo) & (future < hi)).sum()),
         }
 
+    def during(t: float) -> str:
+        """The visitor and its phase at ``t`` [s from the start of the run]."""
+        wall = (t + start_s) * 1e9
+        for rep in reports:
+            ph = sorted(rep.get("phases_ns", {}).items(), key=lambda kv: kv[1])
+            for (name, t0), (_, t1) in zip(ph, ph[1:]):
+                if t0 <= wall < t1:
+                    return f"{rep['node']}: {name}"
+        return "between visitors"
+
     end = stats["wall_time_s"]
     return {
         "run": {
@@ -166,6 +176,7 @@ def _figures(
         "without_visitors": phase(0.0, split),
         "with_visitors": phase(split, min(end, last_visit - start_s + 1.0)),
         "visitors": len(reports),
+        "drive_watchdog_trips_during": [during(t) for t in trips if t >= split],
         "visitor_reports": reports,
         "other_realtime_threads": threads,
     }

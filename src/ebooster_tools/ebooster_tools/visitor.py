@@ -78,6 +78,10 @@ def _echo_qos(node: Node, topic: str) -> QoSProfile:
     )
 
 
+#: [ms] each service call's round trip, by service name (the visit's report)
+CALL_MS: dict[str, float] = {}
+
+
 def _call(node: Node, srv_type: Any, name: str, request: Any) -> Any:
     """One service call with the ros2cli pattern (wait for the service, call, spin until the
     future is done); None when it did not answer in time."""
@@ -85,8 +89,10 @@ def _call(node: Node, srv_type: Any, name: str, request: Any) -> Any:
     try:
         if not client.wait_for_service(timeout_sec=SERVICE_TIMEOUT):
             return None
+        t0 = time.monotonic()
         future = client.call_async(request)
         rclpy.spin_until_future_complete(node, future, timeout_sec=SERVICE_TIMEOUT)
+        CALL_MS[name] = round((time.monotonic() - t0) * 1e3, 2)
         return future.result() if future.done() else None
     finally:
         node.destroy_client(client)
@@ -208,6 +214,7 @@ def visit(listen: float, publish: float, wait_graph: float = 10.0) -> dict[str, 
         for target in sorted(graph):
             visit_node(node, target, report)
         report["received"] = counts
+        report["call_ms"] = dict(CALL_MS)
     finally:
         phases["leave"] = time.time_ns()
         node.destroy_node()
