@@ -4,6 +4,9 @@
 # PV curve from an end-of-line fit with 7 % more volume and 0.1 mm less dead travel.
 pressure_controller:
   ros__parameters:
+    # No pressure target for this long: hold the last one and count it on /diagnostics
+    # (20 missed targets of the inverse model's 100 Hz; the inverse model owns the loss policy)
+    target_timeout: 0.2          # [s]
     features:
       feedforward: true
       friction_compensation: true

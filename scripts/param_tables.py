@@ -3,8 +3,9 @@ the params files (value): one markdown table per node, on stdout.
 
     python scripts/param_tables.py pressure_controller inverse_model
 
-A node's table lists every parameter it declares (ebooster_common.node_tools.declare_params
-with these classes); paste it over the table in the package README.
+A node's table lists the parameters of every set its package registers for it
+(paramspec.NodeParams, which ebooster_common.node_tools.declare_params declares); paste it
+over the table in the package README.
 """
 
 from __future__ import annotations
@@ -13,35 +14,19 @@ import math
 import sys
 from pathlib import Path
 
+import acc_planner  # noqa: F401 - each package registers its nodes' parameters
+import ebooster_control  # noqa: F401
+import ebooster_plant  # noqa: F401
 from ebooster_common import paramspec
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _classes(node: str) -> list[type]:
-    if node == "pressure_controller":
-        from ebooster_control.cascade import ControllerParams
-        from ebooster_control.monitor import MonitorConfig
-
-        return [ControllerParams, MonitorConfig]
-    if node == "inverse_model":
-        from ebooster_control.inverse_model import InverseModelParams
-
-        return [InverseModelParams]
-    if node == "acc_planner":
-        from acc_planner.planner import AccParams
-
-        return [AccParams]
-    if node == "emergency_brake":
-        from acc_planner.emergency import EmergencyParams
-
-        return [EmergencyParams]
-    if node == "plant":
-        from ebooster_plant.params import PlantParams
-        from ebooster_plant.plant_node import PlantNodeOptions
-
-        return [PlantParams, PlantNodeOptions]
-    raise SystemExit(f"param_tables: no node {node!r}")
+def _classes(node: str) -> tuple[type, ...]:
+    try:
+        return paramspec.node_params(node).sets()
+    except paramspec.ConfigError as exc:
+        raise SystemExit(f"param_tables: {exc}") from None
 
 
 def _value(v: object) -> str:
@@ -59,7 +44,7 @@ def _range(f: paramspec.FieldSpec) -> str:
 
 
 def table(node: str) -> str:
-    values = paramspec.read_params_file(ROOT / "config" / f"{node}.yaml", node)
+    values = paramspec.read_node_params(ROOT / "config" / f"{node}.yaml", node)
     out = ["| parameter | value | unit | range | meaning |", "|---|---|---|---|---|"]
     for cls in _classes(node):
         for f in paramspec.field_specs(cls):

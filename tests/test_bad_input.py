@@ -15,6 +15,7 @@ import math
 import os
 import random
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -28,6 +29,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+import acc_planner  # noqa: F401 - registers its nodes' parameters (paramspec.node_params)
+import ebooster_plant  # noqa: F401
 from conftest import CONFIG, ROOT, make_scenario
 from ebooster_common import paramspec
 from ebooster_control.cascade import MODE_FAULT, ControllerInput, PressureController
@@ -120,22 +123,12 @@ def test_plant_core_ignores_non_finite_commands(plant_params: Any) -> None:
 
 
 # --- every parameter: out of range, non-finite, wrong type ------------------------------------
-def _param_classes() -> list[tuple[str, type]]:
-    from acc_planner.planner import AccParams
-    from ebooster_control.cascade import ControllerParams
-    from ebooster_control.inverse_model import InverseModelParams
-    from ebooster_control.monitor import MonitorConfig
-    from ebooster_plant.params import PlantParams
-    from ebooster_plant.plant_node import PlantNodeOptions
+NODES = ("pressure_controller", "inverse_model", "acc_planner", "emergency_brake", "plant")
 
-    return [
-        ("pressure_controller", ControllerParams),
-        ("pressure_controller", MonitorConfig),
-        ("inverse_model", InverseModelParams),
-        ("acc_planner", AccParams),
-        ("plant", PlantParams),
-        ("plant", PlantNodeOptions),
-    ]
+
+def _param_classes() -> list[tuple[str, type]]:
+    """Every parameter set of every node, as the packages register them."""
+    return [(n, cls) for n in NODES for cls in paramspec.node_params(n).sets()]
 
 
 def _leaf(cls: type, dotted: str) -> tuple[type, str]:
@@ -155,10 +148,7 @@ def test_every_parameter_out_of_range_or_invalid_is_refused_by_name(
     monkeypatch.setattr(
         paramspec, "get_type_hints", functools.lru_cache(maxsize=None)(get_type_hints)
     )
-    files = {
-        n: paramspec.read_params_file(CONFIG / f"{n}.yaml", n)
-        for n in ("pressure_controller", "inverse_model", "acc_planner", "plant")
-    }
+    files = {n: paramspec.read_params_file(CONFIG / f"{n}.yaml", n) for n in NODES}
     checked = 0
     for node, cls in _param_classes():
         flat = files[node]
@@ -183,7 +173,7 @@ def test_every_parameter_out_of_range_or_invalid_is_refused_by_name(
             del trial[spec.name]
             with pytest.raises(paramspec.ConfigError, match="missing"):
                 paramspec.from_flat(sub, trial, prefix)
-    assert checked > 400  # every parameter of the four nodes, several bad values each
+    assert checked > 400  # every parameter of the five nodes, several bad values each
 
 
 # --- nodes in-process ---------------------------------------------------------------------------
@@ -601,3 +591,189 @@ def test_run_sh_refuses_bad_arguments_before_it_starts(args: list[str], says: st
     assert r.returncode == 2
     assert says in r.stdout + r.stderr
     assert "[setup]" not in r.stdout + r.stderr
+
+
+# --- unknown and misspelt parameters ------------------------------------------------------------
+def _params_file(tmp_path: Path, node: str, rename: dict[str, str]) -> Path:
+    """``config/<node>.yaml`` with dotted keys renamed (``{"a.b": "a.c"}``) or, from "", added."""
+    import yaml
+
+    data = yaml.safe_load((CONFIG / f"{node}.yaml").read_text())
+    params = data[node]["ros__parameters"]
+    for old, new in rename.items():
+        value: Any = 1.0
+        if old:
+            *path, leaf = old.split(".")
+            section = params
+            for p in path:
+                section = section[p]
+            value = section.pop(leaf)
+        *path, leaf = new.split(".")
+        section = params
+        for p in path:
+            section = section.setdefault(p, {})
+        section[leaf] = value
+    out = tmp_path / f"{node}.yaml"
+    out.write_text(yaml.safe_dump(data))
+    return out
+
+
+def _factory(node_name: str) -> Callable[[], Node]:
+    from acc_planner.acc_planner_node import AccPlannerNode
+    from acc_planner.emergency_brake_node import EmergencyBrakeNode
+    from ebooster_control.inverse_model_node import InverseModelNode
+    from ebooster_control.pressure_controller_node import PressureControllerNode
+    from ebooster_plant.plant_node import PlantNode
+
+    return {  # type: ignore[return-value]
+        "pressure_controller": PressureControllerNode,
+        "inverse_model": InverseModelNode,
+        "acc_planner": AccPlannerNode,
+        "emergency_brake": EmergencyBrakeNode,
+        "plant": PlantNode,
+    }[node_name]
+
+
+@pytest.mark.parametrize("node_name", NODES)
+def test_the_params_files_hold_only_known_keys(node_name: str) -> None:
+    flat = paramspec.read_node_params(CONFIG / f"{node_name}.yaml", node_name)
+    sets = [
+        s.name
+        for cls in paramspec.node_params(node_name).sets()
+        for s in paramspec.field_specs(cls)
+    ]
+    assert set(sets) <= set(flat) | {"scenario"}  # the plant's scenario: set by the scripts
+
+
+@pytest.mark.parametrize(
+    ("node_name", "cls_name", "key", "typo"),
+    [
+        ("pressure_controller", "ControllerParams", "gains.pressure_ti", "gains.pressure_tii"),
+        ("pressure_controller", "MonitorConfig", "gains.pressure_ti", "gains.presure_ti"),
+        ("acc_planner", "AccParams", "set_speed", "set_sped"),
+        ("plant", "PlantParams", "sim.state_period", "sim.state_periode"),
+        ("inverse_model", "InverseModelParams", "arbitration.max_age", "arbitration.maxage"),
+    ],
+)
+def test_a_misspelt_key_is_refused_offline_naming_key_file_and_suggestion(
+    tmp_path: Path, node_name: str, cls_name: str, key: str, typo: str
+) -> None:
+    """paramspec.load refuses the whole file, whichever of the node's sets is read from it."""
+    cls = next(c for c in paramspec.node_params(node_name).sets() if c.__name__ == cls_name)
+    path = _params_file(tmp_path, node_name, {key: typo})
+    want = f"unknown parameter(s) in {path}: '{typo}' (did you mean '{key}'?)"
+    with pytest.raises(paramspec.ConfigError) as exc:
+        paramspec.load(cls, path, node_name)
+    assert str(exc.value) == want
+
+
+def test_a_foreign_key_is_refused_without_a_guess(tmp_path: Path) -> None:
+    path = _params_file(tmp_path, "emergency_brake", {"": "wheelbarrow.colour"})
+    with pytest.raises(paramspec.ConfigError, match=r": 'wheelbarrow\.colour'$"):
+        paramspec.load(paramspec.node_params("emergency_brake").sets()[0], path, "emergency_brake")
+
+
+def test_an_unregistered_node_is_refused_not_read_leniently(tmp_path: Path) -> None:
+    """A section for a node no package registers (a misspelt node name) cannot be checked."""
+    path = tmp_path / "planer.yaml"
+    path.write_text("planer:\n  ros__parameters:\n    set_speed: 20.0\n")
+    with pytest.raises(paramspec.ConfigError, match="no parameters registered for node 'planer'"):
+        paramspec.load(paramspec.node_params("acc_planner").sets()[0], path, "planer")
+
+
+@pytest.mark.parametrize("node_name", NODES)
+def test_each_node_declares_exactly_its_registered_parameters(
+    node_name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The registry the offline loader checks against is what the node declares (its sets
+    and its own declare_parameter calls, rclpy's included)."""
+    monkeypatch.setenv("EBOOSTER_CONFIG", str(CONFIG))
+    changes = {"scenario": "smoke_follow"} if node_name == "plant" else None
+    with in_process(_factory(node_name), node_name, changes) as (node, _, _):
+        declared = set(node._parameters)  # noqa: SLF001
+    assert declared == paramspec.node_params(node_name).names()
+
+
+def test_an_unknown_override_stops_a_node_in_process() -> None:
+    with pytest.raises(SystemExit) as exc:
+        with in_process(_factory("inverse_model"), "inverse_model", {"arbitration.max_agee": 1.0}):
+            pass
+    assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("where", ["file", "command line"])
+def test_a_misspelt_key_stops_the_node_at_start_up(tmp_path: Path, where: str) -> None:
+    """The real entry point (spin_node): exit 2, the log names the key, where it came from and
+    the nearest known name; the node never spins."""
+    if where == "file":
+        params = _params_file(tmp_path, "acc_planner", {"k_speed": "k_sped"})
+        extra: list[str] = []
+        source = str(params)
+    else:
+        params = CONFIG / "acc_planner.yaml"
+        extra = ["-p", "acc_planner:k_sped:=0.5"]
+        source = "the command line"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "acc_planner.acc_planner_node",
+            "--ros-args",
+            "--params-file",
+            str(params),
+            *extra,
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert f"unknown parameter(s) in {source}: 'k_sped' (did you mean 'k_speed'?)" in r.stderr
+
+
+@pytest.mark.parametrize(("timeout", "expected"), [(None, 0), (0.05, 1), (0.03, 3)])
+def test_target_timeout_is_the_controller_parameter(timeout: float | None, expected: int) -> None:
+    """100 state samples (1 ms apart by their stamps) after one target: the hold is reported
+    once per ``target_timeout`` of missing targets (0.2 s by the params file: none)."""
+    from ebooster_msgs.msg import BoosterState, PressureTarget
+
+    from ebooster_control.pressure_controller_node import PressureControllerNode
+
+    changes = {} if timeout is None else {"target_timeout": timeout}
+    with in_process(PressureControllerNode, "pressure_controller", changes) as (node, _, _):
+        for k in range(101):
+            msg = BoosterState(seq=k)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 1000, k * 1_000_000
+            node._on_state(msg)  # noqa: SLF001
+            if k == 0:
+                node._on_target(PressureTarget(pressure=10e5))  # noqa: SLF001
+        assert node.diag.counts["target_timeouts"] == expected
+
+
+def test_target_timeout_out_of_range_stops_the_controller() -> None:
+    from ebooster_control.pressure_controller_node import PressureControllerNode
+
+    with pytest.raises(SystemExit) as exc:
+        with in_process(PressureControllerNode, "pressure_controller", {"target_timeout": 0.0}):
+            pass
+    assert exc.value.code == 2
+
+
+@pytest.mark.parametrize(
+    ("changes", "says"),
+    [
+        (
+            {"gains.schedule_pressure": [0.0, 3.0e6, 1.0e6, 8.0e6, 1.5e7]},
+            r"gains\.schedule_pressure must increase strictly",
+        ),
+        ({"limits.port_open_travel": 0.002}, r"port_open_travel must not exceed .*port_travel"),
+    ],
+)
+def test_controller_tables_and_travels_must_be_ordered(changes: dict[str, Any], says: str) -> None:
+    from ebooster_control.cascade import ControllerParams
+
+    flat = paramspec.read_params_file(CONFIG / "pressure_controller.yaml", "pressure_controller")
+    paramspec.from_flat(ControllerParams, flat)  # the params file as it is: valid
+    with pytest.raises(paramspec.ConfigError, match=says):
+        paramspec.from_flat(ControllerParams, {**flat, **changes})

@@ -54,6 +54,45 @@ def test_pi_back_calculation_by_hand() -> None:
     assert pi.integral == pytest.approx(3.0, abs=1e-9)
 
 
+@pytest.mark.parametrize(
+    ("kw", "says"),
+    [
+        ({"lo": 3.0, "hi": -3.0}, r"PiController: output limits need lo <= hi, got lo = 3\.0"),
+        ({"lo": math.nan}, "PiController: output limits need lo <= hi"),
+        ({"kp": math.inf}, "PiController: kp = inf is not finite"),
+        ({"ki": math.nan}, "PiController: ki = nan is not finite"),
+        ({"tracking_time": -1.0}, "PiController: tracking_time = -1.0 must be >= 0"),
+    ],
+)
+def test_pi_refuses_inconsistent_settings(kw: dict[str, float], says: str) -> None:
+    args = {"kp": 2.0, "ki": 1.0, "lo": -3.0, "hi": 3.0, "tracking_time": 1.0} | kw
+    with pytest.raises(paramspec.ConfigError, match=says):
+        PiController(**args)
+
+
+@pytest.mark.parametrize(
+    ("kw", "says"),
+    [
+        ({"lo": 1.0, "hi": 0.0}, "IncrementalPid: output limits need lo <= hi"),
+        ({"ti": 0.0}, r"IncrementalPid: ti = 0\.0 \[s\] must be > 0"),
+        ({"ti": -0.5}, "IncrementalPid: ti = -0.5"),
+        ({"ti": math.nan}, "IncrementalPid: ti = nan is not finite"),
+        ({"td": -1e-3}, r"IncrementalPid: td = -0\.001 \[s\] must be >= 0"),
+        ({"kp": math.nan}, "IncrementalPid: kp = nan is not finite"),
+    ],
+)
+def test_pid_refuses_inconsistent_settings(kw: dict[str, float], says: str) -> None:
+    args = {"kp": 1.0, "ti": 1.0, "td": 0.0, "lo": -1.0, "hi": 1.0} | kw
+    with pytest.raises(paramspec.ConfigError, match=says):
+        IncrementalPid(**args)
+
+
+def test_pi_and_pid_accept_a_fixed_output_and_open_limits() -> None:
+    """lo == hi pins the output; infinite limits leave a side open."""
+    assert PiController(1.0, 0.0, 2.0, 2.0, 0.0).step(1.0, -5.0) == 2.0
+    assert IncrementalPid(1.0, 1.0, 0.0, -math.inf, math.inf).step(1.0, 1e6) == 2e6
+
+
 def test_pi_feedforward_and_gain_scale_and_limits() -> None:
     pi = PiController(kp=2.0, ki=1.0, lo=-10.0, hi=10.0, tracking_time=1.0)
     assert pi.step(1.0, 1.0, gain_scale=3.0, ff=1.0) == 1.0 + 6.0  # ff + scale kp e + I(0)

@@ -8,7 +8,7 @@ import math
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
 from typing import Any, TypeVar
 
 import rclpy
@@ -40,7 +40,7 @@ from rclpy.qos import (
 )
 from rclpy.subscription import Subscription
 
-from ebooster_common import realtime
+from ebooster_common import paramspec, realtime
 from ebooster_common.paramspec import ConfigError, FieldSpec, field_specs, from_flat, to_flat
 
 T = TypeVar("T")
@@ -116,8 +116,10 @@ def declare_params(node: Node, cls: type[T]) -> T:
     """Declare one ROS parameter per field of ``cls``; every one must come from a params file.
 
     Exits the process with a message naming each missing or invalid parameter (a node must
-    not start on a guessed configuration).
+    not start on a guessed configuration), and at the first call, each unknown one if the
+    node's parameters are registered (paramspec.NodeParams).
     """
+    _reject_unregistered(node)
     values: dict[str, Any] = {}
     missing: list[str] = []
     overrides = node._parameter_overrides  # noqa: SLF001 (rclpy keeps the params file here)
@@ -146,6 +148,57 @@ def declare_params(node: Node, cls: type[T]) -> T:
     except ConfigError as exc:
         fatal(node, f"invalid configuration: {exc}")
     raise AssertionError("unreachable")
+
+
+def _reject_unregistered(node: Node) -> None:
+    """At a node's first parameter set: exit naming each override its registered parameters do
+    not know, before a misspelt key shows up as a missing one."""
+    if getattr(node, "_eb_known_checked", False):
+        return
+    node._eb_known_checked = True  # type: ignore[attr-defined]
+    try:
+        known = paramspec.node_params(node.get_name()).names()
+    except ConfigError:
+        return  # not registered (a renamed node): spin_node checks what it declared
+    reject_unknown(node, known)
+
+
+def _override_source(node_name: str, key: str, argv: Sequence[str]) -> str:
+    """Where ``key`` came from in ``argv``'s ROS arguments: "the command line" (``-p``, which
+    takes precedence), the last params file giving it, or "the parameter overrides"."""
+    source = "the parameter overrides"
+    tokens = list(argv)
+    for flag, value in zip(tokens, tokens[1:]):
+        if flag in ("-p", "--param"):
+            target, _, name = value.partition(":=")[0].rpartition(":")
+            if name == key and target.lstrip("/") in ("", node_name, "**", "*"):
+                return "the command line"
+        elif flag == "--params-file":
+            try:
+                if key in paramspec.read_params_file(value, node_name):
+                    source = value
+            except (ConfigError, OSError, ValueError):
+                continue
+    return source
+
+
+def reject_unknown(node: Node, known: Collection[str], argv: Sequence[str] | None = None) -> None:
+    """Exit (:func:`fatal`) naming each parameter override of ``node`` not in ``known``, the
+    params file or the command line it came from, and the nearest known name."""
+    overrides = node._parameter_overrides  # noqa: SLF001 (rclpy keeps the params file here)
+    argv = sys.argv if argv is None else argv
+    by_source: dict[str, list[str]] = {}
+    for key in overrides:
+        if key not in known:
+            by_source.setdefault(_override_source(node.get_name(), key, argv), []).append(key)
+    errors = []
+    for source, keys in by_source.items():
+        try:
+            paramspec.check_known(keys, known, source)
+        except ConfigError as exc:
+            errors.append(str(exc))
+    if errors:
+        fatal(node, "; ".join(errors))
 
 
 def _descriptor_refusal(node: Node, p: Any) -> str:
@@ -618,6 +671,8 @@ def spin_node(
     node = None
     try:
         node = factory()
+        # Every override must be a parameter the node declared (its sets and its own).
+        reject_unknown(node, node._parameters, args)  # noqa: SLF001
         # The compiled kernels' machine code, loaded now and not at their first call in the
         # loop (ebooster_common.arrays.load_compiled: ~0.5 s for the first, then ms each);
         # a node without kernels (the recorder) does not import numba for it.

@@ -5,15 +5,20 @@ dataclasses make dotted names (``motor.resistance``), the same names a ROS 2 par
 when its YAML is nested. One definition serves three readers: the node declares a ROS parameter
 per field (type, description with the unit, range), the offline runner reads the same YAML file,
 and tests build sets from plain dicts. No field has a default: a missing key is an error that
-names the key, never a silent fallback.
+names the key, never a silent fallback. No key is unknown either: a params file's key that no
+parameter of its node reads is an error naming the key, the file and the nearest known name (a
+misspelt key must not leave the spelt one at a value from somewhere else). Each package
+registers its nodes' parameters (:class:`NodeParams`, in its ``__init__``), so the ROS-free
+loader checks a file exactly as the node does at start-up.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar, get_type_hints
 
@@ -192,9 +197,75 @@ def read_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
     return flat
 
 
+#: Parameters every ebooster node declares besides its parameter sets: rclpy's own two, and the
+#: lockstep run mode (ebooster_common.lockstep, set by the scripts).
+NODE_PARAMETERS = ("use_sim_time", "start_type_description_service", "lockstep")
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeParams:
+    """Every parameter one node reads: its parameter sets and the few its node module declares
+    itself (run-mode settings the scripts pass with ``-p``, without a value in the params file).
+
+    ``sets`` returns the parameter-set classes when called (their modules load compiled
+    kernels, which a package's ``__init__`` must not do)."""
+
+    node: str
+    sets: Callable[[], tuple[type, ...]]
+    extra: tuple[str, ...] = ()
+
+    def names(self) -> frozenset[str]:
+        specs = (s.name for cls in self.sets() for s in field_specs(cls))
+        return frozenset((*specs, *self.extra, *NODE_PARAMETERS))
+
+
+_NODES: dict[str, NodeParams] = {}
+
+
+def register(node: NodeParams) -> None:
+    """Make ``node``'s parameters known to :func:`load` (from the package's ``__init__``)."""
+    _NODES[node.node] = node
+
+
+def node_params(node_name: str) -> NodeParams:
+    """The registered parameters of ``node_name``."""
+    try:
+        return _NODES[node_name]
+    except KeyError:
+        raise ConfigError(
+            f"no parameters registered for node {node_name!r} (known: {sorted(_NODES)})"
+        ) from None
+
+
+def unknown(keys: Iterable[str], known: Collection[str]) -> list[str]:
+    """Each key not in ``known``, quoted, with the nearest known name if one is close."""
+    out = []
+    for key in keys:
+        if key in known:
+            continue
+        near = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+        out.append(f"'{key}'" + (f" (did you mean '{near[0]}'?)" if near else ""))
+    return out
+
+
+def check_known(keys: Iterable[str], known: Collection[str], source: str) -> None:
+    """Raise a ConfigError naming every key of ``source`` that is not ``known``."""
+    bad = unknown(keys, known)
+    if bad:
+        raise ConfigError(f"unknown parameter(s) in {source}: {', '.join(bad)}")
+
+
+def read_node_params(path: str | Path, node_name: str) -> dict[str, Any]:
+    """:func:`read_params_file`, every key checked against the node's registered parameters."""
+    flat = read_params_file(path, node_name)
+    check_known(flat, node_params(node_name).names(), str(path))
+    return flat
+
+
 def load(cls: type[T], path: str | Path, node_name: str, prefix: str = "") -> T:
-    """Read a parameter set of ``cls`` for ``node_name`` from a params file."""
-    return from_flat(cls, read_params_file(path, node_name), prefix)
+    """Read a parameter set of ``cls`` for ``node_name`` from a params file whose every key the
+    node knows."""
+    return from_flat(cls, read_node_params(path, node_name), prefix)
 
 
 def replace_flat(obj: T, changes: Mapping[str, Any]) -> T:

@@ -156,6 +156,9 @@ class Gains:
         n = len(self.schedule_pressure)
         if len(self.schedule_position) != n or len(self.schedule_speed) != n:
             raise ConfigError("gains.schedule_* must have the same length")
+        sp = self.schedule_pressure
+        if any(b <= a for a, b in zip(sp, sp[1:])):
+            raise ConfigError(f"gains.schedule_pressure must increase strictly, got {list(sp)}")
 
 
 @dataclass(frozen=True)
@@ -186,6 +189,10 @@ class Limits:
     target_hold_max: float = param(
         "s", "longest hold of the request that is extrapolated (stream period; 0: off)", 0, 0.1
     )
+
+    def validate(self) -> None:
+        if self.port_open_travel > self.port_travel:
+            raise ConfigError("limits.port_open_travel must not exceed limits.port_travel")
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ebooster_common.arrays import FlagSlot, FloatSlot, njit
+from ebooster_common.paramspec import ConfigError
 
 Arr = NDArray[np.float64]
 
@@ -25,6 +26,16 @@ PI_KP, PI_KI, PI_LO, PI_HI, PI_TRACKING, PI_INTEGRAL, PI_OUTPUT, PI_SATURATED = 
 PI_N = 8
 PID_KP, PID_TI, PID_TD, PID_LO, PID_HI, PID_OUTPUT, PID_E1, PID_E2 = range(8)
 PID_N = 8
+
+
+def check_settings(what: str, gains: dict[str, float], lo: float, hi: float) -> None:
+    """Raise ConfigError unless every gain is finite and the output range is ordered (an
+    infinite limit leaves that side open)."""
+    for name, v in gains.items():
+        if not math.isfinite(v):
+            raise ConfigError(f"{what}: {name} = {v} is not finite")
+    if not lo <= hi:  # NaN included
+        raise ConfigError(f"{what}: output limits need lo <= hi, got lo = {lo}, hi = {hi}")
 
 
 @njit
@@ -110,7 +121,8 @@ class PiController:
     Anti-windup by back-calculation: the integrator is driven by ``(u_sat - u) / tracking_time``
     besides ``ki e``, so it unwinds with the tracking time constant whenever the output clips;
     ``tracking_time <= dt`` makes it exact clamping. ``array``: keep the state in this
-    (``PI_N``) array, e.g. a slice of a compiled controller's state.
+    (``PI_N``) array, e.g. a slice of a compiled controller's state. Refused (ConfigError):
+    ``lo > hi``, a negative tracking time, a non-finite gain.
     """
 
     kp = FloatSlot("a", PI_KP, "proportional gain")
@@ -132,6 +144,11 @@ class PiController:
         integral: float = 0.0,
         array: Arr | None = None,
     ) -> None:
+        check_settings(
+            "PiController", {"kp": kp, "ki": ki, "tracking_time": tracking_time}, lo, hi
+        )
+        if tracking_time < 0.0:
+            raise ConfigError(f"PiController: tracking_time = {tracking_time} must be >= 0")
         self.a = np.zeros(PI_N) if array is None else array
         self.a[:] = (kp, ki, lo, hi, tracking_time, integral, 0.0, 0.0)
 
@@ -151,7 +168,8 @@ class IncrementalPid:
     anti-windup (there is no separate integrator to wind up). ``step``'s ``hold`` freezes the
     P and D terms (conditional integration; e is tracked, so there is no kick on release) and
     integrates ``hold_error`` instead of e (0: the output is frozen). ``array``: keep the
-    state in this (``PID_N``) array.
+    state in this (``PID_N``) array. Refused (ConfigError): ``lo > hi``, ``ti <= 0`` (T/Ti),
+    ``td < 0``, a non-finite gain.
     """
 
     kp = FloatSlot("a", PID_KP, "proportional gain")
@@ -173,6 +191,11 @@ class IncrementalPid:
         output: float = 0.0,
         array: Arr | None = None,
     ) -> None:
+        check_settings("IncrementalPid", {"kp": kp, "ti": ti, "td": td}, lo, hi)
+        if not ti > 0.0:
+            raise ConfigError(f"IncrementalPid: ti = {ti} [s] must be > 0 (the I term is T/Ti)")
+        if td < 0.0:
+            raise ConfigError(f"IncrementalPid: td = {td} [s] must be >= 0")
         self.a = np.zeros(PID_N) if array is None else array
         self.a[:] = (kp, ti, td, lo, hi, output, 0.0, 0.0)
 

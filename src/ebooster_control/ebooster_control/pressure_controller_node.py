@@ -41,9 +41,7 @@ from ebooster_control.monitor import (
     PlausibilityMonitor,
     supervised_step,
 )
-
-TARGET_TIMEOUT_NS = 200_000_000
-
+from ebooster_control.node_options import ControllerNodeOptions
 
 QOS_STATE = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
@@ -57,6 +55,8 @@ class PressureControllerNode(Node):
         # The plausibility monitor (monitor.py) runs in front of the cascade; its parameters
         # are read-only and declared before the run-time update callback exists.
         mon = declare_params(self, MonitorConfig).monitor
+        opts = declare_params(self, ControllerNodeOptions)
+        self._target_timeout_ns = round(opts.target_timeout * 1e9)
         self.core = PressureController(self.params)
         self.monitor = PlausibilityMonitor(mon, self.params.nominal)
         runtime_updates(self, ControllerParams, lambda: self.params, self._apply)
@@ -189,8 +189,11 @@ class PressureControllerNode(Node):
         self._last_ns = t_ns
         self._rod_travel = msg.rod_travel
         now = self._now_ns or self.get_clock().now().nanoseconds
-        if self._target_ns and now - self._target_ns > TARGET_TIMEOUT_NS:
-            self.diag.count("target_timeouts", "no pressure target for 0.2 s: holding the last")
+        if self._target_ns and now - self._target_ns > self._target_timeout_ns:
+            self.diag.count(
+                "target_timeouts",
+                f"no pressure target for {self._target_timeout_ns / 1e9:g} s: holding the last",
+            )
             self._target_ns = now
         u = ControllerInput(
             target_pressure=self.target.pressure,

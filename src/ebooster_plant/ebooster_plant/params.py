@@ -225,3 +225,28 @@ class PlantParams:
     abs: AbsParams
     sensors: SensorParams
     sim: SimParams
+
+
+@dataclass(frozen=True)
+class PlantNodeOptions:
+    """How the plant node runs a scenario (run mode, pacing, sim-time origin, outputs)."""
+
+    scenario: str = param("-", "scenario name in config/scenarios, or a YAML path")
+    real_time: bool = param("-", "pace sim time to the wall clock")
+    real_time_factor: float = param("-", "sim seconds per wall second", 0.01, 100.0)
+    exit_at_end: bool = param("-", "exit when the scenario's duration is reached")
+    epoch: float = param(
+        "s", "sim-time origin after the Unix epoch; 0: the wall clock at start", 0.0, 4.0e9
+    )
+    clock_period: float = param(
+        "s",
+        "real-time runs: /clock every this much sim time (lockstep: also when a peer is due)",
+        1e-3,
+        0.1,
+    )
+    stats_file: str = param(
+        "-", "write the run's timing figures (state->command latency, late ticks) to this JSON"
+    )
+    lockstep_timeout: float = param(
+        "s", "lockstep: wall time to wait for a peer before the run goes on without it", 0.1, 600.0
+    )

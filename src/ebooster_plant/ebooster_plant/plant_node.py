@@ -11,7 +11,6 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import rclpy
@@ -49,33 +48,8 @@ from ebooster_common.node_tools import (
     unsubscribed,
 )
 from ebooster_common.pacing import Pacer
-from ebooster_common.paramspec import param
-from ebooster_plant.params import PlantParams
+from ebooster_plant.params import PlantNodeOptions, PlantParams
 from ebooster_plant.plant import Plant, TickOutput
-
-
-@dataclass(frozen=True)
-class PlantNodeOptions:
-    scenario: str = param("-", "scenario name in config/scenarios, or a YAML path")
-    real_time: bool = param("-", "pace sim time to the wall clock")
-    real_time_factor: float = param("-", "sim seconds per wall second", 0.01, 100.0)
-    exit_at_end: bool = param("-", "exit when the scenario's duration is reached")
-    epoch: float = param(
-        "s", "sim-time origin after the Unix epoch; 0: the wall clock at start", 0.0, 4.0e9
-    )
-    clock_period: float = param(
-        "s",
-        "real-time runs: /clock every this much sim time (lockstep: also when a peer is due)",
-        1e-3,
-        0.1,
-    )
-    stats_file: str = param(
-        "-", "write the run's timing figures (state->command latency, late ticks) to this JSON"
-    )
-    lockstep_timeout: float = param(
-        "s", "lockstep: wall time to wait for a peer before the run goes on without it", 0.1, 600.0
-    )
-
 
 #: Sensor streams out: best effort (a late sample is worthless to a controller, whose reader
 #: keeps the newest only), but a deep writer history, so that a reader that takes in batches

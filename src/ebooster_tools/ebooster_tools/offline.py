@@ -252,7 +252,7 @@ def load_configs(
 ) -> tuple[PlantParams, ControllerParams, InverseModelParams, AccParams, PvAdaptationParams]:
     """The parameter sets; the PV-model adaptation's is in the monitor's section of the
     controller's file (read once for both)."""
-    ctrl = paramspec.read_params_file(config / "pressure_controller.yaml", "pressure_controller")
+    ctrl = paramspec.read_node_params(config / "pressure_controller.yaml", "pressure_controller")
     return (
         paramspec.load(PlantParams, config / "plant.yaml", "plant"),
         paramspec.from_flat(ControllerParams, ctrl),
