@@ -9,7 +9,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
@@ -73,7 +73,7 @@ def lean_subscription(
     node: Node,
     msg_type: Any,
     topic: str,
-    cb: Callable[[Any], None],
+    cb: Callable[..., None],
     qos: QoSProfile,
     raw: bool = False,
 ) -> Any:
@@ -410,7 +410,7 @@ def guard_subscriptions(node: Node, diag: Diagnostics) -> TopicTypeGuard:
     """A :class:`TopicTypeGuard` over every topic ``node`` has subscribed to so far."""
     topics: dict[str, str] = {}
     for sub in node.subscriptions:
-        t = sub.msg_type
+        t = cast(type, sub.msg_type)
         pkg = t.__module__.split(".")[0]
         topics[node.resolve_topic_name(sub.topic_name)] = f"{pkg}/msg/{t.__name__}"
     return TopicTypeGuard(node, diag, topics)

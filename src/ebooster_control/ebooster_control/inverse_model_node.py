@@ -12,6 +12,9 @@ zero stamp means "now" and is counted too.
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 from ebooster_msgs.msg import (
     BoosterState,
     DecelerationCommand,
@@ -86,19 +89,19 @@ class InverseModelNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _stamp(self, header: object) -> float | None:
-        ns = stamp_to_ns(header.stamp)  # type: ignore[attr-defined]
+    def _stamp(self, header: Any) -> float | None:
+        ns = stamp_to_ns(header.stamp)
         if ns == 0:
             self.diag.count("zero_stamp_as_now")
             return None
         return ns * 1e-9
 
     def _submit(
-        self, decel: float, source: int, source_id: str, jerk: float | None, header: object
+        self, decel: float, source: int, source_id: str, jerk: float | None, header: Any
     ) -> None:
         why = self.core.submit(
             self._now(), self._stamp(header), decel, source, source_id, jerk, header.frame_id
-        )  # type: ignore[attr-defined]
+        )
         if why:
             self.diag.count("rejected_commands", f"{source_id or source}: {why}")
         else:
@@ -142,12 +145,14 @@ class InverseModelNode(Node):
         for cmd, _ in take_waiting(self._motor):
             trusted = cmd.monitor_level == MotorCommand.MONITOR_OK
             self.lockstep.gate(
-                stamp_to_ns(cmd.header.stamp), "monitor", lambda t=trusted: self._gate(trusted=t)
+                stamp_to_ns(cmd.header.stamp),
+                "monitor",
+                functools.partial(self._gate, trusted=trusted),
             )
         for msg, _ in take_waiting(self._booster):
             own = msg.drive_state == BoosterState.DRIVE_OK and not msg.backup_active
             self.lockstep.gate(
-                stamp_to_ns(msg.header.stamp), "booster", lambda o=own: self._gate(own=o)
+                stamp_to_ns(msg.header.stamp), "booster", functools.partial(self._gate, own=own)
             )
 
     def _gate(self, own: bool | None = None, trusted: bool | None = None) -> None:

@@ -111,7 +111,8 @@ def visit_node(node: Node, target: str, report: dict[str, Any]) -> None:
     if desc is None or got is None:
         report["unanswered"].append(f"{target}/describe|get_parameters")
         return
-    writable, read_only = [], []
+    writable: list[Parameter] = []
+    read_only: list[Parameter] = []
     for d, v in zip(desc.descriptors, got.values):
         if v.type == ParameterType.PARAMETER_NOT_SET:
             continue
