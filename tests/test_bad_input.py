@@ -635,14 +635,10 @@ def _factory(node_name: str) -> Callable[[], Node]:
 
 
 @pytest.mark.parametrize("node_name", NODES)
-def test_the_params_files_hold_only_known_keys(node_name: str) -> None:
+def test_the_params_files_hold_every_parameter_and_no_unknown_key(node_name: str) -> None:
     flat = paramspec.read_node_params(CONFIG / f"{node_name}.yaml", node_name)
-    sets = [
-        s.name
-        for cls in paramspec.node_params(node_name).sets()
-        for s in paramspec.field_specs(cls)
-    ]
-    assert set(sets) <= set(flat) | {"scenario"}  # the plant's scenario: set by the scripts
+    sets = paramspec.node_params(node_name).sets()
+    assert {s.name for cls in sets for s in paramspec.field_specs(cls)} <= set(flat)
 
 
 @pytest.mark.parametrize(
