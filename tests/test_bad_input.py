@@ -773,3 +773,27 @@ def test_controller_tables_and_travels_must_be_ordered(changes: dict[str, Any], 
     paramspec.from_flat(ControllerParams, flat)  # the params file as it is: valid
     with pytest.raises(paramspec.ConfigError, match=says):
         paramspec.from_flat(ControllerParams, {**flat, **changes})
+
+
+def test_a_misspelt_recorder_option_stops_it_at_start_up(tmp_path: Path) -> None:
+    """A node without a params file (its parameters declared in recorder.py): spin_node checks
+    the overrides against what the node declared."""
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ebooster_tools.recorder",
+            "--ros-args",
+            "-p",
+            f"recorder:output:={tmp_path / 'bag'}",
+            "-p",
+            "recorder:compresion:=none",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 2, r.stderr[-2000:]
+    said = "unknown parameter(s) in the command line: 'compresion' (did you mean 'compression'?)"
+    assert said in r.stderr
