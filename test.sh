@@ -11,7 +11,7 @@ echo "[test] ruff check"
 ruff check src tests scripts benchmarks
 echo "[test] ruff format --check"
 ruff format --check src tests scripts benchmarks
-echo "[test] mypy (ROS-free cores)"
+echo "[test] mypy --strict (every module of the packages, pyproject.toml)"
 mypy
 echo "[test] pytest"
 python -m pytest "$@"
