@@ -9,7 +9,8 @@ subscription to every topic, commands on /ebooster/decel_cmd and /ebooster/accel
 node's parameter and type-description services) come one after another. The run's figures
 are split at the first visitor's start: late ticks, the worst lag of a tick, drive-watchdog
 trips, monitor trips, FALLBACK targets and commands rejected as stamped in the future, per
-phase. Writes them to ``benchmarks/results/visitors.json`` (``--out``) and prints them.
+phase. Writes them to ``docs/visitors_benchmark.json`` (``--out``) and the table made from it
+to ``docs/visitors_benchmark.md``, and prints them.
 
 ``tests/test_visitors.py`` runs the same (fewer seconds) and asserts the zero trips; this
 script keeps the timing figures, which depend on the machine.
@@ -31,7 +32,7 @@ import numpy as np
 from graph_run import ROOT, graph_env, wait_for_exit
 
 SCENARIO = ROOT / "tests" / "data" / "visitors.yaml"
-RESULTS = ROOT / "benchmarks" / "results" / "visitors.json"
+RESULTS = ROOT / "docs" / "visitors_benchmark.json"
 #: What scripts/env.sh sets for the project's processes that a stock shell has not.
 STOCK_UNSET = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_BUILTIN_TRANSPORTS")
 #: The graph's processes whose threads are checked (the 1 kHz pair under SCHED_FIFO).
@@ -182,6 +183,44 @@ def _figures(
     }
 
 
+ROWS = (
+    ("late_ticks", "plant ticks missed (late by a period or more)"),
+    ("stalls", "stalls (wake-ups that missed a tick)"),
+    ("worst_stall_ms", "worst stall [ms]"),
+    ("drive_watchdog_trips", "drive-watchdog trips"),
+    ("monitor_not_ok_commands", "motor commands with the monitor not OK"),
+    ("fallback_targets", "pressure targets in FALLBACK"),
+    ("rejected_future_stamps", "requests rejected as stamped in the future"),
+)
+
+
+def markdown(res: dict[str, Any]) -> str:
+    """The table of ``docs/visitors_benchmark.md``, from the benchmark's JSON."""
+    a, b = res["without_visitors"], res["with_visitors"]
+    run, m = res["run"], res["machine"]
+    out = [
+        "# Visitors joining a braking real-time graph",
+        "",
+        f"Made by `{res['command']}` from `docs/visitors_benchmark.json` ({m['cpus']} CPUs, "
+        f"1-minute load {m['load_1min_at_end']:.1f} at the end). One 60 s run of "
+        f"`tests/data/visitors.yaml`; {res['visitors']} visitors "
+        "(`ebooster_tools.visitor`) one after another in the second phase.",
+        "",
+        f"| figure | without visitors ({a['seconds']} s) | with visitors ({b['seconds']} s) |",
+        "|---|---|---|",
+    ]
+    out += [f"| {label} | {a[k]} | {b[k]} |" for k, label in ROWS]
+    lat = run["latency_ms"]
+    out += [
+        "",
+        f"Whole run: state -> motor command latency p50 {lat['p50']:.2f} ms, p99 "
+        f"{lat['p99']:.2f} ms, max {lat['max']:.1f} ms; {run['answers_later_than_2ms']} answers "
+        f"later than 2 ms; worst tick lag {run['worst_tick_lag_ms']:.1f} ms.",
+        "",
+    ]
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--visitors", type=int, default=12)
@@ -195,6 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     brief["command"] = "python benchmarks/bench_visitors.py"
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(brief, indent=1) + "\n")
+    a.out.with_suffix(".md").write_text(markdown(brief))
     print(json.dumps(brief, indent=1))
     return 0
 

@@ -40,9 +40,7 @@ from ebooster_control.monitor import (
     PlausibilityMonitor,
     supervised_step,
 )
-
-TARGET_TIMEOUT_NS = 200_000_000
-
+from ebooster_control.node_options import ControllerNodeOptions
 
 QOS_STATE = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
@@ -57,6 +55,8 @@ class PressureControllerNode(Node):
         self.params = declare_params(self, ControllerParams)
         # The plausibility monitor (monitor.py) runs in front of the cascade.
         mon = declare_params(self, MonitorConfig).monitor
+        opts = declare_params(self, ControllerNodeOptions)
+        self._target_timeout_ns = round(opts.target_timeout * 1e9)
         self.core = PressureController(self.params)
         self.monitor = PlausibilityMonitor(mon, self.params.nominal)
         self.diag = Diagnostics(self, "ebooster_control", refresh=self._keep_curve)
@@ -184,8 +184,11 @@ class PressureControllerNode(Node):
         self._last_ns = t_ns
         self._rod_travel = msg.rod_travel
         now = self._now_ns or self.get_clock().now().nanoseconds
-        if self._target_ns and now - self._target_ns > TARGET_TIMEOUT_NS:
-            self.diag.count("target_timeouts", "no pressure target for 0.2 s: holding the last")
+        if self._target_ns and now - self._target_ns > self._target_timeout_ns:
+            self.diag.count(
+                "target_timeouts",
+                f"no pressure target for {self._target_timeout_ns / 1e9:g} s: holding the last",
+            )
             self._target_ns = now
         u = ControllerInput(
             target_pressure=self.target.pressure,
