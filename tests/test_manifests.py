@@ -28,11 +28,10 @@ ROSDEP_KEYS: dict[str, str | None] = {
     "matplotlib": "python3-matplotlib",
     "numba": "python3-numba",
     "lz4": "python3-lz4",
+    "zstandard": "python3-zstandard",
     # PyPI only: rosdep's pip keys
     "rosbags": "python3-rosbags-pip",
-    "backports.zstd": "python3-backports-zstd-pip",
-    # the standard library's from Python 3.14 on (mcapio falls back to backports.zstd)
-    "compression": None,
+    "mcap": "python3-mcap-pip",
 }
 #: ROS packages outside the workspace the code imports (their rosdep key is their name).
 ROS_PACKAGES = {

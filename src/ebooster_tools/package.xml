@@ -26,7 +26,8 @@
   <exec_depend>python3-lz4</exec_depend>
   <!-- PyPI only (rosdep's pip keys): rosbags, and zstd before Python 3.14's compression.zstd -->
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-backports-zstd-pip</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>
