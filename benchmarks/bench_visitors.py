@@ -1,16 +1,17 @@
 """Visitors joining a braking real-time graph: the brake's figures with and without them.
 
-    python benchmarks/bench_visitors.py [--visitors N] [--quiet S] [--out FILE]
+    python benchmarks/bench_visitors.py [--visitors N] [--quiet S] [--no-shared-memory-run]
 
-One real-time run of ``tests/data/visitors.yaml`` (60 s: the ACC follows a lead that brakes
-and speeds up again every 15 s). For the first ``--quiet`` seconds nobody visits; then
+A real-time run of ``tests/data/visitors.yaml`` (60 s: the ACC follows a lead that brakes and
+speeds up again every 15 s). For the first ``--quiet`` seconds nobody visits; then
 ``--visitors`` processes of ``ebooster_tools.visitor`` (what the stock tools do: a node, a
 subscription to every topic, commands on /ebooster/decel_cmd and /ebooster/accel_cmd, every
-node's parameter and type-description services) come one after another. The run's figures
-are split at the first visitor's start: late ticks, the worst lag of a tick, drive-watchdog
-trips, monitor trips, FALLBACK targets and commands rejected as stamped in the future, per
-phase. Writes them to ``docs/visitors_benchmark.json`` (``--out``) and the table made from it
-to ``docs/visitors_benchmark.md``, and prints them.
+node's parameter and type-description services) come one after another, with a stock shell's
+transports. The run's figures are split at the first visitor's start: late ticks, the worst
+stall, drive-watchdog trips (each labelled with the visitor phase it fell in), monitor trips,
+FALLBACK targets and requests rejected as stamped in the future. A second run does the same
+with the graph's nodes on Fast DDS's shared-memory transport, for comparison. Writes
+``docs/visitors_benchmark.json`` and the tables made from it, ``docs/visitors_benchmark.md``.
 
 ``tests/test_visitors.py`` runs the same (fewer seconds) and asserts the zero trips; this
 script keeps the timing figures, which depend on the machine.
@@ -60,12 +61,18 @@ def visited_run(
     quiet: float,
     scenario: Path = SCENARIO,
     domain: int = 0,
+    shared_memory: bool = False,
 ) -> dict[str, Any]:
-    """One run (see the module docstring); returns its figures and the visitors' reports."""
+    """One run (see the module docstring); returns its figures and the visitors' reports.
+    ``shared_memory``: the graph's nodes on Fast DDS's shared-memory transport as well, as
+    without the project's profile (``EBOOSTER_DDS_SHM=1``), for comparison."""
     from ebooster_common.realtime import is_user_data_receiver, thread_scheduling
 
     run_dir, bag, stats = tmp / "run", tmp / "bag", tmp / "timing.json"
     env = graph_env(run_dir, domain)
+    if shared_memory:
+        env = {k: v for k, v in env.items() if k not in STOCK_UNSET}
+        env.update(EBOOSTER_DDS_SHM="1", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     start = [str(ROOT / "scripts/start_graph.sh"), str(scenario), str(bag), "--"]
     start += ["-p", f"plant:stats_file:={stats}"]
     # the visitors as a stock ROS 2 shell has them: Fast DDS's own transports (shared memory
@@ -186,7 +193,7 @@ def _figures(
 ROWS = (
     ("late_ticks", "plant ticks missed (late by a period or more)"),
     ("stalls", "stalls (wake-ups that missed a tick)"),
-    ("worst_stall_ms", "worst stall [ms]"),
+    ("worst_stall_ms", "ticks missed in the worst stall"),
     ("drive_watchdog_trips", "drive-watchdog trips"),
     ("monitor_not_ok_commands", "motor commands with the monitor not OK"),
     ("fallback_targets", "pressure targets in FALLBACK"),
@@ -194,48 +201,65 @@ ROWS = (
 )
 
 
-def markdown(res: dict[str, Any]) -> str:
-    """The table of ``docs/visitors_benchmark.md``, from the benchmark's JSON."""
-    a, b = res["without_visitors"], res["with_visitors"]
-    run, m = res["run"], res["machine"]
-    out = [
+def markdown(out: dict[str, Any]) -> str:
+    """``docs/visitors_benchmark.md``, from the benchmark's JSON: per run, the two phases side
+    by side."""
+    m = out["machine"]
+    lines = [
         "# Visitors joining a braking real-time graph",
         "",
-        f"Made by `{res['command']}` from `docs/visitors_benchmark.json` ({m['cpus']} CPUs, "
-        f"1-minute load {m['load_1min_at_end']:.1f} at the end). One 60 s run of "
-        f"`tests/data/visitors.yaml`; {res['visitors']} visitors "
-        "(`ebooster_tools.visitor`) one after another in the second phase.",
-        "",
-        f"| figure | without visitors ({a['seconds']} s) | with visitors ({b['seconds']} s) |",
-        "|---|---|---|",
-    ]
-    out += [f"| {label} | {a[k]} | {b[k]} |" for k, label in ROWS]
-    lat = run["latency_ms"]
-    out += [
-        "",
-        f"Whole run: state -> motor command latency p50 {lat['p50']:.2f} ms, p99 "
-        f"{lat['p99']:.2f} ms, max {lat['max']:.1f} ms; {run['answers_later_than_2ms']} answers "
-        f"later than 2 ms; worst tick lag {run['worst_tick_lag_ms']:.1f} ms.",
+        f"Made by `{out['command']}` from `docs/visitors_benchmark.json` ({m['cpus']} CPUs, "
+        f"1-minute load {m['load_1min_at_end']:.1f} at the end). Each run: 60 s of "
+        "`tests/data/visitors.yaml` in real time; in its second phase visitors "
+        "(`ebooster_tools.visitor`: what the stock tools do) come one after another. `udp`: "
+        "the project's transport profile (`config/dds/loopback_udp.xml`); `shared_memory`: the "
+        "same graph on Fast DDS's default shared-memory transport, for comparison.",
         "",
     ]
-    return "\n".join(out)
+    for name, res in out["runs"].items():
+        a, b, run = res["without_visitors"], res["with_visitors"], res["run"]
+        lat = run["latency_ms"]
+        lines += [
+            f"## {name}",
+            "",
+            f"| figure | without visitors ({a['seconds']} s) | with {res['visitors']} "
+            f"visitors ({b['seconds']} s) |",
+            "|---|---|---|",
+        ]
+        lines += [f"| {label} | {a[k]} | {b[k]} |" for k, label in ROWS]
+        lines += [
+            "",
+            f"Whole run: state -> motor command latency p50 {lat['p50']:.2f} ms, p99 "
+            f"{lat['p99']:.2f} ms, max {lat['max']:.1f} ms; {run['answers_later_than_2ms']} "
+            f"answers later than 2 ms; worst tick lag {run['worst_tick_lag_ms']:.1f} ms. "
+            f"Trips during: {', '.join(res['drive_watchdog_trips_during']) or 'none'}.",
+            "",
+        ]
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--visitors", type=int, default=12)
     ap.add_argument("--quiet", type=float, default=15.0, help="[s] before the first visitor")
+    ap.add_argument(
+        "--no-shared-memory-run",
+        action="store_true",
+        help="skip the comparison run with the shared-memory transport",
+    )
     ap.add_argument("--out", type=Path, default=RESULTS)
     a = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as d:
-        res = visited_run(Path(d), a.visitors, a.quiet)
-    brief = {k: v for k, v in res.items() if k != "visitor_reports"}
-    brief["machine"] = {"cpus": os.cpu_count(), "load_1min_at_end": os.getloadavg()[0]}
-    brief["command"] = "python benchmarks/bench_visitors.py"
+    variants = [("udp", False)] + ([] if a.no_shared_memory_run else [("shared_memory", True)])
+    out: dict[str, Any] = {"command": "python benchmarks/bench_visitors.py", "runs": {}}
+    for name, shm in variants:
+        with tempfile.TemporaryDirectory() as d:
+            res = visited_run(Path(d), a.visitors, a.quiet, shared_memory=shm)
+        out["runs"][name] = {k: v for k, v in res.items() if k != "visitor_reports"}
+    out["machine"] = {"cpus": os.cpu_count(), "load_1min_at_end": os.getloadavg()[0]}
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(brief, indent=1) + "\n")
-    a.out.with_suffix(".md").write_text(markdown(brief))
-    print(json.dumps(brief, indent=1))
+    a.out.write_text(json.dumps(out, indent=1) + "\n")
+    a.out.with_suffix(".md").write_text(markdown(out))
+    print(json.dumps(out, indent=1))
     return 0
 
 
