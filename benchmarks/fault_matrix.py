@@ -63,10 +63,14 @@ def error_until_detected(tr: FaultTrace, healthy: FaultTrace, t_f: float) -> str
 def handback(pp: PlantParams, cp: ControllerParams, mp: MonitorConfig) -> None:
     """The hand-back from the HCU backup to the booster: the controller falls silent while
     holding a target (the backup brakes it) and answers again (a restarted process, or a
-    starved one): USVs open after the restart, largest overshoot and dip of the wheels."""
+    starved one): when the hand-back starts after the restart (the drive qualified), how long
+    it takes (the USVs open), largest overshoot and dip of the wheels."""
     print()
-    print("| hand-back case | target | backup for | USVs open after | overshoot | dip |")
-    print("|---|---|---|---|---|---|")
+    print(
+        "| hand-back case | target | backup for | hand-back starts after | USVs open after "
+        "| overshoot | dip |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for p_bar, t0, t1 in HANDBACK_CASES:
         base = {"duration": 5.0, "road": {"mu": 1.0, "grade": 0.0}, "ego": {"speed": 0.0}}
         sc = scenario.parse(base, "handback")
@@ -76,7 +80,7 @@ def handback(pp: PlantParams, cp: ControllerParams, mp: MonitorConfig) -> None:
             mp.monitor,
             sc,
             lambda t, p_bar=p_bar: 0.0 if t < 0.1 else p_bar * BAR,
-            t1 + 0.4,
+            t1 + pp.abs.qualify_time + 0.4,
             controller_alive=lambda t, t0=t0, t1=t1: not t0 <= t < t1,
         )
         k0 = next(k for k, t in enumerate(tr.t) if t >= t1)
@@ -87,7 +91,8 @@ def handback(pp: PlantParams, cp: ControllerParams, mp: MonitorConfig) -> None:
         kind = "restart" if t1 - t0 > 0.1 else "starved"
         print(
             f"| controller {kind} | {p_bar:.0f} bar | {(t1 - t0) * 1e3:.0f} ms | "
-            f"{((opened or t1) - t1) * 1e3:.0f} ms | {over:+.1f} bar | {dip:.1f} bar |"
+            f"{((hb or t1) - t1) * 1e3:.0f} ms | {((opened or t1) - (hb or t1)) * 1e3:.0f} ms | "
+            f"{over:+.1f} bar | {dip:.1f} bar |"
         )
 
 

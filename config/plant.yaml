@@ -108,6 +108,12 @@ plant:
       reapply_pulses: 8          # [-]
       pump_run_on: 0.5           # [s]
       handback_tolerance: 1.0e+05  # [Pa] 1 bar, 0..10 bar: USV opens at p_mc >= p_circuit - this [E]
+      # Qualification before the hand-back (hcu.py): the backup keeps the brake, the drive's
+      # output off, until the drive's commands have come every <= qualify_gap and served a
+      # pressure target within qualify_tolerance of the request for qualify_time on end [E]
+      qualify_time: 0.3          # [s] 0..2: covers a restarted node's starved first ~0.2 s
+      qualify_gap: 0.008         # [s] 1..10 ms: stricter than the 10 ms watchdog; runs of late answers reset it
+      qualify_tolerance: 2.0e+05 # [Pa] 2 bar, 0..10 bar: both units agree on the brake
     sensors:
       seed: 1
       pressure_noise: 3000.0     # [Pa] 0.03 bar, 1 sigma (250 bar sensor, 0.25 % FS class)

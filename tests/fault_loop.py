@@ -11,6 +11,8 @@ and sees the drive trip, but none of its answers reach the plant.
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from dataclasses import dataclass, field
 
 from ebooster_common.scenario import Scenario
@@ -43,6 +45,7 @@ class FaultTrace:
     travel_offset: list[float] = field(default_factory=list)  # the monitor's surplus [m]
     drive_state: list[int] = field(default_factory=list)
     current_ref: list[float] = field(default_factory=list)
+    current_q: list[float] = field(default_factory=list)  # the drive's q-axis current, truth [A]
     reasons: list[str] = field(default_factory=list)
     detected_at: float | None = None
 
@@ -62,38 +65,68 @@ def run_loop(
     duration: float,
     controller_alive: object = None,
     commands_lost: object = None,
+    answer_latency: object = None,
+    controller_stalled: object = None,
+    target_seen: object = None,
 ) -> FaultTrace:
     """``target(t)`` gives the pressure target [Pa]; ``controller_alive(t)`` False = silent;
-    ``commands_lost(t)`` True = the answer the plant would apply at ``t`` is discarded."""
+    ``commands_lost(t)`` True = the answer the plant would apply at ``t`` is discarded;
+    ``answer_latency(t)`` [s]: the answer to the sample of ``t`` reaches the plant that much
+    later (rounded up to the plant's ticks; answers arrive in order, so one that overtakes a
+    slower one waits for it, as a starved process answers its queue in a burst) and is
+    applied there if it passes the drive's rx-lag check (it answers a sample at most the
+    watchdog time old), as plant_node does; ``controller_stalled(t)`` True = the process is
+    not scheduled: it takes no sample (the node's state subscription keeps only the newest)
+    and, when it runs again, steps on the newest with dt = the time since its last step (the
+    node's rule: 1 ms for a gap over 50 ms); ``target_seen(t)``: the pressure target the
+    controller has [Pa] (default ``target``; a restarted node has none, 0, until its
+    subscription has matched the publisher)."""
     plant = Plant(plant_params, sc)
     ctrl = PressureController(ctrl_params)
     mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
     period = plant_params.sim.state_period
     out = plant.tick()
     pending: tuple[float, int] | None = None
+    # Answers on their way: (the tick they arrive at, the tick of the sample, I*, mode, the
+    # pressure target they serve, as the node states it).
+    inflight: deque[tuple[int, int, float, int, float]] = deque()
+    max_age = round(plant_params.motor.watchdog_time / period)
     tr = FaultTrace()
     r: MonitorResult | None = None
-    for _ in range(round(duration / period)):
+    last_step = out.t - period
+    for k in range(round(duration / period)):
         t = out.t
         lost = commands_lost is not None and bool(commands_lost(t))  # type: ignore[operator]
-        if pending is not None and pending[1] != MODE_FAULT and not lost:
-            plant.command_current(pending[0])
+        while inflight and inflight[0][0] <= k:
+            _, k_sample, i_ref, mode, p_ref = inflight.popleft()
+            if mode != MODE_FAULT and not lost and k - k_sample <= max_age:
+                plant.command_current(i_ref, p_ref)
         p_t = float(target(t))  # type: ignore[operator]
         plant.request_pressure(p_t)
         alive = controller_alive is None or bool(controller_alive(t))  # type: ignore[operator]
+        stalled = controller_stalled is not None and bool(controller_stalled(t))  # type: ignore[operator]
         b = out.booster
         if alive and pending is None and tr.t:
             # The controller comes back: a restarted process starts from a fresh state.
             ctrl = PressureController(ctrl_params)
             mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
-        if alive:
-            u = controller_input(p_t, 1 if p_t > 0.0 else 0, b)
-            o, r = supervised_step(ctrl, mon, period, u, b.current_q, t)
+            last_step = t - period
+        if alive and not stalled:
+            p_c = p_t if target_seen is None else float(target_seen(t))  # type: ignore[operator]
+            u = controller_input(p_c, 1 if p_c > 0.0 else 0, b)
+            dt = t - last_step if t - last_step <= 0.05 + 1e-9 else period
+            last_step = t
+            o, r = supervised_step(ctrl, mon, dt, u, b.current_q, t)
             pending = (o.current_ref, o.mode)
+            late = 0.0 if answer_latency is None else float(answer_latency(t))  # type: ignore[operator]
+            arrive = k + 1 + math.ceil(late / period - 1e-9)
+            if inflight:
+                arrive = max(arrive, inflight[-1][0])
+            inflight.append((arrive, k, o.current_ref, o.mode, p_c if u.target_mode else 0.0))
             if r.detected_now and tr.detected_at is None:
                 tr.detected_at = t
                 tr.reasons.append(r.reason)
-        else:
+        elif not alive:
             pending = None
         out = plant.tick()
         tru = out.truth
@@ -108,4 +141,5 @@ def run_loop(
         tr.travel_offset.append(r.travel_offset if r is not None else 0.0)
         tr.drive_state.append(out.booster.drive_state)
         tr.current_ref.append(pending[0] if pending is not None else 0.0)
+        tr.current_q.append(tru.current_q)
     return tr

@@ -7,20 +7,15 @@ The table with the measured times is in docs/reliability.md (benchmarks/fault_ma
 
 from __future__ import annotations
 
-import math
 import os
 import random
-import signal
-import subprocess
-import time
-import warnings
 from pathlib import Path
 from typing import Any
 
 import pytest
 from bench_control import Spread, StepTest, spread_plant
 
-from conftest import CONFIG, ROOT, make_scenario
+from conftest import CONFIG, make_scenario
 from ebooster_common import paramspec
 from ebooster_control.cascade import MODE_FAULT
 from ebooster_control.inverse_model import (
@@ -260,11 +255,12 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
     # The pump builds the 100 bar step more slowly than the booster would (~170 bar/s here).
     assert all(p >= 90 * BAR for p in wheels(tr, 1.6))
     assert all(p <= 105 * BAR for k in range(at(tr, 1.0), at(tr, 1.6)) for p in tr.p_wheel[k])
+    qualify = plant_params.abs.qualify_time
     t_ok = tr.first([d == 0 for d in tr.drive_state], after=1.6)
-    assert t_ok is not None and t_ok - 1.6 <= 0.003
-    assert not any(tr.backup[at(tr, 1.65) :])
+    assert t_ok is not None and qualify <= t_ok - 1.6 <= qualify + 0.003
+    assert not any(tr.backup[at(tr, t_ok + 0.002) :])
     assert max(tr.level[: at(tr, 1.6)]) == OK  # a silent controller is not a booster fault
-    check_handback(tr, 1.6, 1.7)
+    check_handback(tr, 1.6, 2.0, qualify)
     # The release to 30 bar after the take-over: the surplus goes out through the ports.
     assert max(tr.level) == OK, tr.reasons
     assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.35))
@@ -279,25 +275,25 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
 #: is back and meets the wheels at up to ~35 mm/s. Before the trajectory started at the rod,
 #: the take-over drove the rod back at full speed first and the loop rang: +0.2 to +7.0 bar.
 HANDBACK_OVERSHOOT = 5 * BAR
-#: The same in real processes on two cores loaded by other work, as a share of the target
-#: plus an allowance: the restarted Python process is starved in its first 100 ms (measured
-#: +2.7, +7.4, +8.1, +14.4 and once +52 bar over a ~21 bar target; docs/reliability.md).
-HANDBACK_REAL_TIME_SHARE, HANDBACK_REAL_TIME_ALLOWANCE = 0.5, 5 * BAR
 #: Longest hand-back: the USVs open once the booster's MC pressure has met the wheels'
 #: (measured 52-65 ms after a restart, the rod passing the compensation ports at the port
 #: speed; 16-45 ms after a starved gap).
 HANDBACK_TIME = 0.15
 
 
-def check_handback(tr: FaultTrace, t_restart: float, t_end: float) -> None:
+def check_handback(tr: FaultTrace, t_restart: float, t_end: float, qualify: float) -> None:
     """From ``t_restart`` (the controller answers again) to ``t_end`` (the target is steady):
-    the HCU holds the wheels, hands back within HANDBACK_TIME, and the wheels stay within
-    HANDBACK_OVERSHOOT above and 10 bar below the target."""
+    the backup holds the brake, the drive's output off, for the qualification time
+    ``qualify``, then the HCU holds the wheels, hands back within HANDBACK_TIME, and the
+    wheels stay within HANDBACK_OVERSHOOT above and 10 bar below the target."""
     k0, k1 = at(tr, t_restart), at(tr, t_end)
     t_hb = tr.first(tr.handback, after=t_restart)
-    assert t_hb is not None and t_hb - t_restart <= 0.003
+    assert t_hb is not None and qualify <= t_hb - t_restart <= qualify + 0.003
+    assert all(tr.backup[k] for k in range(k0, at(tr, t_restart + qualify)))
+    # The output stays off while the backup holds (the rod may only fall back): no current.
+    assert all(abs(i) < 0.5 for i in tr.current_q[k0 + 2 : at(tr, t_restart + qualify)])
     t_open = tr.first([not h for h in tr.handback], after=t_hb)
-    assert t_open is not None and t_open - t_restart <= HANDBACK_TIME
+    assert t_open is not None and t_open - t_hb <= HANDBACK_TIME
     over = max(max(tr.p_wheel[k]) - tr.target[k] for k in range(k0, k1))
     under = max(tr.target[k] - min(tr.p_wheel[k]) for k in range(k0, k1))
     assert over <= HANDBACK_OVERSHOOT, f"hand-back overshoot {over / BAR:.2f} bar"
@@ -351,23 +347,17 @@ def test_handback_from_the_backup_is_bumpless(
         ctrl_params,
         mon_params,
         pressure,
-        silent_to + 0.4,
+        silent_to + 0.7,
         controller_alive=lambda t: not silent_from <= t < silent_to,
     )
     assert any(tr.backup)
-    check_handback(tr, silent_to, silent_to + 0.4)
+    check_handback(tr, silent_to, silent_to + 0.7, plant_params.abs.qualify_time)
     assert max(tr.level) == OK, tr.reasons
 
 
-#: A restarted controller on loaded cores (the real-process test below) is starved in its
-#: first few hundred ms: it answers every sample, but some answers come too late for the drive
-#: (its rx-lag check), in runs of 12-30 ms, each a watchdog trip, a backup phase and a
-#: hand-back to a controller that kept its state. Largest wheel pressure above the target over
-#: the 2 s after the restart (measured over the patterns below +0.8 to +6.7 bar; before the
-#: take-over started from the rod and let the PID act on a learned offset's goal, +1.6 to
-#: +12.3 bar, the monitor tripped on 6 of the 24, a false sensor dropout or PV offset, and 3
-#: lost the braking: docs/reliability.md, hand-back).
-RETRIP_OVERSHOOT = 8 * BAR
+#: The band the wheel pressure stays in around the target from a controller's death to 3 s
+#: after its restart (issue 17), however the restarted process is starved.
+RESTART_BAND = 5 * BAR
 
 
 def _retrip_windows(seed: int) -> list[tuple[float, float]]:
@@ -381,14 +371,27 @@ def _retrip_windows(seed: int) -> list[tuple[float, float]]:
     return windows
 
 
+def check_restart_band(tr: FaultTrace, t_kill: float, t_end: float) -> tuple[float, float]:
+    """The wheels within RESTART_BAND of the target from ``t_kill`` to ``t_end``, no monitor
+    trip; returns the largest excursion (over, under) [Pa]."""
+    k0, k1 = at(tr, t_kill), at(tr, t_end)
+    over = max(max(tr.p_wheel[k]) - tr.target[k] for k in range(k0, k1))
+    under = max(tr.target[k] - min(tr.p_wheel[k]) for k in range(k0, k1))
+    assert over <= RESTART_BAND, f"{over / BAR:+.2f} bar over the target"
+    assert under <= RESTART_BAND, f"{under / BAR:.2f} bar under the target"
+    assert max(tr.level) == OK, tr.reasons
+    return over, under
+
+
 @pytest.mark.parametrize("seed", range(12))
 @pytest.mark.parametrize("pressure", [12.0, 21.5])
-def test_a_starved_restart_trips_and_hands_back_again_without_a_false_fault(
+def test_a_starved_restart_gets_the_brake_back_only_once_it_answers_on_time(
     plant_params: Any, ctrl_params: Any, mon_params: Any, pressure: float, seed: int
 ) -> None:
     """Holding a target, the controller dies (1.0 s) and restarts (1.6 s), then loses its
-    answers in runs (``_retrip_windows``): every trip is held by the backup and handed back
-    within RETRIP_OVERSHOOT, and the monitor does not mistake the hand-backs for a fault."""
+    answers in runs (``_retrip_windows``): the backup keeps the brake, the drive's output
+    off, through every run, and hands it back only qualify_time after the last one; the
+    wheels stay within RESTART_BAND, the monitor does not trip."""
     windows = _retrip_windows(seed)
     tr = hold_loop(
         plant_params,
@@ -399,278 +402,111 @@ def test_a_starved_restart_trips_and_hands_back_again_without_a_false_fault(
         controller_alive=lambda t: not 1.0 <= t < 1.6,
         commands_lost=lambda t: any(a <= t < b for a, b in windows),
     )
-    k0 = at(tr, 1.6)
-    trips = sum(1 for k in range(k0, len(tr.t)) if tr.backup[k] and not tr.backup[k - 1])
-    assert trips >= len(windows) // 2  # the lost answers did trip the drive
-    over = max(max(tr.p_wheel[k]) - tr.target[k] for k in range(k0, len(tr.t)))
-    assert over <= RETRIP_OVERSHOOT, f"overshoot {over / BAR:.2f} bar"
-    assert max(tr.level) == OK, tr.reasons
+    # The qualification counts from the last answer older than qualify_gap.
+    qualify, gap = plant_params.abs.qualify_time, plant_params.abs.qualify_gap
+    t_hb = tr.first(tr.handback, after=1.6)
+    assert t_hb is not None and qualify - gap <= t_hb - windows[-1][1] <= qualify + 0.004
+    assert all(tr.backup[at(tr, 1.02) : at(tr, t_hb)])
+    check_restart_band(tr, 1.0, 3.6)
     assert all(abs(p - pressure * BAR) <= 2 * BAR for p in wheels(tr, 3.55))
 
 
+@pytest.mark.parametrize("blind", [0.1, 0.5])
+@pytest.mark.parametrize("pressure", [5.0, 21.5, 64.0, 100.0])
+def test_a_restarted_controller_without_a_target_yet_gets_no_brake(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, pressure: float, blind: float
+) -> None:
+    """A restarted node answers before its target subscription has matched (``blind`` s,
+    target 0): its commands serve no brake, so the backup keeps it (the drive's output off)
+    until they have served the HCU's request for qualify_time; then the take-over is the
+    armed one. Handing the brake to it at once (no qualification) made the cascade step from
+    rest to the target with the USVs holding wheels the backup filled: +62.7 to +101.9 bar
+    over 21.5 / 64 bar and a false "PV curve offset -4.0x mm" trip, the failure of the
+    real-process runs (docs/reliability.md)."""
+    t_re = 1.6
+    target = pressure * BAR
+    tr = hold_loop(
+        plant_params,
+        ctrl_params,
+        mon_params,
+        pressure,
+        t_re + 3.0 + blind,
+        controller_alive=lambda t: not 1.0 <= t < t_re,
+        target_seen=lambda t: 0.0 if t < 0.1 or t_re <= t < t_re + blind else target,
+    )
+    qualify = plant_params.abs.qualify_time
+    t_hb = tr.first(tr.handback, after=t_re)
+    assert t_hb is not None and qualify - 0.002 <= t_hb - (t_re + blind) <= qualify + 0.004
+    check_restart_band(tr, 1.0, t_re + 3.0 + blind)
+
+
+def _stall_windows(seed: int) -> list[tuple[float, float]]:
+    """A restarted process not scheduled in runs of 5-40 ms, 5-80 ms apart, 1.6-2.6 s."""
+    rng = random.Random(seed)
+    windows, t = [], 1.6 + rng.uniform(0.0, 0.05)
+    while t < 2.6:
+        d = rng.uniform(0.005, 0.04)
+        windows.append((t, t + d))
+        t += d + rng.uniform(0.005, 0.08)
+    return windows
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("pressure", [21.5, 64.0])
+def test_a_restarted_controller_that_stalls_keeps_the_wheels_in_the_band(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, pressure: float, seed: int
+) -> None:
+    """The restarted process is not scheduled in runs (``_stall_windows``): it takes no
+    sample then and steps on the newest with the whole gap as dt, as the node does; the
+    stalls over the watchdog time trip the drive while qualifying or after the hand-back.
+    From the death to 3 s after the restart the wheels stay within RESTART_BAND, no monitor
+    trip, and the booster has the brake at the end."""
+    windows = _stall_windows(seed)
+    tr = hold_loop(
+        plant_params,
+        ctrl_params,
+        mon_params,
+        pressure,
+        4.6,
+        controller_alive=lambda t: not 1.0 <= t < 1.6,
+        controller_stalled=lambda t: any(a <= t < b for a, b in windows),
+    )
+    check_restart_band(tr, 1.0, 4.6)
+    assert not any(tr.backup[at(tr, 4.5) :])
+
+
 # --- real processes: the pressure controller dies and comes back --------------------------------
-SCENARIO = """
-name: controller_loss
-description: brake at 2.5 m/s^2 from 25 m/s; the test kills and restarts the controller
-duration: 40.0
-road: {mu: 1.0, grade: 0.0}
-ego: {speed: 25.0}
-acc: {enabled: false, set_speed: 0.0, time_gap: 1.8}
-"""
+#: Kill-and-restart runs of benchmarks/restart_series.py in the suite (its 30-run series is
+#: in docs/reliability.md): each with a CPU hog, a target of 5-100 bar and a random restart.
+RESTART_RUNS = 2
 
 
 @pytest.mark.graph
-def test_controller_death_trips_the_watchdog_backup_holds_and_restart_recovers(
-    tmp_path: Path,
+def test_controller_death_and_restart_keep_the_wheels_in_the_band(
+    tmp_path: Path, plant_params: Any
 ) -> None:
-    """Real processes in real time on two shared cores. Every bound is on sim time, from the
-    stamps of what the plant published (not the wall clock), and tolerates samples the test's
-    own observer missed under load; one retry on a fresh graph stays for a graph that does not
-    start or a run starved beyond the bounds (two misses fail the suite)."""
-    try:
-        _controller_death_once(tmp_path / "try1")
-    except AssertionError as first:
-        warnings.warn(f"controller-death run 1 missed a bound ({first}); again", stacklevel=1)
-        _controller_death_once(tmp_path / "try2")
+    """Real processes in real time on two shared cores, one of them kept busy by a hog: the
+    pressure controller is killed while braking (a target of 5-100 bar, the car at rest) and
+    started again after a random wait. In every run: the drive's watchdog trips and the HCU
+    backup brakes (the plant reports it on /diagnostics), the wheels stay within +-5 bar of the
+    target from the kill until 3 s after the restart, the monitor does not trip, no node
+    crashes, and the booster has the brake back within the window, not before the
+    qualification time.
+    Every figure is on sim time from the plant's stamps. No retry: a run off the band fails."""
+    from restart_series import BAND, one_run
 
-
-def _controller_death_once(tmp_path: Path) -> None:
-    tmp_path.mkdir(parents=True)
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from ebooster_msgs.msg import BoosterState, MotorCommand, PlantTruth, PressureTarget
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from rclpy.qos import QoSProfile
-
-    from ebooster_common.node_tools import QOS_SENSOR
-
-    # The plant's samples are best effort at 1 kHz: a deep queue, so that a scheduling hiccup
-    # of this observer loses none of them (the bounds below still tolerate gaps).
-    qos_deep = QoSProfile(
-        history=QOS_SENSOR.history,
-        depth=5000,
-        reliability=QOS_SENSOR.reliability,
-        durability=QOS_SENSOR.durability,
-    )
-
-    # A domain of its own: the one exported for this run if it is not the project's default
-    # (42, a graph may be running there), else a random one (other tests: 102-230). Another
-    # graph on the same domain would answer for the killed controller.
+    qualify = plant_params.abs.qualify_time
     domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
-    if domain == 42:
+    if domain == 42:  # the project's default: a graph may run there
         domain = random.randint(60, 100)
-    run = tmp_path / "run"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), EBOOSTER_RUN_DIR=str(run))
-    (tmp_path / "controller_loss.yaml").write_text(SCENARIO)
-    start = [str(ROOT / "scripts/start_node.sh")]
-
-    def sh(*args: str) -> None:
-        subprocess.run([*start, *args], check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
-
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    states: list[tuple[float, int, bool]] = []
-    truth: list[tuple[float, float]] = []
-    diags: list[tuple[float, int, str]] = []
-    answered: list[float] = []  # state stamps the controller answered
-    targets: list[tuple[float, float]] = []  # (stamp, pressure) as the plant's HCU gets them
-    try:
-        n = Node("fault_watch", context=ctx, parameter_overrides=[])
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(n)
-
-        def sim(stamp: Any) -> float:
-            return stamp.sec + stamp.nanosec * 1e-9
-
-        n.create_subscription(
-            BoosterState,
-            "/ebooster/state",
-            lambda m: states.append((sim(m.header.stamp), m.drive_state, m.backup_active)),
-            qos_deep,
-        )
-        n.create_subscription(
-            PlantTruth,
-            "/plant/truth",
-            lambda m: truth.append(
-                (sim(m.header.stamp), max(m.wheel_pressure), min(m.wheel_pressure))
-            ),
-            qos_deep,
-        )
-        n.create_subscription(
-            PressureTarget,
-            "/ebooster/pressure_target",
-            lambda m: targets.append((sim(m.header.stamp), m.pressure)),
-            50,
-        )
-        n.create_subscription(
-            MotorCommand,
-            "/ebooster/motor_cmd",
-            lambda m: answered.append(sim(m.state_stamp)),
-            10,
-        )
-        n.create_subscription(
-            DiagnosticArray,
-            "/diagnostics",
-            lambda a: diags.extend(
-                (sim(a.header.stamp), int.from_bytes(s.level, "little"), s.message)
-                for s in a.status
-                if s.name == "/plant"
-            ),
-            50,
-        )
-        sh("pressure_controller")
-        sh("inverse_model")
-        time.sleep(2.0)
-        sh("plant", "--ros-args", "-p", f"plant:scenario:={tmp_path / 'controller_loss.yaml'}")
-
-        def spin_for(cond: Any, timeout: float) -> bool:
-            end = time.monotonic() + timeout
-            while time.monotonic() < end:
-                if cond():
-                    return True
-                ex.spin_once(timeout_sec=0.01)
-            return bool(cond())
-
-        assert spin_for(lambda: len(states) > 200, 40.0), "the graph did not start"
-        t_begin = states[0][0]
-        sh(
-            "command_player",
-            "--decel",
-            "2.5",
-            "--duration",
-            "30",
-            "--ros-args",
-            "-p",
-            "use_sim_time:=true",
-        )
-
-        def sim_now() -> float:
-            return states[-1][0] - t_begin if states else 0.0
-
-        # Kill once the braking has settled: 1.5 s of sim time after the target passed 3 bar.
-        def braking_for() -> float:
-            on = [t for t, q in targets if q > 3 * BAR]
-            return sim_now() - (on[0] - t_begin) if on else 0.0
-
-        assert spin_for(lambda: braking_for() > 1.5, 90.0), "no braking request arrived"
-        recent = [q for t, q in targets if t >= targets[-1][0] - 0.2]
-        p_before = max(recent)  # the commanded braking at the kill
-        assert p_before > 1 * BAR, f"not braking before the kill: {[q / BAR for q in recent]}"
-        pid = int((run / "pressure_controller.pid").read_text())
-        os.kill(pid, signal.SIGKILL)
-        # The kill in sim time: the last sample the controller answered (this observer may
-        # lag behind the graph under load; it drains its queues in order).
-        assert spin_for(lambda: sim_now() > max(answered) - t_begin + 3.0, 90.0)
-        spin_for(lambda: False, 1.0)  # drain what is still queued (answers among it)
-        t_last = max(answered) - t_begin
-        # From the last answered sample on, the drive stays in its watchdog (10 ms) and the
-        # HCU backup brakes, until the restart. (Under CPU starvation the watchdog also trips
-        # now and then while the controller lives: answers later than 10 ms; counted by the
-        # plant as drive_watchdog_trips, see docs/reliability.md.)
-        # Bound: the drive applies an answer at most watchdog_time old (its rx-lag check), so the
-        # last one is applied at most 10 ms after the last answered sample, at the plant's next
-        # tick (1 ms); the watchdog trips 10 ms later; the sample saying so is one sample late
-        # (sensor delay): the drive is off at the latest 22 ms after the last answered sample.
-        bound = 0.022
-        window = [
-            (t - t_begin, d, bk) for t, d, bk in states if t_last < t - t_begin < t_last + 3.0
-        ]
-        # Best effort: under load the observer gets about half of them (measured 54 %); the
-        # checks below hold on every sample it got, so it needs enough of them to mean anything.
-        assert len(window) >= 0.3 * 3.0 / 1e-3, f"observer got {len(window)} samples of 3000"
-        after = [(t, d, bk) for t, d, bk in window if t > t_last + bound]
-
-        def target_at(t: float) -> float:
-            before = [q for s, q in targets if s <= t - 0.02]
-            return before[-1] if before else 0.0
-
-        assert after and all(d == BoosterState.DRIVE_WATCHDOG for _, d, _ in after)
-        # The HCU backup brakes from the watchdog on (its 1 ms logic, one sample late), on
-        # every sample received (the first watchdog sample received may follow a gap: its
-        # time is reported, not bounded).
-        t_wd = next(t for t, d, _ in window if d == BoosterState.DRIVE_WATCHDOG)
-        ok_last = max((t for t, d, _ in window if d == BoosterState.DRIVE_OK), default=t_last)
-        assert all(
-            bk for t, _, bk in window if t > ok_last + 0.003 and target_at(t + t_begin) > BAR
-        )
-        t_bk = next(t for t, _, bk in window if bk)
-        alive = [d for t, d, _ in states if t_last - 3.0 < t - t_begin < t_last]
-        ok_share = sum(d == BoosterState.DRIVE_OK for d in alive) / max(len(alive), 1)
-
-        # The backup brakes what is commanded: the wheels follow the pressure target.
-        def error(t0: float, t1: float) -> tuple[float, float]:
-            worst, n_cmp = 0.0, 0
-            for t, _, p in truth:
-                if t0 < t - t_begin < t1:
-                    before = [q for s, q in targets if s <= t - 0.05]  # the pump's lag
-                    if before:
-                        worst = max(worst, abs(p - before[-1]) - 0.3 * before[-1])
-                        n_cmp += 1
-            return worst, n_cmp
-
-        worst, n_cmp = error(t_last + 0.3, t_last + 3.0)
-        assert n_cmp > 100 and worst <= 3 * BAR, f"backup off the target by {worst / BAR} bar"
-        held = [p for t, _, p in truth if t_last + 0.3 < t - t_begin < t_last + 3.0]
-        assert any(lv == 2 and "watchdog" in msg for t, lv, msg in diags)  # graph reports it
-        # Restart: the drive follows again, the backup lets go, the braking goes on.
-        (run / "pressure_controller.pid").unlink()
-        sh("pressure_controller")
-        t_restart = sim_now()
-        assert spin_for(
-            lambda: states[-1][1] == BoosterState.DRIVE_OK and not states[-1][2], 60.0
-        ), "the restarted controller did not take over"
-        t_ok = sim_now()
-        assert spin_for(lambda: sim_now() > t_ok + 2.0, 60.0)
-        # Hand-back (the HCU holds the wheels until the booster's MC pressure has met them,
-        # the cascade re-learns its travel offset), up to the first watchdog trip after it:
-        # under CPU starvation the restarted process answers late now and then, the drive
-        # trips again and the backup takes over once more (docs/reliability.md, known limits).
-        retrip = next(
-            (t - t_begin for t, d, _ in states if t - t_begin > t_ok and d != 0), t_ok + 0.5
-        )
-
-        def target_before(t: float) -> float:
-            return [q for s, q in targets if s <= t - 0.05][-1]
-
-        handback = [
-            (hi - target_before(t), target_before(t) - lo)
-            for t, hi, lo in truth
-            if t_restart < t - t_begin < min(retrip, t_ok + 0.5)
-        ]
-        assert handback, "no sample of the hand-back"
-        over = max(o for o, _ in handback)
-        limit = HANDBACK_REAL_TIME_SHARE * p_before + HANDBACK_REAL_TIME_ALLOWANCE
-        assert over <= limit, f"hand-back overshoot {over / BAR} bar, limit {limit / BAR} bar"
-        # Braking is not lost after the restart (on average: the starved loop chatters).
-        late = [
-            (lo, target_before(t)) for t, _, lo in truth if t_restart < t - t_begin < t_ok + 2.0
-        ]
-        mean_p = sum(p for p, _ in late) / max(len(late), 1)
-        mean_q = sum(q for _, q in late) / max(len(late), 1)
-        assert len(late) > 1000 and mean_p >= 0.5 * mean_q - 1 * BAR, (mean_p, mean_q)
-        worst_after = max(
-            hi - target_before(t) for t, hi, _ in truth if t_restart < t - t_begin < t_ok + 2.0
-        )
-        print(
-            f"last answer at {t_last:.3f} s: watchdog +{(t_wd - t_last) * 1e3:.0f} ms, backup "
-            f"+{(t_bk - t_last) * 1e3:.0f} ms, held {min(held) / BAR:.1f}-{max(held) / BAR:.1f} "
-            f"bar (target {p_before / BAR:.1f}), off the target by <= 30 % + "
-            f"{max(worst, 0.0) / BAR:.1f} bar; restart took over {t_ok - t_restart:.2f} s sim "
-            f"later, hand-back overshoot {over / BAR:+.1f} bar (until the first trip after it, "
-            f"{(retrip - t_ok) * 1e3:.0f} ms), at most {worst_after / BAR:+.1f} bar over the "
-            f"target in the 2 s after; drive OK in "
-            f"{ok_share:.0%} of the samples before the kill"
-        )
-        n.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
-        for node in ("command_player", "plant", "inverse_model", "pressure_controller"):
-            subprocess.run(
-                [str(ROOT / "scripts/stop_node.sh"), node],
-                env=env,
-                cwd=ROOT,
-                stdout=subprocess.DEVNULL,
-            )
-    assert math.isfinite(p_before)
+    rng = random.Random()
+    for k in range(RESTART_RUNS):
+        f = one_run(tmp_path / f"run{k}", rng, domain)
+        print(f"restart run {k}: {f}")
+        assert not f["crashed"], f
+        assert f["backup_after_kill_s"] is not None and f["plant_reported_watchdog"], f
+        assert f["over_bar"] <= BAND / BAR and f["under_bar"] <= BAND / BAR, f
+        assert f["monitor_level"] == 0, f
+        # The booster had the brake back within the window, not before the qualification.
+        assert f["handback_after_restart_s"] is not None, f
+        assert f["handback_after_restart_s"] >= qualify - 0.002, f

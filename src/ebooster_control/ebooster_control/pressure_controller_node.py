@@ -221,6 +221,8 @@ class PressureControllerNode(Node):
         cmd.current_friction = out.current_friction
         cmd.current_load = out.current_load
         cmd.pressure_ref = out.pressure_ref
+        released = u.target_mode == PressureTarget.MODE_RELEASE
+        cmd.target_pressure = 0.0 if released else u.target_pressure
         cmd.position_ref = out.position_ref
         cmd.position_ff = out.position_ff
         cmd.speed_ref = out.speed_ref

@@ -25,6 +25,9 @@ float64 current_feedback  # i_qref, output of the speed loop [A]
 float64 current_friction  # i_qef, load-dependent friction compensation [A]
 float64 current_load      # hydraulic load compensation (pressure x piston area) [A]
 float64 pressure_ref      # pressure being tracked after rate limiting [Pa]
+float64 target_pressure   # the pressure target this command serves [Pa]: the controller's last
+                          # /ebooster/pressure_target, 0 when released or before the first one
+                          # arrives (the HCU hands no brake back to commands serving another)
 float64 position_ref      # output-rod travel reference [m], from the PV feed-forward + PID
 float64 position_ff       # feed-forward part of position_ref (nominal PV curve) [m]
 float64 speed_ref         # motor speed reference [rad/s]

@@ -59,6 +59,10 @@ class Hcu:
     backup = kn.FlagSlot("s", kn.C_BACKUP, "backup pressure build active")
     handback = kn.FlagSlot("s", kn.C_HANDBACK, "hand-back: USVs hold until the MC catches up")
     backup_request = kn.FloatSlot("s", kn.C_BACKUP_REQ, "brake request for the backup [Pa]")
+    qualified = kn.FloatSlot("s", kn.C_QUALIFIED, "the drive qualified so far, backup holding [s]")
+    command_pressure = kn.FloatSlot(
+        "s", kn.C_CMD_PRESSURE, "pressure target the drive's command serves [Pa] (-1: none)"
+    )
     state = kn.view("_state", "ABS state per wheel (NORMAL, HOLD, DUMP, REAPPLY)")
 
     def __init__(self, p: AbsParams, hyd: Hydraulics, wheel_radius: float) -> None:
@@ -72,7 +76,10 @@ class Hcu:
         cp[kn.CP_OPEN_TIME], cp[kn.CP_CLOSED_TIME] = p.reapply_open_time, p.reapply_closed_time
         cp[kn.CP_PULSES], cp[kn.CP_RUN_ON] = p.reapply_pulses, p.pump_run_on
         cp[kn.CP_RADIUS], cp[kn.CP_HANDBACK_TOL] = wheel_radius, p.handback_tolerance
+        cp[kn.CP_QUALIFY_TIME], cp[kn.CP_QUALIFY_GAP] = p.qualify_time, p.qualify_gap
+        cp[kn.CP_QUALIFY_TOL] = p.qualify_tolerance
         self.s = np.zeros(kn.C_N)
+        self.s[kn.C_CMD_PRESSURE] = -1.0
         self.si = np.zeros(kn.CI_N, dtype=np.int64)
         self._state = self.si[kn.CI_STATE : kn.CI_STATE + 4]
 
@@ -81,10 +88,16 @@ class Hcu:
         return bool(self._state.any())  # NORMAL == 0
 
     def update(
-        self, dt: float, wheel_speeds: Sequence[float], booster_ok: bool, accel: float = 0.0
+        self,
+        dt: float,
+        wheel_speeds: Sequence[float],
+        booster_ok: bool,
+        accel: float = 0.0,
+        cmd_age: float = 0.0,
     ) -> None:
         """Run the ESC logic once; ``dt`` is the logic period [s], ``wheel_speeds`` [rad/s],
-        ``accel`` the body's longitudinal acceleration [m/s^2] (the ESC's inertial sensor).
+        ``accel`` the body's longitudinal acceleration [m/s^2] (the ESC's inertial sensor),
+        ``cmd_age`` the age of the drive's command in force [s] (the qualification's gap).
 
         The reference speed is the fastest wheel, or the last reference carried on with the
         body deceleration (at most 1.2 g) while that is higher; the state machine per wheel is
@@ -96,5 +109,14 @@ class Hcu:
             raise ValueError(f"wheel_speeds: expected 4 values, got shape {w.shape}")
         hyd = self.hyd
         kn.hcu_update(
-            self.s, self.si, self.cp, hyd.s, hyd.f, float(dt), w, bool(booster_ok), float(accel)
+            self.s,
+            self.si,
+            self.cp,
+            hyd.s,
+            hyd.f,
+            float(dt),
+            w,
+            bool(booster_ok),
+            float(accel),
+            float(cmd_age),
         )

@@ -505,13 +505,17 @@ NORMAL, HOLD, DUMP, REAPPLY = 0, 1, 2, 3
 C_VREF, C_PUMP_TIMER, C_BACKUP, C_BACKUP_REQ = range(4)
 C_PULSE_T, C_W_PREV = 4, 8  # 4 wheels each
 C_HANDBACK = 12
-C_N = 13
+# Qualification of the drive while the backup holds (hcu_update): how long the drive has been
+# fed on time by commands that agree with the request [s]; the pressure target the command in
+# force serves [Pa] (-1: the command states none).
+C_QUALIFIED, C_CMD_PRESSURE = 13, 14
+C_N = 15
 CI_STATE, CI_PULSES = 0, 4  # 4 wheels each
 CI_N = 8
 CP_MIN_SPEED, CP_SLIP_HOLD, CP_SLIP_DUMP, CP_SLIP_REAPPLY, CP_DECEL_HOLD = range(5)
 CP_OPEN_TIME, CP_CLOSED_TIME, CP_PULSES, CP_RUN_ON, CP_RADIUS = range(5, 10)
-CP_HANDBACK_TOL = 10
-CP_N = 11
+CP_HANDBACK_TOL, CP_QUALIFY_TIME, CP_QUALIFY_GAP, CP_QUALIFY_TOL = 10, 11, 12, 13
+CP_N = 14
 
 
 @_njit
@@ -557,8 +561,10 @@ def hcu_update(
     wheel_speeds: Arr,
     booster_ok: bool,
     accel: float,
+    cmd_age: float,
 ) -> None:
-    """Hcu.update: ABS per wheel, the booster backup and its hand-back, the pump (hcu.py)."""
+    """Hcu.update: ABS per wheel, the booster backup, the drive's qualification and the
+    hand-back, the pump (hcu.py). ``cmd_age``: how old the drive's command is [s]."""
     r = cp[CP_RADIUS]
     vmax = wheel_speeds[0]
     for i in range(1, 4):
@@ -588,7 +594,23 @@ def hcu_update(
             hf[F_INLET_CLOSED + i] = cs[C_PULSE_T + i] % cycle >= cp[CP_OPEN_TIME]
             hf[F_OUTLET_OPEN + i] = False
     request = cs[C_BACKUP_REQ]
-    backup = (not booster_ok) and request > 0.0
+    backup = cs[C_BACKUP] != 0.0
+    if request <= 0.0:
+        backup = False  # nothing to hold or to take back
+    elif not booster_ok:
+        backup = True
+        cs[C_QUALIFIED] = 0.0
+    elif backup:
+        # The drive is fed again while the backup holds: it gets the brake back once its
+        # commands have come on time (no gap over qualify_gap) and agreed with the request
+        # (the pressure target they serve within qualify_tolerance) for qualify_time on end.
+        p_cmd = cs[C_CMD_PRESSURE]
+        agree = p_cmd < 0.0 or abs(p_cmd - request) <= cp[CP_QUALIFY_TOL]  # < 0: none stated
+        if cmd_age <= cp[CP_QUALIFY_GAP] and agree:
+            cs[C_QUALIFIED] += dt
+        else:
+            cs[C_QUALIFIED] = 0.0
+        backup = cs[C_QUALIFIED] < cp[CP_QUALIFY_TIME] - 1e-12
     cs[C_BACKUP] = 1.0 if backup else 0.0
     handback = False
     for k in range(2):
@@ -695,16 +717,19 @@ def plant_run(
     ``pedal``: the input-rod force of each step [N] (empty: none); ``acc[0]``: the electrical
     energy in [J]. ``vehicle_dt`` > 0: the vehicle's step of that length is due after the last
     step (``vs``, ``vp``: Vehicle); ``abs_dt`` > 0: then the ESC logic of that period (``cs``,
-    ``ci``, ``cp``: Hcu), on the drive state of the last step. Returns whether the drive was OK
+    ``ci``, ``cp``: Hcu), on the drive state of the last step. While the backup holds the brake
+    (``cs[C_BACKUP]``) the drive's output stays off. Returns whether the drive was OK
     (enabled, watchdog fed) at the last step.
     """
     ok = False
     nratio = bp[BP_N_RATIO]
     area = hp[HP_AREA]
+    holding = cs[C_BACKUP] != 0.0  # the backup holds the brake: the drive's output stays off
+    t = steps * dt
     for s in range(n):
         t = (steps + s) * dt
         ok = ms[M_ENABLED] != 0.0 and not (t - last_cmd_t > watchdog)
-        i_ref = current_ref if ok else 0.0
+        i_ref = current_ref if ok and not holding else 0.0
         t0, slope = motor_prepare(ms, mp, dt, i_ref, nratio * bs[B_V])
         f_in = pedal[s] if pedal.size > 0 else 0.0
         booster_step(bs, bp, dt, t0, f_in, hs[H_PMC] * area, slope)
@@ -714,7 +739,7 @@ def plant_run(
     if vehicle_dt > 0.0:
         vehicle_step(vs, vp, vehicle_dt, hs[H_PW : H_PW + 4])
     if abs_dt > 0.0:
-        hcu_update(cs, ci, cp, hs, hf, abs_dt, vs[V_W : V_W + 4], ok, vs[V_A])
+        hcu_update(cs, ci, cp, hs, hf, abs_dt, vs[V_W : V_W + 4], ok, vs[V_A], t - last_cmd_t)
     return ok
 
 
@@ -880,8 +905,8 @@ def booster_sense(
     state = DRIVE_OK
     if ms[M_ENABLED] == 0.0:
         state = DRIVE_FAULT
-    elif t - last_cmd_t > watchdog:
-        state = DRIVE_WATCHDOG
+    elif t - last_cmd_t > watchdog or cs[C_BACKUP] != 0.0:
+        state = DRIVE_WATCHDOG  # or fed, but not qualified yet: its output stays off
     so[SO_DRIVE_STATE] = state
     active = False
     for w in range(4):

@@ -169,6 +169,15 @@ class AbsParams:
     handback_tolerance: float = param(
         "Pa", "hand-back: a USV opens once the MC is this close to its circuit", 0, 1e6
     )
+    qualify_time: float = param(
+        "s", "the backup holds until the drive's commands have qualified for this long", 0, 2
+    )
+    qualify_gap: float = param(
+        "s", "qualification: the longest time without a command that still counts", 1e-3, 0.01
+    )
+    qualify_tolerance: float = param(
+        "Pa", "qualification: the commands' pressure target within this of the request", 0, 1e6
+    )
 
     def validate(self) -> None:
         if not self.slip_reapply < self.slip_hold < self.slip_dump:

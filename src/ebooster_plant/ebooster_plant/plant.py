@@ -235,11 +235,15 @@ class Plant:
         self.sense_args = (self._ss, self._sp, self._so, self.delivered)
 
     # --- inputs -------------------------------------------------------------------------------
-    def command_current(self, i_ref: float) -> None:
-        """q-axis current reference I* [A] from the pressure controller (feeds the watchdog)."""
+    def command_current(self, i_ref: float, target: float = math.nan) -> None:
+        """q-axis current reference I* [A] from the pressure controller (feeds the watchdog),
+        with the pressure target [Pa] it serves (the HCU's qualification before a hand-back
+        compares it with its request; NaN: a rig that commands a current without one, which
+        the qualification then does not check)."""
         if math.isfinite(i_ref):
             self.current_ref = i_ref
             self._last_cmd_t = self.t
+            self.hcu.command_pressure = target if math.isfinite(target) and target >= 0 else -1.0
 
     def command_drive(self, torque: float) -> None:
         if math.isfinite(torque):

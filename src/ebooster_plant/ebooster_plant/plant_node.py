@@ -190,7 +190,7 @@ class PlantNode(Node):
                 f"/ebooster/motor_cmd answers a sample {age * 1e-6:.1f} ms old: not applied",
             )
             return
-        self.plant.command_current(msg.current_ref)
+        self.plant.command_current(msg.current_ref, msg.target_pressure)
 
     def _report_drive(self, state: int, backup: bool) -> None:
         """/diagnostics: the drive's watchdog or fault and the HCU backup taking over."""
@@ -198,7 +198,11 @@ class PlantNode(Node):
         if state == BoosterState.DRIVE_OK:
             self.diag.clear_fault()
             return
-        why = "watchdog: no motor command" if state == BoosterState.DRIVE_WATCHDOG else "fault"
+        why = (
+            "watchdog: no motor command (or not qualified yet to take the brake back)"
+            if state == BoosterState.DRIVE_WATCHDOG
+            else "fault"
+        )
         self.diag.count(f"drive_{'watchdog' if state == 1 else 'fault'}_trips")
         self.diag.set_fault(f"booster drive {why}; the HCU backup brakes on the pressure target")
 
