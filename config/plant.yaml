@@ -114,6 +114,10 @@ plant:
       qualify_time: 0.3          # [s] 0..2: covers a restarted node's starved first ~0.2 s
       qualify_gap: 0.008         # [s] 1..10 ms: stricter than the 10 ms watchdog; runs of late answers reset it
       qualify_tolerance: 2.0e+05 # [Pa] 2 bar, 0..10 bar: both units agree on the brake
+      # Probation from the qualification on: a command gap over probation_gap puts the brake
+      # back with the backup at once (a stale current held into the approach is the risk) [E]
+      probation_time: 0.5        # [s] 0..5: the hand-back (<= 0.1 s) and its settling
+      probation_gap: 0.003       # [s] 1..10 ms: two samples missed
     sensors:
       seed: 1
       pressure_noise: 3000.0     # [Pa] 0.03 bar, 1 sigma (250 bar sensor, 0.25 % FS class)

@@ -22,7 +22,18 @@ wheels), opens the HSVs and runs the pump; the closed USV relieves into the MC a
 requested pressure, so the wheels settle at the request. ESP-class pumps deliver 8-14 cm^3/s per
 circuit, so backup builds pressure several times slower than the booster.
 
-Hand-back, when the booster's drive is back while a request is present: the pump drew the
+Qualification, while the backup holds: the drive's output stays off (zero current, whatever
+it is sent; the sample reports DRIVE_WATCHDOG) until its commands have come without a gap over
+``qualify_gap`` and served a pressure target (MotorCommand.target_pressure) within
+``qualify_tolerance`` of the request for ``qualify_time`` on end; a trip or a gap starts it
+over. A restarted controller that answers before it has the target (it then serves 0), or one
+that the machine starves, does not get the brake, and a drive that trips again cannot add
+pressure while the backup holds. Probation, for ``probation_time`` from the qualification on
+(the hand-back included): a command gap over ``probation_gap`` puts the brake back with the
+backup at once, instead of letting the drive hold a stale current into the approach until its
+watchdog (10 ms). The state machine: ebooster_control/README.md, "Who has the brake".
+
+Hand-back, when the drive has qualified while a request is present: the pump drew the
 wheels' fluid from the reservoir, so the circuit holds more fluid than the PV curve at the rod's
 travel, and the MC (rod at rest, compensation ports open) is at zero. Opening the USVs then
 would vent the wheels through the ports, or, once the rod has advanced, add its displacement to
@@ -60,6 +71,7 @@ class Hcu:
     handback = kn.FlagSlot("s", kn.C_HANDBACK, "hand-back: USVs hold until the MC catches up")
     backup_request = kn.FloatSlot("s", kn.C_BACKUP_REQ, "brake request for the backup [Pa]")
     qualified = kn.FloatSlot("s", kn.C_QUALIFIED, "the drive qualified so far, backup holding [s]")
+    probation = kn.FloatSlot("s", kn.C_PROBATION, "probation after a qualification, left [s]")
     command_pressure = kn.FloatSlot(
         "s", kn.C_CMD_PRESSURE, "pressure target the drive's command serves [Pa] (-1: none)"
     )
@@ -78,6 +90,7 @@ class Hcu:
         cp[kn.CP_RADIUS], cp[kn.CP_HANDBACK_TOL] = wheel_radius, p.handback_tolerance
         cp[kn.CP_QUALIFY_TIME], cp[kn.CP_QUALIFY_GAP] = p.qualify_time, p.qualify_gap
         cp[kn.CP_QUALIFY_TOL] = p.qualify_tolerance
+        cp[kn.CP_PROBATION_TIME], cp[kn.CP_PROBATION_GAP] = p.probation_time, p.probation_gap
         self.s = np.zeros(kn.C_N)
         self.s[kn.C_CMD_PRESSURE] = -1.0
         self.si = np.zeros(kn.CI_N, dtype=np.int64)

@@ -509,13 +509,16 @@ C_HANDBACK = 12
 # fed on time by commands that agree with the request [s]; the pressure target the command in
 # force serves [Pa] (-1: the command states none).
 C_QUALIFIED, C_CMD_PRESSURE = 13, 14
-C_N = 15
+# Probation after a qualification: how much of it is left [s].
+C_PROBATION = 15
+C_N = 16
 CI_STATE, CI_PULSES = 0, 4  # 4 wheels each
 CI_N = 8
 CP_MIN_SPEED, CP_SLIP_HOLD, CP_SLIP_DUMP, CP_SLIP_REAPPLY, CP_DECEL_HOLD = range(5)
 CP_OPEN_TIME, CP_CLOSED_TIME, CP_PULSES, CP_RUN_ON, CP_RADIUS = range(5, 10)
 CP_HANDBACK_TOL, CP_QUALIFY_TIME, CP_QUALIFY_GAP, CP_QUALIFY_TOL = 10, 11, 12, 13
-CP_N = 14
+CP_PROBATION_TIME, CP_PROBATION_GAP = 14, 15
+CP_N = 16
 
 
 @_njit
@@ -599,7 +602,16 @@ def hcu_update(
         backup = False  # nothing to hold or to take back
     elif not booster_ok:
         backup = True
-        cs[C_QUALIFIED] = 0.0
+        cs[C_QUALIFIED] = cs[C_PROBATION] = 0.0
+    elif cs[C_PROBATION] > 0.0:
+        # Probation (the hand-back and after it): a command gap over probation_gap puts the
+        # brake back with the backup at once (the USVs trap the wheels, the output goes off)
+        # instead of letting the drive hold a stale current until its watchdog.
+        if cmd_age > cp[CP_PROBATION_GAP]:
+            backup = True
+            cs[C_QUALIFIED] = cs[C_PROBATION] = 0.0
+        else:
+            cs[C_PROBATION] = max(0.0, cs[C_PROBATION] - dt)
     elif backup:
         # The drive is fed again while the backup holds: it gets the brake back once its
         # commands have come on time (no gap over qualify_gap) and agreed with the request
@@ -611,6 +623,8 @@ def hcu_update(
         else:
             cs[C_QUALIFIED] = 0.0
         backup = cs[C_QUALIFIED] < cp[CP_QUALIFY_TIME] - 1e-12
+        if not backup:
+            cs[C_PROBATION] = cp[CP_PROBATION_TIME]
     cs[C_BACKUP] = 1.0 if backup else 0.0
     handback = False
     for k in range(2):

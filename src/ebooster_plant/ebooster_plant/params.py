@@ -178,6 +178,12 @@ class AbsParams:
     qualify_tolerance: float = param(
         "Pa", "qualification: the commands' pressure target within this of the request", 0, 1e6
     )
+    probation_time: float = param(
+        "s", "after a qualification: a command gap over probation_gap is a trip", 0, 5
+    )
+    probation_gap: float = param(
+        "s", "probation: the longest time without a command that is not a trip", 1e-3, 0.01
+    )
 
     def validate(self) -> None:
         if not self.slip_reapply < self.slip_hold < self.slip_dump:
