@@ -177,27 +177,35 @@ def one_run(
 
         sh("pressure_controller")
         sh("plant", "--ros-args", "-p", f"plant:scenario:={work / 'scenario.yaml'}")
-        if not spin_for(lambda: len(answers) > 500, 90.0):
-            raise RuntimeError("the graph did not start")
+        if not spin_for(lambda: len(answers) > 500 and len(states) > 100, 90.0):
+            raise RuntimeError(f"the graph did not start ({len(states)} samples seen)")
         msg.pressure, msg.mode = target, PressureTarget.MODE_ACTIVE
         t_brake = states[-1][0]
         if not spin_for(lambda: states[-1][0] > t_brake + KILL_AFTER, 60.0):
             raise RuntimeError("sim time does not advance")
         os.kill(int((run / "pressure_controller.pid").read_text()), signal.SIGKILL)
         (run / "pressure_controller.pid").unlink()
-        n_old = len(answers)
         spin_for(lambda: False, restart_wait)
-        t_kill = max(t for t, _ in answers[:n_old])  # the last sample the old process answered
-        n_old = len(answers)  # answers still queued when it died arrive before the restart
+        n_old = len(answers)
         sh("pressure_controller")
-        if not spin_for(lambda: len(answers) > n_old, 90.0):
+        if not spin_for(lambda: len(answers) > n_old + 100, 90.0):
             raise RuntimeError("the restarted controller does not answer")
-        # The restart: its first answer this observer got, or the drive fed again if that
-        # was earlier (the observer matches the new publisher only after discovery).
-        back = [t for t, d, bk in states if t > t_kill + 0.03 and d == BoosterState.DRIVE_OK]
-        t_restart = min([answers[n_old][0], *back[:1]])
-        spin_for(lambda: states[-1][0] > t_restart + WINDOW + 0.1, 60.0)
+        t_new = max(t for t, _ in answers)  # after the restart: the window ends before this
+        spin_for(lambda: states[-1][0] > t_new + WINDOW + 0.1, 60.0)
         spin_for(lambda: False, 0.5)  # drain the queues
+        # The kill and the restart from the answered stamps (a loaded observer drains the dead
+        # process's last answers late): the longest gap between answered samples of the
+        # brake, which the new process's start (seconds) makes longer than any trip.
+        stamps = sorted(t for t, _ in answers if t >= t_brake)
+        k = max(range(len(stamps) - 1), key=lambda j: stamps[j + 1] - stamps[j])
+        t_kill = stamps[k]  # the last sample the old process answered
+        # The restart: the new process's first answer this observer got, or the drive fed
+        # again if that was earlier (it matches the new publisher only after discovery; the
+        # old process's commands lapse 10 ms after its last answer).
+        back = [t for t, d, bk in states if t > t_kill + 0.02 and d == BoosterState.DRIVE_OK]
+        t_restart = min([stamps[k + 1], *back[:1]])
+        old_levels = [lv for t, lv in answers if t <= t_kill]
+        new_levels = [lv for t, lv in answers if t >= stamps[k + 1]]
         window = [(t, hi, lo) for t, hi, lo in truth if t_kill <= t <= t_restart + WINDOW]
         after = [(t, d, bk) for t, d, bk in states if t_restart <= t <= t_restart + WINDOW]
         ok_at = [t for t, d, bk in after if d == BoosterState.DRIVE_OK and not bk]
@@ -218,8 +226,8 @@ def one_run(
             booster_share=sum(d == BoosterState.DRIVE_OK for _, d, _ in after)
             / max(len(after), 1),
             trips_after_restart=trips,
-            monitor_level=max((lv for _, lv in answers[n_old:]), default=0),
-            monitor_level_before_kill=max((lv for _, lv in answers[:n_old]), default=0),
+            monitor_level=max(new_levels, default=0),
+            monitor_level_before_kill=max(old_levels, default=0),
             plant_reported_watchdog=any("watchdog" in m for m in plant_diag),
         )
         if trace is not None:
