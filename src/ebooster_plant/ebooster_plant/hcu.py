@@ -22,7 +22,18 @@ wheels), opens the HSVs and runs the pump; the closed USV relieves into the MC a
 requested pressure, so the wheels settle at the request. ESP-class pumps deliver 8-14 cm^3/s per
 circuit, so backup builds pressure several times slower than the booster.
 
-Hand-back, when the booster's drive is back while a request is present: the pump drew the
+Qualification, while the backup holds: the drive's output stays off (zero current, whatever
+it is sent; the sample reports DRIVE_WATCHDOG) until its commands have come without a gap over
+``qualify_gap`` and served a pressure target (MotorCommand.target_pressure) within
+``qualify_tolerance`` of the request for ``qualify_time`` on end; a trip or a gap starts it
+over. A restarted controller that answers before it has the target (it then serves 0), or one
+that the machine starves, does not get the brake, and a drive that trips again cannot add
+pressure while the backup holds. Probation, for ``probation_time`` from the qualification on
+(the hand-back included): a command gap over ``probation_gap`` puts the brake back with the
+backup at once, instead of letting the drive hold a stale current into the approach until its
+watchdog (10 ms). The state machine: ebooster_control/README.md, "Who has the brake".
+
+Hand-back, when the drive has qualified while a request is present: the pump drew the
 wheels' fluid from the reservoir, so the circuit holds more fluid than the PV curve at the rod's
 travel, and the MC (rod at rest, compensation ports open) is at zero. Opening the USVs then
 would vent the wheels through the ports, or, once the rod has advanced, add its displacement to
@@ -59,6 +70,11 @@ class Hcu:
     backup = kn.FlagSlot("s", kn.C_BACKUP, "backup pressure build active")
     handback = kn.FlagSlot("s", kn.C_HANDBACK, "hand-back: USVs hold until the MC catches up")
     backup_request = kn.FloatSlot("s", kn.C_BACKUP_REQ, "brake request for the backup [Pa]")
+    qualified = kn.FloatSlot("s", kn.C_QUALIFIED, "the drive qualified so far, backup holding [s]")
+    probation = kn.FloatSlot("s", kn.C_PROBATION, "probation after a qualification, left [s]")
+    command_pressure = kn.FloatSlot(
+        "s", kn.C_CMD_PRESSURE, "pressure target the drive's command serves [Pa] (-1: none)"
+    )
     state = kn.view("_state", "ABS state per wheel (NORMAL, HOLD, DUMP, REAPPLY)")
 
     def __init__(self, p: AbsParams, hyd: Hydraulics, wheel_radius: float) -> None:
@@ -72,7 +88,11 @@ class Hcu:
         cp[kn.CP_OPEN_TIME], cp[kn.CP_CLOSED_TIME] = p.reapply_open_time, p.reapply_closed_time
         cp[kn.CP_PULSES], cp[kn.CP_RUN_ON] = p.reapply_pulses, p.pump_run_on
         cp[kn.CP_RADIUS], cp[kn.CP_HANDBACK_TOL] = wheel_radius, p.handback_tolerance
+        cp[kn.CP_QUALIFY_TIME], cp[kn.CP_QUALIFY_GAP] = p.qualify_time, p.qualify_gap
+        cp[kn.CP_QUALIFY_TOL] = p.qualify_tolerance
+        cp[kn.CP_PROBATION_TIME], cp[kn.CP_PROBATION_GAP] = p.probation_time, p.probation_gap
         self.s = np.zeros(kn.C_N)
+        self.s[kn.C_CMD_PRESSURE] = -1.0
         self.si = np.zeros(kn.CI_N, dtype=np.int64)
         self._state = self.si[kn.CI_STATE : kn.CI_STATE + 4]
 
@@ -81,10 +101,16 @@ class Hcu:
         return bool(self._state.any())  # NORMAL == 0
 
     def update(
-        self, dt: float, wheel_speeds: Sequence[float], booster_ok: bool, accel: float = 0.0
+        self,
+        dt: float,
+        wheel_speeds: Sequence[float],
+        booster_ok: bool,
+        accel: float = 0.0,
+        cmd_age: float = 0.0,
     ) -> None:
         """Run the ESC logic once; ``dt`` is the logic period [s], ``wheel_speeds`` [rad/s],
-        ``accel`` the body's longitudinal acceleration [m/s^2] (the ESC's inertial sensor).
+        ``accel`` the body's longitudinal acceleration [m/s^2] (the ESC's inertial sensor),
+        ``cmd_age`` the age of the drive's command in force [s] (the qualification's gap).
 
         The reference speed is the fastest wheel, or the last reference carried on with the
         body deceleration (at most 1.2 g) while that is higher; the state machine per wheel is
@@ -96,5 +122,14 @@ class Hcu:
             raise ValueError(f"wheel_speeds: expected 4 values, got shape {w.shape}")
         hyd = self.hyd
         kn.hcu_update(
-            self.s, self.si, self.cp, hyd.s, hyd.f, float(dt), w, bool(booster_ok), float(accel)
+            self.s,
+            self.si,
+            self.cp,
+            hyd.s,
+            hyd.f,
+            float(dt),
+            w,
+            bool(booster_ok),
+            float(accel),
+            float(cmd_age),
         )

@@ -170,7 +170,7 @@ class PlantNode(Node):
                 f"/ebooster/motor_cmd answers a sample {age * 1e-6:.1f} ms old: not applied",
             )
             return
-        self.plant.command_current(msg.current_ref)
+        self.plant.command_current(msg.current_ref, msg.target_pressure)
         self._commanded = True
 
     def _report_drive(self, state: int, backup: bool) -> None:
@@ -188,7 +188,11 @@ class PlantNode(Node):
                 "on the pressure target until then",
             )
             return
-        why = "watchdog: no motor command" if state == BoosterState.DRIVE_WATCHDOG else "fault"
+        why = (
+            "watchdog: no motor command (or not qualified yet to take the brake back)"
+            if state == BoosterState.DRIVE_WATCHDOG
+            else "fault"
+        )
         self.diag.count(f"drive_{'watchdog' if state == 1 else 'fault'}_trips")
         self.diag.set_fault(f"booster drive {why}; the HCU backup brakes on the pressure target")
 
