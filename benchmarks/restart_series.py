@@ -76,10 +76,16 @@ def start_hog() -> subprocess.Popen[bytes]:
 
 
 def one_run(
-    work: Path, rng: random.Random, domain: int, trace: Path | None = None
+    work: Path,
+    rng: random.Random,
+    domain: int,
+    trace: Path | None = None,
+    priority: int = 20,
 ) -> dict[str, Any]:
     """One kill and restart (module docstring) in ``work``; returns its figures (and writes
-    the samples to ``trace`` as JSON if given)."""
+    the samples to ``trace`` as JSON if given). ``priority``: the nodes' loop threads under
+    SCHED_FIFO at it, as ``scripts/start_graph.sh`` starts a real-time graph (0: normal
+    scheduling, the loops then share the hogged cores with everything else)."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from ebooster_msgs.msg import BoosterState, MotorCommand, PlantTruth, PressureTarget
@@ -94,7 +100,12 @@ def one_run(
     restart_wait = rng.uniform(0.2, 1.5)
     work.mkdir(parents=True, exist_ok=True)
     run = work / "run"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), EBOOSTER_RUN_DIR=str(run))
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        EBOOSTER_RUN_DIR=str(run),
+        EBOOSTER_RT_PRIORITY=str(priority),
+    )
     (work / "scenario.yaml").write_text(SCENARIO)
 
     def sh(*args: str) -> None:
@@ -301,6 +312,12 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/restart_series.json")
     ap.add_argument("--traces", type=Path, help="keep each run's samples here (JSON per run)")
+    ap.add_argument(
+        "--priority",
+        type=int,
+        default=20,
+        help="SCHED_FIFO priority of the nodes' loops, as start_graph.sh (0: normal scheduling)",
+    )
     ns = ap.parse_args()
     rng = random.Random(ns.seed)
     domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or os.environ.get("ROS_DOMAIN_ID") or 0)
@@ -314,7 +331,7 @@ def main() -> int:
         for k in range(ns.runs):
             trace = ns.traces / f"run{k}.json" if ns.traces else None
             try:
-                f = one_run(Path(d) / f"run{k}", rng, domain, trace)
+                f = one_run(Path(d) / f"run{k}", rng, domain, trace, ns.priority)
             except RuntimeError as exc:
                 f = {"error": str(exc), "crashed": ["graph"]}
             runs.append(f)
