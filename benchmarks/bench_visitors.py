@@ -2,7 +2,7 @@
 
     python benchmarks/bench_visitors.py [--visitors N] [--quiet S] [--no-shared-memory-run]
 
-A real-time run of ``tests/data/visitors.yaml`` (60 s: the ACC follows a lead that brakes and
+A real-time run of ``tests/data/visitors.yaml`` (120 s: the ACC follows a lead that brakes and
 speeds up again every 15 s). For the first ``--quiet`` seconds nobody visits; then
 ``--visitors`` processes of ``ebooster_tools.visitor`` (what the stock tools do: a node, a
 subscription to every topic, commands on /ebooster/decel_cmd and /ebooster/accel_cmd, every
@@ -184,6 +184,7 @@ def _figures(
         "without_visitors": phase(0.0, split),
         "with_visitors": phase(split, min(end, last_visit - start_s + 1.0)),
         "visitors": len(reports),
+        "service_calls_retried": sum(len(r.get("retried", [])) for r in reports),
         "drive_watchdog_trips_during": [during(t) for t in trips if t >= split],
         "visitor_reports": reports,
         "other_realtime_threads": threads,
@@ -209,7 +210,7 @@ def markdown(out: dict[str, Any]) -> str:
         "# Visitors joining a braking real-time graph",
         "",
         f"Made by `{out['command']}` from `docs/visitors_benchmark.json` ({m['cpus']} CPUs, "
-        f"1-minute load {m['load_1min_at_end']:.1f} at the end). Each run: 60 s of "
+        f"1-minute load {m['load_1min_at_end']:.1f} at the end). Each run: 120 s of "
         "`tests/data/visitors.yaml` in real time; in its second phase visitors "
         "(`ebooster_tools.visitor`: what the stock tools do) come one after another. `udp`: "
         "the project's transport profile (`config/dds/loopback_udp.xml`); `shared_memory`: the "

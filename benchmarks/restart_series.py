@@ -14,7 +14,8 @@ again. Figures, all on sim time from the stamps the plant published:
   band is +-5 bar;
 - ``backup_after_kill``: from the last answer to the first sample with the HCU backup on [s];
 - ``handback_after_restart``: from the first answer of the new process to the first sample
-  with the drive OK and the backup off [s] (the qualification and the hand-back);
+  with the drive OK and the backup off [s] (the qualification and the hand-back; waited for
+  up to ``HANDBACK_WAIT`` after the window, None if it did not come);
 - ``trips_after_restart``: watchdog trips of the drive after the restart (starved answers);
 - ``booster_share``: the share of the samples after the restart with the booster driving;
 - ``monitor_level``: the highest plausibility-monitor level the restarted controller
@@ -52,6 +53,9 @@ BAR = 1e5
 BAND = 5 * BAR
 WINDOW = 3.0  # [s]
 KILL_AFTER = 1.5  # [s] sim time of braking before the kill
+#: [s of wall time] after the window, the longest wait for the hand-back (the restarted
+#: process's discovery by the observer and the plant can take seconds on a hogged core)
+HANDBACK_WAIT = 10.0
 SCENARIO = """
 name: controller_restart
 description: the car at rest; the test brakes by pressure target, kills and restarts the controller
@@ -203,6 +207,14 @@ def one_run(
             raise RuntimeError("the restarted controller does not answer")
         t_new = max(t for t, _ in answers)  # after the restart: the window ends before this
         spin_for(lambda: states[-1][0] > t_new + WINDOW + 0.1, 60.0)
+        # the hand-back may come after the window (the HCU holds the brake meanwhile): wait
+        # for it up to HANDBACK_WAIT more, so that a booster that never qualifies shows
+        spin_for(
+            lambda: any(
+                d == BoosterState.DRIVE_OK and not bk for t, d, bk in states[-200:] if t > t_new
+            ),
+            HANDBACK_WAIT,
+        )
         spin_for(lambda: False, 0.5)  # drain the queues
         # The kill and the restart from the answered stamps (a loaded observer drains the dead
         # process's last answers late): the longest gap between answered samples of the
@@ -219,7 +231,9 @@ def one_run(
         new_levels = [lv for t, lv in answers if t >= stamps[k + 1]]
         window = [(t, hi, lo) for t, hi, lo in truth if t_kill <= t <= t_restart + WINDOW]
         after = [(t, d, bk) for t, d, bk in states if t_restart <= t <= t_restart + WINDOW]
-        ok_at = [t for t, d, bk in after if d == BoosterState.DRIVE_OK and not bk]
+        ok_at = [
+            t for t, d, bk in states if t >= t_restart and d == BoosterState.DRIVE_OK and not bk
+        ]
         trips = sum(
             1
             for (_, d0, _), (_, d1, _) in zip(after, after[1:])
@@ -295,7 +309,7 @@ def summary(runs: list[dict[str, Any]], seed: int, wall: float) -> dict[str, Any
         "handback_after_restart_s": sorted(
             f["handback_after_restart_s"] for f in good if f["handback_after_restart_s"]
         ),
-        "no_handback_in_window": sum(f["handback_after_restart_s"] is None for f in good),
+        "no_handback": sum(f["handback_after_restart_s"] is None for f in good),
         "tracebacks_at_stop": sum(bool(f["traceback_at_stop"]) for f in good),
         "wall_s": wall,
         "load_average": os.getloadavg(),

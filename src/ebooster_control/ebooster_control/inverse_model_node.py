@@ -26,6 +26,7 @@ from ebooster_msgs.msg import (
 )
 from geometry_msgs.msg import AccelStamped
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ebooster_common.lockstep import LockstepPeer
@@ -81,7 +82,14 @@ class InverseModelNode(Node):
         # The booster's samples only gate the estimate: the newest is taken at the tick from a
         # reader of a node that is not spun (a wake-up per 1 kHz sample cost +5.7 s of CPU per
         # 20 s of a lockstep run, 29 % of a core; all ten per tick +1.7 s; the newest ~+0.3 s).
-        self._reader = Node("inverse_model_booster_reader", context=self.context)
+        # It serves no services (it is never spun: a service there would never answer a
+        # `ros2 param list` or a type-description request; the parameters are the node's).
+        self._reader = Node(
+            "inverse_model_booster_reader",
+            context=self.context,
+            start_parameter_services=False,
+            parameter_overrides=[Parameter("start_type_description_service", value=False)],
+        )
         self._booster = lean_subscription(
             self._reader, BoosterState, "/ebooster/state", lambda _: None, QOS_BOOSTER
         )

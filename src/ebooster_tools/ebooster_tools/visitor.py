@@ -7,7 +7,8 @@ Like ``ros2 topic echo``, ``ros2 topic pub``, ``ros2 param list/describe/get/set
 ``ros2 service call .../get_type_description``, each run:
 
 - creates its own participant and node (``visitor_<pid>``, on the wall clock, as ros2cli's
-  ``_ros2cli_<pid>`` node is), and waits for discovery to show the graph;
+  ``_ros2cli_<pid>`` node is), and waits for discovery to show the graph (its node list
+  unchanged for two seconds);
 - subscribes to every topic of the graph with the QoS ``ros2 topic echo`` picks (reliable and
   transient-local only when every publisher offers it) and counts what it receives;
 - publishes on /ebooster/decel_cmd (DecelerationCommand, source EXTERNAL, ``cli``) and
@@ -78,28 +79,50 @@ def _echo_qos(node: Node, topic: str) -> QoSProfile:
     )
 
 
+#: [s] discovery is taken as done when the graph's node list has not changed for this long
+SETTLE = 2.0
 #: [ms] each service call's round trip, by service name (the visit's report)
 CALL_MS: dict[str, float] = {}
 
 
+#: the calls sent a second time (their first answer did not come)
+RETRIED: list[str] = []
+
+
 def _call(node: Node, srv_type: Any, name: str, request: Any) -> Any:
     """One service call with the ros2cli pattern (wait for the service, call, spin until the
-    future is done); None when it did not answer in time."""
+    future is done); None when it did not answer in time. A request that goes out as soon as
+    the client has matched the server's request reader can lose its answer: the server's
+    response writer may not have matched the client's reader yet (DDS delivers to matched
+    readers only; ROS 2 services have no handshake for it). A user sends such a command again;
+    so does this, once, and says so (``RETRIED``)."""
     client = node.create_client(srv_type, name)
     try:
         if not client.wait_for_service(timeout_sec=SERVICE_TIMEOUT):
             return None
-        t0 = time.monotonic()
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=SERVICE_TIMEOUT)
-        CALL_MS[name] = round((time.monotonic() - t0) * 1e3, 2)
-        return future.result() if future.done() else None
+        for attempt in range(2):
+            t0 = time.monotonic()
+            future = client.call_async(request)
+            rclpy.spin_until_future_complete(node, future, timeout_sec=SERVICE_TIMEOUT)
+            CALL_MS[name] = round((time.monotonic() - t0) * 1e3, 2)
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+            if attempt == 0:
+                RETRIED.append(name)
+        return None
     finally:
         node.destroy_client(client)
 
 
 def visit_node(node: Node, target: str, report: dict[str, Any]) -> None:
-    """The parameter and type-description calls on ``target`` (a fully qualified name)."""
+    """The parameter and type-description calls on ``target`` (a fully qualified name). A
+    node that offers no parameter services is left out, as ``ros2 param list`` leaves it."""
+    ns, _, name = target.rpartition("/")
+    offered = {s for s, _ in node.get_service_names_and_types_by_node(name, ns or "/")}
+    if f"{target}/list_parameters" not in offered:
+        report["without_parameter_services"].append(target)
+        return
     listed = _call(node, ListParameters, f"{target}/list_parameters", ListParameters.Request())
     if listed is None:
         report["unanswered"].append(f"{target}/list_parameters")
@@ -165,17 +188,26 @@ def visit(listen: float, publish: float, wait_graph: float = 10.0) -> dict[str, 
         "nodes": [],
         "unanswered": [],
         "refused": [],
+        "without_parameter_services": [],
         "phases_ns": {"created": time.time_ns()},  # when each phase began (system clock)
     }
     phases = report["phases_ns"]
     try:
+        # Discovery: until the graph's nodes are seen and their list has not changed for
+        # SETTLE seconds (each participant announces itself at start-up and every 3 s after;
+        # a tool that asks at once sees part of the graph, as `ros2 node list` right after
+        # `ros2 daemon start` does).
         deadline = time.monotonic() + wait_graph
-        topics: list[tuple[str, list[str]]] = []
+        seen: set[str] = set()
+        stable_since = time.monotonic()
         while time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
-            topics = [t for t in node.get_topic_names_and_types() if t[0].startswith("/ebooster")]
-            if topics:
-                break
+            names = {n for n, _ in node.get_node_names_and_namespaces()}
+            if names != seen:
+                seen, stable_since = names, time.monotonic()
+            elif any(t.startswith("/ebooster") for t, _ in node.get_topic_names_and_types()):
+                if time.monotonic() - stable_since >= SETTLE:
+                    break
         phases["subscribe"] = time.time_ns()
         counts: dict[str, int] = {}
         for topic, types in node.get_topic_names_and_types():
@@ -216,6 +248,7 @@ def visit(listen: float, publish: float, wait_graph: float = 10.0) -> dict[str, 
             visit_node(node, target, report)
         report["received"] = counts
         report["call_ms"] = dict(CALL_MS)
+        report["retried"] = list(RETRIED)
     finally:
         phases["leave"] = time.time_ns()
         node.destroy_node()
