@@ -117,7 +117,7 @@ plant:
       # Probation from the qualification on: a command gap over probation_gap puts the brake
       # back with the backup at once (a stale current held into the approach is the risk) [E]
       probation_time: 0.5        # [s] 0..5: the hand-back (<= 0.1 s) and its settling
-      probation_gap: 0.003       # [s] 1..10 ms: two samples missed
+      probation_gap: 0.008       # [s] 1..10 ms: as qualify_gap
     sensors:
       seed: 1
       pressure_noise: 3000.0     # [Pa] 0.03 bar, 1 sigma (250 bar sensor, 0.25 % FS class)
