@@ -27,7 +27,7 @@ again. Figures, all on sim time from the stamps the plant published:
 
     python benchmarks/restart_series.py [--runs 30] [--seed 1] [--out FILE.json]
 
-Writes the runs and a summary as JSON (default ``benchmarks/results/restart_series.json``)
+Writes the runs and a summary as JSON (default ``docs/restart_series.json``)
 and prints one line per run. About 40-60 s per run on two loaded cores.
 """
 
@@ -324,7 +324,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=30)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/restart_series.json")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs/restart_series.json")
     ap.add_argument("--traces", type=Path, help="keep each run's samples here (JSON per run)")
     ap.add_argument(
         "--priority",

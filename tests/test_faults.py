@@ -480,12 +480,15 @@ def test_a_restarted_controller_that_stalls_keeps_the_wheels_in_the_band(
 def test_a_stall_in_the_probation_puts_the_brake_back_with_the_backup(
     plant_params: Any, ctrl_params: Any, mon_params: Any, pressure: float, stall_at: float
 ) -> None:
-    """The restarted controller qualifies, then is not scheduled for 7 ms (under the 10 ms
-    watchdog) ``stall_at`` s into the hand-back: a gap over probation_gap puts the brake back
-    with the backup at once (the drive would otherwise hold its last current, the rod in its
-    approach); the backup holds, the drive qualifies again and the hand-back follows; the
-    wheels within RESTART_BAND throughout, no monitor trip."""
+    """The restarted controller qualifies, then is not scheduled for 1 ms over probation_gap
+    (under the 10 ms watchdog) ``stall_at`` s into the hand-back: a gap over probation_gap
+    puts the brake back with the backup at once (the drive would otherwise hold its last
+    current, the rod in its approach); the backup holds, the drive qualifies again and the
+    hand-back follows; the wheels within RESTART_BAND throughout, no monitor trip."""
     qualify = plant_params.abs.qualify_time
+    gap = plant_params.abs.probation_gap
+    stall = gap + 0.001
+    assert stall < plant_params.motor.watchdog_time  # the watchdog alone would not see it
     t_stall = 1.6 + qualify + stall_at
     tr = hold_loop(
         plant_params,
@@ -494,9 +497,8 @@ def test_a_stall_in_the_probation_puts_the_brake_back_with_the_backup(
         pressure,
         t_stall + qualify + 0.8,
         controller_alive=lambda t: not 1.0 <= t < 1.6,
-        controller_stalled=lambda t: t_stall <= t < t_stall + 0.007,
+        controller_stalled=lambda t: t_stall <= t < t_stall + stall,
     )
-    gap = plant_params.abs.probation_gap
     t_bk = tr.first(tr.backup, after=t_stall)
     assert t_bk is not None and t_bk - t_stall <= gap + 0.003
     assert tr.first(tr.handback, after=t_bk) is not None
