@@ -66,7 +66,7 @@ def visited_run(
     """One run (see the module docstring); returns its figures and the visitors' reports.
     ``shared_memory``: the graph's nodes on Fast DDS's shared-memory transport as well, as
     without the project's profile (``EBOOSTER_DDS_SHM=1``), for comparison."""
-    from ebooster_common.realtime import is_user_data_receiver, thread_scheduling
+    from ebooster_common.realtime import thread_scheduling
 
     run_dir, bag, stats = tmp / "run", tmp / "bag", tmp / "timing.json"
     env = graph_env(run_dir, domain)
@@ -87,11 +87,10 @@ def visited_run(
         time.sleep(quiet)
         for node in LOOP_NODES:
             pid = int((run_dir / f"{node}.pid").read_text())
-            domain_id = int(env["ROS_DOMAIN_ID"])
             threads[node] = [
                 f"{t.name}:{'FIFO' if t.policy == os.SCHED_FIFO else t.policy}:{t.priority}"
                 for t in thread_scheduling(pid)
-                if t.policy != os.SCHED_OTHER and not is_user_data_receiver(t.name, domain_id)
+                if t.policy != os.SCHED_OTHER
             ]
         first_visit = time.time()
         for k in range(visitors):
@@ -187,7 +186,7 @@ def _figures(
         "service_calls_retried": sum(len(r.get("retried", [])) for r in reports),
         "drive_watchdog_trips_during": [during(t) for t in trips if t >= split],
         "visitor_reports": reports,
-        "other_realtime_threads": threads,
+        "realtime_threads": threads,
     }
 
 

@@ -50,6 +50,8 @@ def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
     assert visited["rejected_future_stamps"] == 0, visited
     assert res["without_visitors"]["monitor_not_ok_commands"] == 0, res["without_visitors"]
     assert res["drive_watchdog_trips_first_second"] == 0, "a trip reported at power-up"
-    # the loop threads alone run under SCHED_FIFO, with the user-data receptions below them
-    for node, threads in res["other_realtime_threads"].items():
-        assert len(threads) == 1 and threads[0].endswith(":FIFO:20"), (node, threads)
+    # the loop thread alone at SCHED_FIFO 20; the middleware's threads below it
+    for node, threads in res["realtime_threads"].items():
+        at_top = [t for t in threads if t.endswith(":FIFO:20")]
+        assert len(at_top) == 1, (node, threads)
+        assert all(t.startswith("dds.") for t in threads if t not in at_top), (node, threads)

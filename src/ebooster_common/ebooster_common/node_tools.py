@@ -702,7 +702,7 @@ def _real_time_loop(node: Node) -> None:
         node.get_logger().info(
             f"loop thread at SCHED_FIFO {prio}, the user-data receptions "
             f"({', '.join(receivers) or 'none found'}) at {max(1, prio - 1)}, the middleware's "
-            "other threads at normal priority"
+            f"other threads at {max(1, prio - 2)}"
         )
 
 

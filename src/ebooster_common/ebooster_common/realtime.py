@@ -2,16 +2,14 @@
 
 A node that runs a control loop (the plant and the pressure controller at 1 kHz, the inverse
 model, the ACC planner and the emergency brake at 100 / 50 Hz) raises its own loop thread to
-SCHED_FIFO once everything is built, with the reset-on-fork flag:
+SCHED_FIFO once everything is built, with the reset-on-fork flag, the middleware's user-data
+receptions one below it and its other threads two below (:func:`promote_receivers`):
 
 - The middleware's threads (Fast DDS: ``dds.ev.*`` events and discovery, ``dds.udp.*`` and
-  ``dds.shm.*`` receptions, ``dds.shm.wdog``, ``dds.asyn.*``) were created at normal priority
-  by then and stay there. Raising the whole process (``chrt -f`` on the command line) put them
-  at the loop's priority: FIFO threads of equal priority are not time-sliced, so the
-  discovery work a new participant brings (every visiting tool: ``ros2 topic echo``, the CLI's
-  daemon) ran ahead of the loop on both cores of a 2-core machine, and counted against the
-  kernel's real-time budget (``/proc/sys/kernel/sched_rt_runtime_us``: 95 % of each second;
-  once it is spent every FIFO thread waits for the next period).
+  ``dds.shm.*`` receptions, ``dds.asyn.*``) are below the loop, not at its priority: FIFO
+  threads of equal priority are not time-sliced, so the discovery work a new participant
+  brings (every visiting tool: ``ros2 topic echo``, the CLI's daemon) would run ahead of the
+  loop, and a loop thread cannot preempt them.
 - Threads the loop thread creates later (a worker that writes the learned PV model, threads
   the middleware starts for a new endpoint) start at normal priority (SCHED_RESET_ON_FORK).
 
@@ -82,14 +80,24 @@ def is_user_data_receiver(thread_name: str, domain: int) -> bool:
 def promote_receivers(priority: int, domain: int, pid: int = 0) -> list[str]:
     """Run the user-data reception threads of process ``pid`` (0: this one) under SCHED_FIFO
     ``priority`` (the loop's less one: they hand it its inputs, so a normal process on the
-    same core must not delay them, but the loop preempts them). Returns the threads raised."""
+    same core must not delay them, but the loop preempts them), and the middleware's other
+    threads (``dds.*``: discovery, events) one below them: they share locks with the loop's
+    path (the graph cache, the writers), and a holder preempted by a normal process would
+    hold the loop up (priority inversion), but their work waits for the loop and its inputs.
+    Returns the user-data threads raised."""
     raised = []
     for t in thread_scheduling(pid or os.getpid()):
         if is_user_data_receiver(t.name, domain):
-            try:
-                os.sched_setscheduler(t.tid, os.SCHED_FIFO, os.sched_param(priority))
-            except (PermissionError, ProcessLookupError):
-                continue
+            prio = priority
+        elif t.name.startswith("dds."):
+            prio = max(1, priority - 1)
+        else:
+            continue
+        try:
+            os.sched_setscheduler(t.tid, os.SCHED_FIFO, os.sched_param(prio))
+        except (PermissionError, ProcessLookupError):
+            continue
+        if prio == priority:
             raised.append(t.name)
     return raised
 
