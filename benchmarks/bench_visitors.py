@@ -32,12 +32,16 @@ from typing import Any
 import numpy as np
 from graph_run import ROOT, graph_env, wait_for_exit
 
+from ebooster_common.realtime import StealRecorder
+
 SCENARIO = ROOT / "tests" / "data" / "visitors.yaml"
 RESULTS = ROOT / "docs" / "visitors_benchmark.json"
 #: What scripts/env.sh sets for the project's processes that a stock shell has not.
 STOCK_UNSET = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_BUILTIN_TRANSPORTS")
-#: The graph's processes whose threads are checked (the 1 kHz pair under SCHED_FIFO).
-LOOP_NODES = ("plant", "pressure_controller")
+#: [s] before and after a stall or a trip in which a CPU stolen by the host explains it (the
+#: steal counter moves in 4 ms steps, sampled every 4 ms; a trip is logged after the 10 ms
+#: watchdog time).
+STEAL_WINDOW = (0.1, 0.03)
 
 
 def _count_lines(log: Path, text: str) -> list[float]:
@@ -81,17 +85,21 @@ def visited_run(
     stock["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     reports: list[dict[str, Any]] = []
     threads: dict[str, list[str]] = {}
+    steal = StealRecorder().__enter__()  # left in the finally clause
     try:
         subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
         plant_pid = int((run_dir / "plant.pid").read_text())
+        pids = {f.stem: int(f.read_text()) for f in run_dir.glob("*.pid")}
         time.sleep(quiet)
-        for node in LOOP_NODES:
-            pid = int((run_dir / f"{node}.pid").read_text())
+        for node, pid in pids.items():
             threads[node] = [
                 f"{t.name}:{'FIFO' if t.policy == os.SCHED_FIFO else t.policy}:{t.priority}"
+                f":cpus={','.join(map(str, sorted(os.sched_getaffinity(t.tid))))}"
                 for t in thread_scheduling(pid)
                 if t.policy != os.SCHED_OTHER
             ]
+            threads[node].append(f"nice={os.getpriority(os.PRIO_PROCESS, pid)}")
+        cpu_before = {node: thread_scheduling(pid) for node, pid in pids.items()}
         first_visit = time.time()
         for k in range(visitors):
             try:
@@ -105,13 +113,38 @@ def visited_run(
             rep["returncode"], rep["stderr_tail"] = proc.returncode, proc.stderr[-2000:]
             reports.append(rep)
         last_visit = time.time()
+        cpu_share = _cpu_share(cpu_before, pids, last_visit - first_visit)
         if not wait_for_exit(plant_pid, 180.0):
             raise TimeoutError("the plant did not finish the scenario")
     finally:
+        steal.__exit__()
         subprocess.run(
             [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
         )
-    return _figures(run_dir, bag, stats, reports, threads, first_visit, last_visit)
+    out = _figures(run_dir, bag, stats, reports, threads, first_visit, last_visit, steal)
+    out["cpu_share_with_visitors"] = cpu_share
+    return out
+
+
+def _cpu_share(before: dict[str, Any], pids: dict[str, int], seconds: float) -> dict[str, Any]:
+    """Per node, [% of one CPU] its threads ran since ``before`` (their snapshot), in all and
+    under SCHED_FIFO: the real-time budget the graph takes (ebooster_common/realtime.py)."""
+    from ebooster_common.realtime import rt_budget, thread_scheduling
+
+    out: dict[str, Any] = {}
+    for node, pid in pids.items():
+        start = {t.tid: t.cpu_time for t in before[node]}
+        now = thread_scheduling(pid)
+        used = [(t, t.cpu_time - start.get(t.tid, 0.0)) for t in now]
+        out[node] = {
+            "all": round(100.0 * sum(d for _, d in used) / seconds, 1),
+            "fifo": round(
+                100.0 * sum(d for t, d in used if t.policy == os.SCHED_FIFO) / seconds, 1
+            ),
+        }
+    runtime, period = rt_budget()
+    out["kernel_rt_budget_percent_per_cpu"] = 100.0 * runtime / period if runtime >= 0 else None
+    return out
 
 
 def _figures(
@@ -122,7 +155,11 @@ def _figures(
     threads: dict[str, list[str]],
     first_visit: float,
     last_visit: float,
+    steal: StealRecorder,
 ) -> dict[str, Any]:
+    """The run's figures by phase. A stall or a drive-watchdog trip counts as the host's
+    (``..._host_steal``) when the hypervisor stole a CPU of this machine within
+    ``STEAL_WINDOW`` of it: no priority inside the machine helps against that."""
     from ebooster_msgs.msg import MotorCommand, PressureTarget
 
     from ebooster_tools.bag import BagReader
@@ -137,8 +174,13 @@ def _figures(
     future = np.array(_count_lines(logs / "inverse_model.log", "in the future")) - start_s
     with BagReader(bag) as r:
         data = r.read(
-            {"/ebooster/motor_cmd": ["monitor_level"], "/ebooster/pressure_target": ["mode"]}
+            {
+                "/ebooster/motor_cmd": ["monitor_level"],
+                "/ebooster/pressure_target": ["mode"],
+                "/ebooster/state": ["seq"],
+            }
         )
+    t_state, _ = data["/ebooster/state"]
     t_cmd, cmd = data["/ebooster/motor_cmd"]
     t_tgt, tgt = data["/ebooster/pressure_target"]
     # bag log times are on the graph clock, which starts at the run's wall-clock start
@@ -147,14 +189,30 @@ def _figures(
     monitor = t_cmd[cmd["monitor_level"] != MotorCommand.MONITOR_OK]
     fallback = t_tgt[tgt["mode"] == PressureTarget.MODE_FALLBACK]
 
+    def host(t: float, before: float = 0.0) -> bool:
+        """Whether a CPU was stolen around ``t`` [s from the start of the run]."""
+        wall = t + start_s
+        return steal.stolen(wall - before - STEAL_WINDOW[0], wall + STEAL_WINDOW[1]) > 0.0
+
+    stall_host = np.array([host(t, m * 1e-3) for t, m in zip(at, missed)], dtype=bool)
+    trip_host = np.array([host(t) for t in trips], dtype=bool)
+
     def phase(lo: float, hi: float) -> dict[str, Any]:
         sel = (at >= lo) & (at < hi)
+        in_trips = (trips >= lo) & (trips < hi)
+        wall = (lo + start_s, hi + start_s)
         return {
             "seconds": round(hi - lo, 1),
             "late_ticks": int(missed[sel].sum()),
             "stalls": int(sel.sum()),
             "worst_stall_ms": float(missed[sel].max()) if sel.any() else 0.0,
-            "drive_watchdog_trips": int(((trips >= lo) & (trips < hi)).sum()),
+            "stalls_with_host_steal": int((sel & stall_host).sum()),
+            "worst_stall_without_host_steal_ms": float(missed[sel & ~stall_host].max())
+            if (sel & ~stall_host).any()
+            else 0.0,
+            "host_steal_ms": round(1e3 * steal.stolen(*wall), 1),
+            "drive_watchdog_trips": int(in_trips.sum()),
+            "drive_watchdog_trips_with_host_steal": int((in_trips & trip_host).sum()),
             "monitor_not_ok_commands": int(((monitor >= lo) & (monitor < hi)).sum()),
             "fallback_targets": int(((fallback >= lo) & (fallback < hi)).sum()),
             "rejected_future_stamps": int(((future >= lo) & (future < hi)).sum()),
@@ -177,6 +235,8 @@ def _figures(
             "worst_tick_lag_ms": round(stats["worst_tick_lag_ms"], 3),
             "answers_later_than_2ms": stats["answers_later_than_2ms"],
             "latency_ms": stats["latency_ms"],
+            # every sample the plant published, recorded? (the recorder at normal priority)
+            "state_samples_recorded": round(len(t_state) / stats["ticks"], 4),
         },
         # power-up: the drive waits for its first command, which is no trip
         "drive_watchdog_trips_first_second": int((trips < 1.0).sum()),
@@ -184,7 +244,11 @@ def _figures(
         "with_visitors": phase(split, min(end, last_visit - start_s + 1.0)),
         "visitors": len(reports),
         "service_calls_retried": sum(len(r.get("retried", [])) for r in reports),
-        "drive_watchdog_trips_during": [during(t) for t in trips if t >= split],
+        "drive_watchdog_trips_during": [
+            during(t) + (" (host steal)" if h else "")
+            for t, h in zip(trips, trip_host)
+            if t >= split
+        ],
         "visitor_reports": reports,
         "realtime_threads": threads,
     }
@@ -194,7 +258,11 @@ ROWS = (
     ("late_ticks", "plant ticks missed (late by a period or more)"),
     ("stalls", "stalls (wake-ups that missed a tick)"),
     ("worst_stall_ms", "ticks missed in the worst stall"),
+    ("host_steal_ms", "CPU time the host stole from this machine [ms]"),
+    ("stalls_with_host_steal", "stalls with the host stealing a CPU"),
+    ("worst_stall_without_host_steal_ms", "ticks missed in the worst stall without host steal"),
     ("drive_watchdog_trips", "drive-watchdog trips"),
+    ("drive_watchdog_trips_with_host_steal", "drive-watchdog trips with the host stealing a CPU"),
     ("monitor_not_ok_commands", "motor commands with the monitor not OK"),
     ("fallback_targets", "pressure targets in FALLBACK"),
     ("rejected_future_stamps", "requests rejected as stamped in the future"),

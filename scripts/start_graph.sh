@@ -71,12 +71,28 @@ if (( record )); then
   EBOOSTER_RT_PRIORITY=0 start recorder --ros-args -p "recorder:output:=$bag"
 fi
 # Real-time runs: the loop threads (not the middleware's) of the 1 kHz pair (plant, controller)
-# at SCHED_FIFO priority 20 where allowed
-# (EBOOSTER_RT_PRIORITY=0 turns it off), the 100 Hz / 50 Hz chain above it (inverse model,
-# ACC planner, emergency brake) at 10 below that: on a loaded machine it kept its rate only
-# so. The recorder and the command player stay at normal priority; lockstep runs need none.
+# at SCHED_FIFO priority 20 where allowed (EBOOSTER_RT_PRIORITY=0 turns it off), each on a CPU
+# of its own when there are two: the plant's on the last CPU the graph may use, the
+# controller's on the one before. The 100 Hz / 50 Hz chain (inverse model, ACC planner,
+# emergency brake) at normal priority with nice -10 where allowed: real-time threads have a
+# budget of 95 % of each CPU, and a CPU over it stops them all for up to 50 ms
+# (ebooster_common/realtime.py). The recorder and the command player stay at normal priority;
+# lockstep runs need none of it.
 rt="${EBOOSTER_RT_PRIORITY-20}"; (( lockstep )) && rt=0
-chain=$(( rt > 10 ? rt - 10 : rt ))
+chain_nice=0; (( rt > 0 )) && chain_nice=-10
+plant_cpu=""; ctrl_cpu=""
+if (( rt > 0 )) && [[ "${EBOOSTER_PIN_LOOPS:-1}" != 0 ]]; then  # EBOOSTER_PIN_LOOPS=0: no pinning
+  read -r plant_cpu ctrl_cpu < <(python - "$loop_cpus" <<'PY'
+import os, sys
+cpus = set()
+for part in filter(None, sys.argv[1].split(",")):
+    lo, _, hi = part.partition("-")
+    cpus.update(range(int(lo), int(hi or lo) + 1))
+cpus = sorted(cpus or os.sched_getaffinity(0))
+print(*(cpus[-1], cpus[-2]) if len(cpus) >= 2 else ("", ""))
+PY
+  )
+fi
 # EBOOSTER_NVM_DIR=DIR: the controller keeps its learned PV model in DIR/pv_model.json across
 # runs, as an ECU's non-volatile memory does (off by default: every run starts from the
 # configured model, so lockstep runs stay identical).
@@ -86,13 +102,16 @@ if [[ -n "${EBOOSTER_NVM_DIR:-}" ]]; then
   nvm="$(cd "$EBOOSTER_NVM_DIR" && pwd)/pv_model.json"
   ctrl_args=(--ros-args -p "pressure_controller:monitor.adaptation.store:=$nvm")
 fi
-EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" start pressure_controller "${ctrl_args[@]}"
-EBOOSTER_RT_PRIORITY="$chain" start inverse_model
+EBOOSTER_CPUS="$loop_cpus" EBOOSTER_LOOP_CPU="$ctrl_cpu" EBOOSTER_RT_PRIORITY="$rt" \
+  start pressure_controller "${ctrl_args[@]}"
+EBOOSTER_RT_PRIORITY=0 EBOOSTER_NICE="$chain_nice" start inverse_model
 if (( acc )); then
-  EBOOSTER_RT_PRIORITY="$chain" start acc_planner --ros-args \
+  EBOOSTER_RT_PRIORITY=0 EBOOSTER_NICE="$chain_nice" start acc_planner --ros-args \
     -p "acc_planner:set_speed:=$set_speed" -p "acc_planner:time_gap:=$time_gap"
 fi
-if (( emergency )); then EBOOSTER_RT_PRIORITY="$chain" start emergency_brake; fi
+if (( emergency )); then
+  EBOOSTER_RT_PRIORITY=0 EBOOSTER_NICE="$chain_nice" start emergency_brake
+fi
 if (( cmds )); then EBOOSTER_RT_PRIORITY=0 start command_player --scenario "$scenario"; fi
 plant_args=(-p "plant:scenario:=$scenario" "${plant_extra[@]}")
 if (( lockstep )); then
@@ -116,5 +135,6 @@ fi
 if ! python -m ebooster_tools.wait_nodes --timeout 60 "${rec[@]}" "${peers[@]}"; then
   echo "[start_graph] starting the plant without them" >&2
 fi
-EBOOSTER_CPUS="$loop_cpus" EBOOSTER_RT_PRIORITY="$rt" "$S/start_node.sh" plant --ros-args \
+EBOOSTER_CPUS="$loop_cpus" EBOOSTER_LOOP_CPU="$plant_cpu" EBOOSTER_RT_PRIORITY="$rt" \
+  "$S/start_node.sh" plant --ros-args \
   "${plant_args[@]}"

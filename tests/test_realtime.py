@@ -72,3 +72,35 @@ def test_only_the_calling_thread_is_raised_and_its_new_threads_are_not() -> None
     assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the main thread was not touched
     fifo = [s for s in seen["threads"] if s.policy == os.SCHED_FIFO]  # type: ignore[attr-defined]
     assert [(s.tid, s.priority) for s in fifo] == [(seen["tid"], 5)]
+
+
+def test_requested_cpu_is_checked() -> None:
+    allowed = sorted(os.sched_getaffinity(0))
+    assert realtime.requested_cpu({}) is None
+    assert realtime.requested_cpu({realtime.CPU_ENV: f" {allowed[-1]} "}) == allowed[-1]
+    for bad in ("last", str(max(allowed) + 1), "-1"):
+        with pytest.raises(ValueError, match=realtime.CPU_ENV):
+            realtime.requested_cpu({realtime.CPU_ENV: bad})
+
+
+def test_only_the_calling_thread_is_pinned() -> None:
+    cpu = sorted(os.sched_getaffinity(0))[-1]
+    before = os.sched_getaffinity(0)
+    seen: dict[str, object] = {}
+
+    def loop() -> None:
+        seen["why"] = realtime.pin_this_thread(cpu)
+        seen["mine"] = os.sched_getaffinity(0)
+
+    t = threading.Thread(target=loop)
+    t.start()
+    t.join()
+    assert seen["why"] == ""
+    assert seen["mine"] == {cpu}
+    assert os.sched_getaffinity(0) == before  # the main thread was not touched
+    assert realtime.pin_this_thread(None) == ""
+
+
+def test_the_rt_budget_is_read_from_the_kernel() -> None:
+    runtime, period = realtime.rt_budget()
+    assert period > 0 and (runtime == -1 or 0 <= runtime <= period)

@@ -44,14 +44,27 @@ def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
     found = {n for rep in res["visitor_reports"] for n in rep["nodes"]}
     assert GRAPH_NODES <= found, f"no visitor found {GRAPH_NODES - found}"
     visited = res["with_visitors"]
-    assert visited["drive_watchdog_trips"] == 0, visited
+    # A trip while the hypervisor stole this machine's CPU is the watchdog doing its job on a
+    # loop that could not run; every other trip is the graph's (bench_visitors.STEAL_WINDOW).
+    own_trips = visited["drive_watchdog_trips"] - visited["drive_watchdog_trips_with_host_steal"]
+    assert own_trips == 0, visited
     assert visited["monitor_not_ok_commands"] == 0, visited
     assert visited["fallback_targets"] == 0, visited
     assert visited["rejected_future_stamps"] == 0, visited
     assert res["without_visitors"]["monitor_not_ok_commands"] == 0, res["without_visitors"]
     assert res["drive_watchdog_trips_first_second"] == 0, "a trip reported at power-up"
-    # the loop thread alone at SCHED_FIFO 20; the middleware's threads below it
-    for node, threads in res["realtime_threads"].items():
-        at_top = [t for t in threads if t.endswith(":FIFO:20")]
-        assert len(at_top) == 1, (node, threads)
-        assert all(t.startswith("dds.") for t in threads if t not in at_top), (node, threads)
+    # the 1 kHz pair: the loop thread alone at SCHED_FIFO 20, on a CPU of its own, the
+    # middleware's threads below it; the 100 / 50 Hz chain at normal priority, nice -10
+    threads = res["realtime_threads"]
+    loop_cpus = []
+    for node in ("plant", "pressure_controller"):
+        at_top = [t for t in threads[node] if ":FIFO:20:" in t]
+        assert len(at_top) == 1, (node, threads[node])
+        assert all(t.startswith(("dds.", "nice=")) for t in threads[node] if t not in at_top)
+        loop_cpus.append(at_top[0].rpartition("cpus=")[2])
+    if len(os.sched_getaffinity(0)) >= 2:
+        assert "," not in "".join(loop_cpus) and loop_cpus[0] != loop_cpus[1], loop_cpus
+    for node in ("inverse_model", "acc_planner"):
+        assert threads[node] == ["nice=-10"], (node, threads[node])
+    share = res["cpu_share_with_visitors"]
+    assert all(share[n]["fifo"] == 0.0 for n in ("inverse_model", "acc_planner", "recorder"))

@@ -691,8 +691,14 @@ def _real_time_loop(node: Node) -> None:
     node, its endpoints and the middleware's threads exist."""
     try:
         prio = realtime.requested_priority()
+        cpu = realtime.requested_cpu()
     except ValueError as exc:
         fatal(node, str(exc))
+    why = realtime.pin_this_thread(cpu)
+    if why:
+        node.get_logger().warning(f"{why}; the loop runs on any CPU")
+    elif cpu is not None:
+        node.get_logger().info(f"loop thread on CPU {cpu}")
     why = realtime.promote_this_thread(prio)
     if why:
         node.get_logger().warning(f"{why}; the loop runs at normal priority")

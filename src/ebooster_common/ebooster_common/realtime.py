@@ -15,11 +15,28 @@ receptions one below it and its other threads two below (:func:`promote_receiver
 
 The loop still preempts every normal thread, the middleware's included, whenever it is ready
 to run; what the middleware does for a visitor waits until the loop sleeps.
+
+Real-time threads have a budget per CPU. Linux stops every SCHED_FIFO/RR thread of a CPU for
+the rest of a ``sched_rt_period_us`` window (1 s) once they have run ``sched_rt_runtime_us``
+(950 ms) in it ("sched: RT throttling activated" in the kernel log), so that normal tasks get
+at least 5 %. A loop that shares a CPU with enough other real-time work is then held for up to
+50 ms at once: that was the 50-ms stall a visitor's start-up caused (a ``perf sched`` trace
+showed the plant's loop runnable and a normal process running meanwhile). The 1 kHz pair and
+their receptions take ~100 % of one CPU together on this project's 2-CPU reference machine,
+and the kernel kept both loops on one CPU while they hand each other their samples. Hence
+:func:`pin_this_thread`: each loop thread gets a CPU of its own
+(``EBOOSTER_LOOP_CPU``, set by scripts/start_graph.sh: the plant's the last CPU the graph may
+use, the controller's the one before), and the 100 / 50 Hz chain runs at normal priority with
+a raised weight (``nice -10``) instead of SCHED_FIFO. No CPU then carries more than ~60 % of
+real-time work, under visitors too (``benchmarks/bench_visitors.py`` reports each node's
+share).
 """
 
 from __future__ import annotations
 
 import os
+import threading
+import time
 from dataclasses import dataclass
 
 #: The environment variable that asks a node for a real-time loop thread (1-99; 0 or unset:
@@ -57,6 +74,50 @@ def promote_this_thread(priority: int) -> str:
     except OSError as exc:
         return f"SCHED_FIFO {priority}: {exc.strerror}"
     return ""
+
+
+#: The environment variable that pins a node's loop thread to one CPU (a CPU number; unset or
+#: empty: no pinning). scripts/start_graph.sh sets it for the 1 kHz pair.
+CPU_ENV = "EBOOSTER_LOOP_CPU"
+
+
+def requested_cpu(environ: dict[str, str] | None = None) -> int | None:
+    """The CPU asked for in ``EBOOSTER_LOOP_CPU`` (None: none). Raises ValueError with the
+    reason for anything but a CPU this process may run on."""
+    text = (os.environ if environ is None else environ).get(CPU_ENV, "").strip()
+    if not text:
+        return None
+    try:
+        cpu = int(text)
+    except ValueError:
+        raise ValueError(f"{CPU_ENV}={text!r}: not a CPU number") from None
+    allowed = sorted(os.sched_getaffinity(0))
+    if cpu not in allowed:
+        raise ValueError(f"{CPU_ENV}={cpu}: not one of this process's CPUs {allowed}")
+    return cpu
+
+
+def pin_this_thread(cpu: int | None) -> str:
+    """Keep the calling thread (only it: Linux sets affinity per thread) on ``cpu``. Returns ''
+    on success or when ``cpu`` is None, else why not."""
+    if cpu is None:
+        return ""
+    try:
+        os.sched_setaffinity(0, {cpu})
+    except OSError as exc:
+        return f"CPU {cpu}: {exc.strerror}"
+    return ""
+
+
+def rt_budget() -> tuple[int, int]:
+    """The kernel's real-time budget: (``sched_rt_runtime_us``, ``sched_rt_period_us``); a
+    runtime of -1 is no limit."""
+    base = "/proc/sys/kernel/"
+    with open(base + "sched_rt_runtime_us", encoding="ascii") as f:
+        runtime = int(f.read())
+    with open(base + "sched_rt_period_us", encoding="ascii") as f:
+        period = int(f.read())
+    return runtime, period
 
 
 #: RTPS well-known ports (DDSI-RTPS 2.x, 9.6.1.1): PB + DG * domain + d3 + PG * participant is
@@ -110,6 +171,7 @@ class ThreadSched:
     name: str
     policy: int  # os.SCHED_OTHER, os.SCHED_FIFO, ...
     priority: int  # the real-time priority (0 for normal threads)
+    cpu_time: float = 0.0  # [s] user + system time the thread has run
 
 
 def thread_scheduling(pid: int) -> list[ThreadSched]:
@@ -129,6 +191,56 @@ def thread_scheduling(pid: int) -> list[ThreadSched]:
         # the name is in parentheses and may hold spaces; the fields after it are fixed
         name = stat[stat.index("(") + 1 : stat.rindex(")")]
         fields = stat[stat.rindex(")") + 2 :].split()
-        # fields[0] is the stat file's field 3 (state): rt_priority is field 40, policy 41
-        out.append(ThreadSched(tid, name, int(fields[38]), int(fields[37])))
+        # fields[0] is the stat file's field 3 (state): utime, stime are fields 14, 15,
+        # rt_priority is field 40, policy 41
+        ticks = int(fields[11]) + int(fields[12])
+        out.append(ThreadSched(tid, name, int(fields[38]), int(fields[37]), ticks / CLK_TCK))
     return out
+
+
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_steal() -> dict[int, float]:
+    """[s] per CPU that the hypervisor did not run this machine's virtual CPU although it had
+    work (the steal column of /proc/stat; 0 on bare metal). A loop whose CPU is stolen stalls
+    whatever its priority: such stalls are the host's, not the graph's."""
+    out = {}
+    with open("/proc/stat", encoding="ascii") as f:
+        for line in f:
+            name, *cols = line.split()
+            if name.startswith("cpu") and name != "cpu":
+                out[int(name[3:])] = int(cols[7]) / CLK_TCK
+    return out
+
+
+class StealRecorder:
+    """Samples :func:`cpu_steal` every ``period`` [s] in a thread of its own and keeps the
+    increments with their wall time, so a stall can be told from the host's steal."""
+
+    def __init__(self, period: float = 0.004) -> None:
+        self.period = period
+        self.events: list[tuple[float, int, float]] = []  # (time.time(), cpu, stolen [s])
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="steal", daemon=True)
+
+    def __enter__(self) -> StealRecorder:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _run(self) -> None:
+        last = cpu_steal()
+        while not self._stop.wait(self.period):
+            now, cur = time.time(), cpu_steal()
+            for cpu, v in cur.items():
+                if v > last.get(cpu, v):
+                    self.events.append((now, cpu, v - last[cpu]))
+            last = cur
+
+    def stolen(self, t0: float, t1: float) -> float:
+        """[s] stolen from any CPU, recorded between wall times ``t0`` and ``t1``."""
+        return sum(d for t, _, d in self.events if t0 <= t <= t1)
