@@ -63,4 +63,5 @@ inverse_model:
       hold_pressure: 1.5e+06    # [Pa] 15 bar holds the car on 8 % with margin
       hold_pressure_rate: 5.0e+05  # [Pa/s] 5 bar/s from the stop's pressure (~0.5 m/s^3 of request
                                    #     while the car still rolls; 15 bar within 2-3 s of a stop)
+      shaping_time: 0.03        # [s] x 2 stages: the ACC's command-to-command noise (+-0.03 m/s^2) shaped out, 60 ms lag on a ramp
       allowed_sources: "acc,aeb,external,accel_cmd,cli,replay,scenario"

@@ -40,10 +40,14 @@ pressure_controller:
       pressure_trim: 0.005       # [m] nominal-vs-real offset ~1.3 mm + stiffness spread ~1.5 mm
       pressure_deadband: 3000.0  # [Pa] ~ sensor noise (0.03 bar 1 sigma), half a 12-bit step
       pv_adaptation: 1.0         # [-] learn the PV offset at the measured travel while lagging
+      estimate_time_constant: 0.05  # [s] fused estimate (pressure_estimate.py): the sensor's noise averaged over 50 ms, the travel's PV pressure in between
+      estimate_band: 1.0e+04     # [Pa] 0.1 bar (3 sigma of the sensor): larger residual changes are followed within ms
+      estimate_current_margin: 5.0e+05  # [Pa] 5 bar beyond the friction band: the current disagrees (confidence only)
       feedforward_lead: 0.0015   # [s] the I* transport delay (1 sample) + the rod's lag behind it
       max_compliance: 5.0e-09    # [m/Pa] 0.5 mm/bar: the curve's slope from ~2 bar up
       baseline_compliance_pressure: 3.0e+06  # [Pa] compliance point when not scheduling
       position_kp: 40.0          # [1/s] ~6 Hz position loop
+      position_band: 5.0e-06     # [m] 10 angle counts: at rest the rod holds by friction within +-5 um (<= 0.01 bar above 5 bar)
       speed_kp: 0.16             # [A s/rad] ~29 Hz speed loop (K_t/J): margins 41 deg, 8.7 dB over ~3 ms of delay
       speed_ki: 9.6              # [A/rad] PI zero at 60 rad/s, a third of the crossover
       tracking_time: 0.01        # [s]
@@ -55,6 +59,7 @@ pressure_controller:
       speed: 320.0               # [rad/s] the plant reaches ~330 at 12 V (ebooster_plant.limits)
       acceleration: 6000.0       # [rad/s^2] feed-forward trajectory braking / release
       build_acceleration: 30000.0  # [rad/s^2] speeding up in a build (i_qc1 ~32 A; I* 72 A on 50->120 bar)
+      approach_time: 0.01        # [s] the request's stream period: goals within ~0.4 mm are approached first-order in 10 ms
       port_travel: 0.0019        # [m] nominal dead travel 1.4 mm + port closing + margin
       port_speed: 100.0          # [rad/s] through the ports after a take-over (-> 32 mm/s at the rod)
       build_port_speed: 200.0    # [rad/s] through the ports in a build (63 mm/s at the rod; README)

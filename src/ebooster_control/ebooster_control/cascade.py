@@ -135,6 +135,19 @@ class Gains:
         0,
         10,
     )
+    estimate_time_constant: float = param(
+        "s",
+        "slow time constant of the fused pressure estimate's residual (pressure_estimate.py; "
+        "0: the loop feeds back the sensor alone)",
+        0,
+        1,
+    )
+    estimate_band: float = param(
+        "Pa", "innovation of the fused estimate beyond which its residual follows fast", 1e2, 1e6
+    )
+    estimate_current_margin: float = param(
+        "Pa", "the current's tolerance outside its friction band (estimate's confidence)", 0, 1e7
+    )
     feedforward_lead: float = param(
         "s", "the feed-forward travel leads the pressure reference by this", 0, 0.02
     )
@@ -145,6 +158,9 @@ class Gains:
         "Pa", "fixed compliance point w/o scheduling", 0, 2e7
     )
     position_kp: float = param("1/s", "position loop gain k_y", 0, 1000)
+    position_band: float = param(
+        "m", "travel error the position loop ignores while the rod is at rest (hysteresis)", 0, 1e-4
+    )
     speed_kp: float = param("A s/rad", "speed PI gain", 0, 10)
     speed_ki: float = param("A/rad", "speed PI integral gain", 0, 1000)
     tracking_time: float = param("s", "anti-windup tracking time of the speed PI", 1e-4, 1)
@@ -169,6 +185,9 @@ class Limits:
         "rad/s^2", "motor acceleration of the feed-forward trajectory", 100, 1e6
     )
     port_travel: float = param("m", "travel until the MC compensation ports are shut", 0, 0.005)
+    approach_time: float = param(
+        "s", "the feed-forward trajectory's speed is at most |goal - travel| / this (0: off)", 0, 0.05
+    )
     port_speed: float = param(
         "rad/s", "feed-forward speed limit until port_travel (after a take-over)", 1, 2000
     )
@@ -321,7 +340,7 @@ class PressureController:
             lim.current,
             g.tracking_time,
             integral=s.item(ck.S_PI + PI_INTEGRAL),
-            array=s[ck.S_PI : ck.S_N],
+            array=s[ck.S_PI : ck.S_EST],
         )
         pa = np.zeros(ck.params_size(len(n.pv_travel), len(g.schedule_pressure)))
         pa[ck.P_RATIO], pa[ck.P_J_EQ], pa[ck.P_KT] = self.n, self.j_eq, n.torque_constant
@@ -351,6 +370,10 @@ class PressureController:
         pa[ck.P_RELATIVE_GAIN] = pas.relative_travel_gain
         pa[ck.P_RELATIVE_TARGET] = pas.relative_travel_target
         pa[ck.P_FEEDFORWARD_LEAD] = g.feedforward_lead
+        pa[ck.P_ESTIMATE_TAU], pa[ck.P_ESTIMATE_BAND] = g.estimate_time_constant, g.estimate_band
+        pa[ck.P_ESTIMATE_MARGIN] = g.estimate_current_margin
+        pa[ck.P_POSITION_BAND] = g.position_band
+        pa[ck.P_APPROACH_TIME] = lim.approach_time
         pa[ck.P_PV_N], pa[ck.P_SCHEDULE_N] = len(n.pv_travel), len(g.schedule_pressure)
         pa[ck.P_TABLES :] = (
             n.pv_travel

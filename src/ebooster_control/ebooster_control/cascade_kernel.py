@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from ebooster_common import tables
 from ebooster_common.arrays import njit_calling
 from ebooster_control import pid as pid_module
+from ebooster_control import pressure_estimate as pe
 from ebooster_control.pid import (
     PI_HI,
     PI_LO,
@@ -40,7 +41,7 @@ from ebooster_control.pid import (
 )
 
 Arr = NDArray[np.float64]
-njit = njit_calling(pid_module, tables)  # the kernels below call pid.py's and the tables'
+njit = njit_calling(pid_module, pe, tables)  # the kernels below call pid.py's, pe's, tables'
 
 MODE_IDLE, MODE_ACTIVE, MODE_PASSIVE, MODE_BLENDED, MODE_ABS, MODE_HOLD, MODE_FAULT = range(7)
 TARGET_RELEASE, TARGET_ACTIVE, TARGET_HOLD, TARGET_FALLBACK = range(4)
@@ -59,7 +60,8 @@ S_Y_FF, S_V_FF, S_W_FF, S_ALPHA_FF, S_Y_HOLD, S_HOLDING, S_TRAVEL_OFFSET, S_TAKE
 S_PV_SCALE, S_PV_OFFSET, S_ANGLE_PREV, S_TAKEOVER_END = 15, 16, 17, 18
 S_PID = 19  # the pressure PID's array (pid.PID_*)
 S_PI = S_PID + PID_N  # the speed PI's array (pid.PI_*)
-S_N = S_PI + PI_N
+S_EST = S_PI + PI_N  # the fused pressure estimate's array (pressure_estimate.E_*)
+S_N = S_EST + pe.E_N
 
 # --- parameters p ----------------------------------------------------------------------------
 P_RATIO, P_J_EQ, P_KT, P_AREA, P_COULOMB, P_LOAD_FRICTION, P_SPRING_RATE, P_PRELOAD = range(8)
@@ -72,7 +74,11 @@ P_PEDAL_THRESHOLD, P_RELATIVE_GAIN, P_RELATIVE_TARGET, P_FEEDFORWARD_LEAD = rang
 P_STATIC, P_STRIBECK_SPEED, P_BREAKAWAY_SPEED = range(37, 40)  # break-away compensation
 P_PV_N, P_SCHEDULE_N = 40, 41  # table lengths
 P_BUILD_PORT_SPEED = 42  # the feed-forward's speed through the ports in a build
-P_TABLES = 43  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
+# the fused pressure estimate (pressure_estimate.py; tau 0: the sensor alone)
+P_ESTIMATE_TAU, P_ESTIMATE_BAND, P_ESTIMATE_MARGIN = 43, 44, 45
+P_POSITION_BAND = 46  # the position loop's hysteresis while the rod is at rest
+P_APPROACH_TIME = 47  # the feed-forward trajectory's least time constant on a goal
+P_TABLES = 48  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
 
 
 def params_size(pv_points: int, schedule_points: int) -> int:
@@ -242,6 +248,55 @@ def loop_speed(s: Arr, p: Arr, dt: float, motor_angle: float, motor_speed: float
 
 
 @njit
+def loop_pressure(
+    s: Arr, p: Arr, o: Arr, dt: float, mc_pressure: float, y: float, w: float
+) -> float:
+    """The pressure the loop feeds back [Pa]: the fused estimate (pressure_estimate.py) of the
+    sensor, the rod's travel from the motor angle through the adapted PV model (with the
+    travel offset) and the current (the last I*, which the drive's current loop settles
+    within a sample; judged while the rotor is within the Stribeck speed), or the sensor
+    alone with ``estimate_time_constant`` 0. The pressure PID, its PV-offset learning and
+    the load compensation read it; the driver's demand reads the sensor."""
+    tau = p[P_ESTIMATE_TAU]
+    if tau <= 0.0:
+        return mc_pressure
+    area = p[P_AREA]
+    p_i = (p[P_KT] * p[P_RATIO] * o[O_CURRENT_REF] - p[P_PRELOAD] - p[P_SPRING_RATE] * y) / area
+    band = (p[P_STATIC] + p[P_LOAD_FRICTION] * (p_i if p_i > 0.0 else 0.0) * area) / area
+    margin = p[P_ESTIMATE_MARGIN] if abs(w) < p[P_STRIBECK_SPEED] else 0.0
+    return pe.estimate_step(
+        s[S_EST : S_EST + pe.E_N],
+        dt,
+        tau,
+        p[P_ESTIMATE_BAND],
+        p[P_DEADBAND],
+        mc_pressure,
+        True,
+        pressure_for(s, p, y - s[S_TRAVEL_OFFSET]),
+        p_i,
+        band,
+        margin,
+    )
+
+
+@njit
+def position_error(p: Arr, e: float, w: float) -> float:
+    """The travel error the position loop acts on [m]: while the rotor is within the Stribeck
+    speed (about at rest) only what lies beyond +-``position_band``, counted from its edge
+    (continuous); moving, all of it. A rod at rest holds by its friction anywhere in the
+    band: a request that moves by micrometres (a slow ramp, the last of the request's noise)
+    is taken up in one slip once the band is left, instead of a stick-slip back and forth
+    around each sample (reversals). Leaving the band on the other side takes twice its
+    width."""
+    band = p[P_POSITION_BAND]
+    if band <= 0.0 or abs(w) >= p[P_STRIBECK_SPEED]:
+        return e
+    c = -band if -band > e else e
+    c = band if band < c else c
+    return e - c
+
+
+@njit
 def outside_deadband(p: Arr, e: float) -> float:
     """The pressure error beyond +-``pressure_deadband``, counted from its edge [Pa]."""
     band = p[P_DEADBAND]
@@ -344,7 +399,7 @@ def controller_step(
     n = p[P_RATIO]
     ff_on = p[P_FEEDFORWARD] != 0.0
     y = motor_angle / n
-    p_meas = mc_pressure
+    p_meas = loop_pressure(s, p, o, dt, mc_pressure, y, w)
     p_max = p[P_PRESSURE_MAX]
     # Requests: ADAS target, driver's boost demand; the stronger wins (driver override).
     p_adas = 0.0
@@ -437,6 +492,15 @@ def controller_step(
             if v_lim < v_ff:
                 v_ff = v_lim
         a_up = (p[P_BUILD_ACC] if fast else p[P_ACCELERATION]) / n
+        # Small goal changes (the request's last noise, a slow ramp's 10 ms steps) gently:
+        # at most |e| / approach_time, a first-order approach instead of a full-acceleration
+        # kick of a few micrometres (the rotor reversing at each sample). Steps larger than
+        # v_ff approach_time keep the full speed until the braking curve takes over.
+        t_app = p[P_APPROACH_TIME]
+        if t_app > 0.0:
+            v_app = abs(y_goal - y_prev) / t_app
+            if v_app < v_ff:
+                v_ff = v_app
         y_ff, v_new = profile_step(
             y_prev, s[S_V_FF], y_goal, v_ff, p[P_ACCELERATION] / n, dt, a_up
         )
@@ -535,7 +599,7 @@ def controller_step(
     k_acc = dt / 0.005
     s[S_ALPHA_FF] += (1.0 if 1.0 < k_acc else k_acc) * (a_ff - s[S_ALPHA_FF])
     s[S_W_FF] = w_ff_new
-    w_ref = n * p[P_POSITION_KP] * ky_scale * (y_ref - y) + w_ff_new
+    w_ref = n * p[P_POSITION_KP] * ky_scale * position_error(p, y_ref - y, w) + w_ff_new
     w_lim = p[P_SPEED]
     if -w_lim > w_ref:
         w_ref = -w_lim

@@ -148,6 +148,13 @@ class Arbitration:
     hold_pressure_rate: float = param(
         "Pa/s", "the hold pressure is approached from the stop's pressure at this rate", 1e4, 1e9
     )
+    shaping_time: float = param(
+        "s",
+        "time constant of each of the two low-pass stages that shape a comfort request "
+        "(ACC, external; not emergency) before eq. (12) (0: off)",
+        0,
+        0.2,
+    )
     allowed_sources: str = param("-", "comma-separated source_id allow-list ('*': any)")
 
 
@@ -353,6 +360,8 @@ class BrakeRequestManager:
         self.p = p
         self._req: dict[int, _Request] = {}
         self.decel = 0.0
+        self.shaped = 0.0  # the request the pressure is computed for (``_shape``) [m/s^2]
+        self._shape_1 = 0.0  # the shaper's first stage [m/s^2]
         self._winner = SOURCE_EXTERNAL
         self._last_active = -math.inf
         self._last_decel_cmd = 0.0
@@ -514,6 +523,7 @@ class BrakeRequestManager:
             else (a.fallback_jerk if mode == MODE_FALLBACK else a.release_jerk)
         )
         self.decel = rate_limit(self.decel, target, jerk, down, dt)
+        self._shape(dt, mode == MODE_ACTIVE and self._winner == SOURCE_EMERGENCY)
         p, achieved, limited = self._pressure(mode, stopped, dt)
         if stopped and self.decel > 0.0:
             # The hold pressure ramps in from the pressure the car stopped with: a step to it
@@ -587,18 +597,38 @@ class BrakeRequestManager:
             d_road -= self._drive_decel
             self.estimator.update(self._x_f, self._d_meas - d_road, dt, (self._x_f - x_old) / dt)
 
+    def _shape(self, dt: float, emergency: bool) -> None:
+        """Request shaping: the jerk-limited request through two first-order stages of
+        ``shaping_time`` each (critically damped), the request the pressure is computed for.
+        A comfort source's stream (the ACC's at 50 Hz, ramped through its steps by the
+        command spread) carries the radar's noise, +-0.03 m/s^2 from one command to the next
+        (+-0.5 bar at the wheels); followed sample by sample, each step started and stopped
+        the controller's feed-forward trajectory and the motor reversed 40-70 times a second.
+        Two stages make the shaped request's rate continuous as well; on the jerk-limited
+        ramps the shaping costs 2 ``shaping_time`` of lag. An emergency request passes
+        unshaped (no latency added), and so does the release's end: once the request is zero
+        and the shaped one within 1e-4 m/s^2 of it, it is zero."""
+        tau = self.p.arbitration.shaping_time
+        if emergency or tau <= 0.0 or (self.decel <= 0.0 and self.shaped < 1e-4):
+            self._shape_1 = self.shaped = self.decel
+            return
+        k = min(1.0, dt / tau)
+        self._shape_1 += k * (self.decel - self._shape_1)
+        self.shaped += k * (self._shape_1 - self.shaped)
+
     def _pressure(self, mode: int, stopped: bool, dt: float) -> tuple[float, float, bool]:
-        """Eq. (12) inverted for the request plus the feedback correction."""
+        """Eq. (12) inverted for the shaped request plus the feedback correction."""
         fb = self.p.feedback
         # Mass and pad-mu errors scale with the request: a correction learned in a firm stop
         # is applied in proportion to a light request, not in full (0.1 m/s^2 asked must not
         # brake at 1.5 m/s^2 because the last stop learned +1.4 m/s^2).
-        c = self.correction * min(1.0, max(self.decel, 0.0) / fb.full_correction_deceleration)
+        d = self.shaped
+        c = self.correction * min(1.0, max(d, 0.0) / fb.full_correction_deceleration)
         p, achieved, limited = pressure_for_deceleration(
-            self.p.vehicle, max(self.decel + c, 0.0), self.speed, self.grade, self.effectiveness
+            self.p.vehicle, max(d + c, 0.0), self.speed, self.grade, self.effectiveness
         )
         k = min(1.0, dt / fb.reference_lag) if fb.reference_lag > 0.0 else 1.0
-        self._d_model += k * (self.decel - self._d_model)
+        self._d_model += k * (d - self._d_model)
         self._d_model_f += min(1.0, dt / fb.measurement_time_constant) * (
             self._d_model - self._d_model_f
         )
@@ -606,7 +636,7 @@ class BrakeRequestManager:
             fb.integral_gain > 0.0
             and mode == MODE_ACTIVE
             and not stopped
-            and self.decel >= fb.min_deceleration
+            and d >= fb.min_deceleration
             and math.isfinite(self._d_meas)
             and self._slip < fb.slip_freeze
         )

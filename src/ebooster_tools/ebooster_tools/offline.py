@@ -68,6 +68,7 @@ from ebooster_common.records import record
 from ebooster_common.stamp_gate import StampGate
 from ebooster_control import cascade_kernel as ck
 from ebooster_control import pid as pid_module
+from ebooster_control import pressure_estimate as pe
 from ebooster_control import pv_adaptation as pva
 from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
 from ebooster_control.inverse_model import (
@@ -124,7 +125,7 @@ T_MOTOR_SPEED_TRUE, T_ELECTRICAL, T_COPPER = range(13, 16)
 T_N = 16
 
 
-@njit_calling(kn, ck, pid_module, pva, tables)
+@njit_calling(kn, ck, pid_module, pe, pva, tables)
 def run_ticks(
     m: int,
     row: int,
