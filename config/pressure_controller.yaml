@@ -60,6 +60,7 @@ pressure_controller:
       acceleration: 6000.0       # [rad/s^2] feed-forward trajectory braking / release
       build_acceleration: 30000.0  # [rad/s^2] speeding up in a build (i_qc1 ~32 A; I* 72 A on 50->120 bar)
       approach_time: 0.01        # [s] the request's stream period: goals within ~0.4 mm are approached first-order in 10 ms
+      approach_ramp: 5.0e+06     # [Pa/s] 50 bar/s: above the ACC's shaped ramps (2.2 m/s^3, <= ~40 bar/s); a 1 Hz 10-50 bar sine reaches 125
       port_travel: 0.0019        # [m] nominal dead travel 1.4 mm + port closing + margin
       port_speed: 100.0          # [rad/s] through the ports after a take-over (-> 32 mm/s at the rod)
       build_port_speed: 200.0    # [rad/s] through the ports in a build (63 mm/s at the rod; README)

@@ -188,6 +188,9 @@ class Limits:
     approach_time: float = param(
         "s", "the feed-forward trajectory's speed is at most |goal - travel| / this (0: off)", 0, 0.05
     )
+    approach_ramp: float = param(
+        "Pa/s", "request ramps faster than this add their own speed to approach_time's", 0, 1e9
+    )
     port_speed: float = param(
         "rad/s", "feed-forward speed limit until port_travel (after a take-over)", 1, 2000
     )
@@ -373,7 +376,7 @@ class PressureController:
         pa[ck.P_ESTIMATE_TAU], pa[ck.P_ESTIMATE_BAND] = g.estimate_time_constant, g.estimate_band
         pa[ck.P_ESTIMATE_MARGIN] = g.estimate_current_margin
         pa[ck.P_POSITION_BAND] = g.position_band
-        pa[ck.P_APPROACH_TIME] = lim.approach_time
+        pa[ck.P_APPROACH_TIME], pa[ck.P_APPROACH_RAMP] = lim.approach_time, lim.approach_ramp
         pa[ck.P_PV_N], pa[ck.P_SCHEDULE_N] = len(n.pv_travel), len(g.schedule_pressure)
         pa[ck.P_TABLES :] = (
             n.pv_travel

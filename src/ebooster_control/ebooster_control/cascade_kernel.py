@@ -77,8 +77,8 @@ P_BUILD_PORT_SPEED = 42  # the feed-forward's speed through the ports in a build
 # the fused pressure estimate (pressure_estimate.py; tau 0: the sensor alone)
 P_ESTIMATE_TAU, P_ESTIMATE_BAND, P_ESTIMATE_MARGIN = 43, 44, 45
 P_POSITION_BAND = 46  # the position loop's hysteresis while the rod is at rest
-P_APPROACH_TIME = 47  # the feed-forward trajectory's least time constant on a goal
-P_TABLES = 48  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
+P_APPROACH_TIME, P_APPROACH_RAMP = 47, 48  # the feed-forward's gentle approach of a goal
+P_TABLES = 49  # pv_travel, pv_pressure (P_PV_N each), schedule p, position, speed
 
 
 def params_size(pv_points: int, schedule_points: int) -> int:
@@ -493,12 +493,20 @@ def controller_step(
                 v_ff = v_lim
         a_up = (p[P_BUILD_ACC] if fast else p[P_ACCELERATION]) / n
         # Small goal changes (the request's last noise, a slow ramp's 10 ms steps) gently:
-        # at most |e| / approach_time, a first-order approach instead of a full-acceleration
-        # kick of a few micrometres (the rotor reversing at each sample). Steps larger than
-        # v_ff approach_time keep the full speed until the braking curve takes over.
+        # at most |e| / approach_time, a first-order approach, instead of a
+        # full-acceleration kick of a few micrometres at each sample (the rotor reversing).
+        # A fast ramp (its extrapolation's rate, ``extrapolate``, beyond ``approach_ramp``:
+        # a sine, not a comfort request) adds its own travel speed (no lag on it; on slower
+        # ramps the extrapolation's sawtooth would pass to the rod). Steps
+        # larger than v_ff approach_time keep the full speed until the braking curve takes
+        # over.
         t_app = p[P_APPROACH_TIME]
         if t_app > 0.0:
-            v_app = abs(y_goal - y_prev) / t_app
+            ramp = 0.0
+            if s[S_REQ_AGE] <= 1.5 * s[S_REQ_HORIZON]:  # extrapolating: the stream goes on
+                if abs(s[S_REQ_RATE]) > p[P_APPROACH_RAMP]:
+                    ramp = abs(s[S_REQ_RATE]) * compliance(s, p, p_ref)
+            v_app = abs(y_goal - y_prev) / t_app + ramp
             if v_app < v_ff:
                 v_ff = v_app
         y_ff, v_new = profile_step(
