@@ -184,9 +184,20 @@ def baseline(params: ControllerParams) -> ControllerParams:
     return paramspec.replace_flat(params, off)
 
 
+#: The pieces added after the port (issue 16: the fused pressure estimate, the position
+#: hysteresis at rest, the gentle approach of small goal changes), off: the reference is the
+#: ported controller.
+AFTER_PORT = {
+    "gains.estimate_time_constant": 0.0,
+    "gains.position_band": 0.0,
+    "limits.approach_time": 0.0,
+}
+
+
 def cases(
     params: ControllerParams,
 ) -> dict[str, tuple[ControllerParams, Callable[[float], Event]]]:
+    params = paramspec.replace_flat(params, AFTER_PORT)
     return {
         "steps": (params, _steps),
         "sine": (params, _sine),

@@ -27,7 +27,9 @@ SIGMA, LSB = 3e3, 6.1e3  # the sensor: 0.03 bar noise, 12-bit steps
 
 
 def estimator() -> PressureEstimator:
-    return PressureEstimator(PV_TRAVEL, PV_PRESSURE, MECH, tau=0.05, z_band=1e4, sensor_sigma=SIGMA)
+    return PressureEstimator(
+        PV_TRAVEL, PV_PRESSURE, MECH, tau=0.05, z_band=1e4, sensor_sigma=SIGMA
+    )
 
 
 def balance_current(p: float, y: float) -> float:

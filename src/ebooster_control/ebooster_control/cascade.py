@@ -159,7 +159,10 @@ class Gains:
     )
     position_kp: float = param("1/s", "position loop gain k_y", 0, 1000)
     position_band: float = param(
-        "m", "travel error the position loop ignores while the rod is at rest (hysteresis)", 0, 1e-4
+        "m",
+        "travel error the position loop ignores while the rod is at rest (hysteresis)",
+        0,
+        1e-4,
     )
     speed_kp: float = param("A s/rad", "speed PI gain", 0, 10)
     speed_ki: float = param("A/rad", "speed PI integral gain", 0, 1000)
@@ -186,7 +189,10 @@ class Limits:
     )
     port_travel: float = param("m", "travel until the MC compensation ports are shut", 0, 0.005)
     approach_time: float = param(
-        "s", "the feed-forward trajectory's speed is at most |goal - travel| / this (0: off)", 0, 0.05
+        "s",
+        "the feed-forward trajectory's speed is at most |goal - travel| / this (0: off)",
+        0,
+        0.05,
     )
     approach_ramp: float = param(
         "Pa/s", "request ramps faster than this add their own speed to approach_time's", 0, 1e9
