@@ -190,7 +190,7 @@ class Limits:
     port_travel: float = param("m", "travel until the MC compensation ports are shut", 0, 0.005)
     approach_time: float = param(
         "s",
-        "the feed-forward trajectory's speed is at most |goal - travel| / this (0: off)",
+        "the feed-forward trajectory's speed is at most abs(goal - travel) / this (0: off)",
         0,
         0.05,
     )
