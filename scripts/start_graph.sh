@@ -67,17 +67,15 @@ PY
 )" || exit 2
 fi
 export EBOOSTER_CPUS="$rest_cpus"
-if (( record )); then
-  EBOOSTER_RT_PRIORITY=0 start recorder --ros-args -p "recorder:output:=$bag"
-fi
 # Real-time runs: the loop threads (not the middleware's) of the 1 kHz pair (plant, controller)
 # at SCHED_FIFO priority 20 where allowed (EBOOSTER_RT_PRIORITY=0 turns it off), each on a CPU
 # of its own when there are two: the plant's on the last CPU the graph may use, the
 # controller's on the one before. The 100 Hz / 50 Hz chain (inverse model, ACC planner,
 # emergency brake) at normal priority with nice -10 where allowed: real-time threads have a
 # budget of 95 % of each CPU, and a CPU over it stops them all for up to 50 ms
-# (ebooster_common/realtime.py). The recorder and the command player stay at normal priority;
-# lockstep runs need none of it.
+# (ebooster_common/realtime.py). The recorder too runs at nice -10: at nice 0 beside a loaded
+# machine's other processes it kept 57-63 % of the 1 kHz samples, at -10 95 %. The command
+# player stays at normal priority; lockstep runs need none of it.
 rt="${EBOOSTER_RT_PRIORITY-20}"; (( lockstep )) && rt=0
 chain_nice=0; (( rt > 0 )) && chain_nice=-10
 plant_cpu=""; ctrl_cpu=""
@@ -92,6 +90,10 @@ cpus = sorted(cpus or os.sched_getaffinity(0))
 print(*(cpus[-1], cpus[-2]) if len(cpus) >= 2 else ("", ""))
 PY
   )
+fi
+if (( record )); then
+  EBOOSTER_RT_PRIORITY=0 EBOOSTER_NICE="$chain_nice" start recorder --ros-args \
+    -p "recorder:output:=$bag"
 fi
 # EBOOSTER_NVM_DIR=DIR: the controller keeps its learned PV model in DIR/pv_model.json across
 # runs, as an ECU's non-volatile memory does (off by default: every run starts from the

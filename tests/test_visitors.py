@@ -54,7 +54,8 @@ def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
     assert res["without_visitors"]["monitor_not_ok_commands"] == 0, res["without_visitors"]
     assert res["drive_watchdog_trips_first_second"] == 0, "a trip reported at power-up"
     # the 1 kHz pair: the loop thread alone at SCHED_FIFO 20, on a CPU of its own, the
-    # middleware's threads below it; the 100 / 50 Hz chain at normal priority, nice -10
+    # middleware's threads below it; the 100 / 50 Hz chain and the recorder at normal
+    # priority, nice -10
     threads = res["realtime_threads"]
     loop_cpus = []
     for node in ("plant", "pressure_controller"):
@@ -64,7 +65,7 @@ def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
         loop_cpus.append(at_top[0].rpartition("cpus=")[2])
     if len(os.sched_getaffinity(0)) >= 2:
         assert "," not in "".join(loop_cpus) and loop_cpus[0] != loop_cpus[1], loop_cpus
-    for node in ("inverse_model", "acc_planner"):
+    for node in ("inverse_model", "acc_planner", "recorder"):
         assert threads[node] == ["nice=-10"], (node, threads[node])
     share = res["cpu_share_with_visitors"]
     assert all(share[n]["fifo"] == 0.0 for n in ("inverse_model", "acc_planner", "recorder"))
