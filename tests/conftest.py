@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import HealthCheck, Phase, settings
 
 from ebooster_common import paramspec, scenario
 from ebooster_control.cascade import ControllerParams
@@ -18,6 +19,21 @@ CONFIG = ROOT / "config"
 # The benchmark scripts define the paper's test figures once; tests import them from there.
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import graph_run  # noqa: E402 - found through the path set just above
+
+# Property-based tests (tests/test_fuzz_inputs.py): the suite's profile is derandomized (the
+# same streams every run, no example database, a failure reported as found: shrinking one can
+# take minutes) and sized to the suite's budget; the campaign (``pytest
+# --hypothesis-profile=campaign``) draws 10 000 random streams per test and shrinks a failure.
+_FUZZ = {"deadline": None, "database": None, "suppress_health_check": list(HealthCheck)}
+settings.register_profile(
+    "suite",
+    max_examples=200,
+    derandomize=True,
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),
+    **_FUZZ,
+)
+settings.register_profile("campaign", max_examples=10_000, **_FUZZ)
+settings.load_profile("suite")
 
 
 @pytest.fixture(scope="session")

@@ -47,6 +47,12 @@ class FaultTrace:
     current_ref: list[float] = field(default_factory=list)
     current_q: list[float] = field(default_factory=list)  # the drive's q-axis current, truth [A]
     reasons: list[str] = field(default_factory=list)
+    p_read: list[float] = field(default_factory=list)  # the MC pressure sensor's reading [Pa]
+    p_est: list[float] = field(default_factory=list)  # the pressure the cascade got [Pa]
+    rod: list[float] = field(default_factory=list)  # rod-travel sensor [m]
+    speed: list[float] = field(default_factory=list)  # motor speed sensor [rad/s]
+    i_meas: list[float] = field(default_factory=list)  # the drive's measured i_q [A]
+    codes: list[int] = field(default_factory=list)  # the monitor's latched fault code
     detected_at: float | None = None
 
     def first(self, pred: object, after: float = 0.0) -> float | None:
@@ -142,4 +148,10 @@ def run_loop(
         tr.drive_state.append(out.booster.drive_state)
         tr.current_ref.append(pending[0] if pending is not None else 0.0)
         tr.current_q.append(tru.current_q)
+        tr.p_read.append(b.mc_pressure)
+        tr.p_est.append(r.pressure_estimate if r is not None else b.mc_pressure)
+        tr.rod.append(b.rod_travel)
+        tr.speed.append(b.motor_speed)
+        tr.i_meas.append(b.current_q)
+        tr.codes.append(getattr(r, "code", 0) if r is not None else 0)
     return tr

@@ -25,7 +25,14 @@ from ebooster_control.inverse_model import (
     SOURCE_EXTERNAL,
     BrakeRequestManager,
 )
-from ebooster_control.monitor import BOOSTER_OFF, OK, PRESSURE_OFF, MonitorConfig
+from ebooster_control.monitor import (
+    BOOSTER_OFF,
+    FAULT_COMPONENTS,
+    OK,
+    PRESSURE_OFF,
+    Fault,
+    MonitorConfig,
+)
 from fault_loop import FaultTrace, run_loop
 
 T_FAULT = 1.0  # [s] fault injected while holding 50 bar
@@ -65,25 +72,27 @@ def wheels(tr: FaultTrace, t: float, skip: tuple[int, ...] = ()) -> list[float]:
     return [p for i, p in enumerate(tr.p_wheel[at(tr, t)]) if i not in skip]
 
 
-# fault: (level, largest detection time [s] after the fault, after which event [s], bound)
+# fault: (level, largest detection time [s] after the fault, after which event [s], the
+# component's code)
 MATRIX = {
     # Booster off: the HCU pump builds the target in place of the booster.
-    "booster_failed": (BOOSTER_OFF, 0.003, T_FAULT),
+    "booster_failed": (BOOSTER_OFF, 0.003, T_FAULT, Fault.DRIVE),
     # The drive may run any answer to the samples of the last current_window (13 ms, the
     # rx-lag limit): the deficit is judged against the smallest of them, ~20 ms.
-    "phase_loss": (BOOSTER_OFF, 0.025, T_FAULT),
+    "phase_loss": (BOOSTER_OFF, 0.025, T_FAULT, Fault.DRIVE_TORQUE),
     # A frozen reading can only be seen once the rod moves: while holding it creeps (friction,
     # the controller's trim) and moves at the latest with the next change of the request.
-    "angle_sensor": (BOOSTER_OFF, 0.020, 1.3),
-    "pressure_sensor_stuck": (PRESSURE_OFF, 0.020, 1.3),
+    "angle_sensor": (BOOSTER_OFF, 0.020, 1.3, Fault.ANGLE_SENSOR),
+    "pressure_sensor_stuck": (PRESSURE_OFF, 0.020, 1.3, Fault.PRESSURE_SENSOR_STUCK),
     # Pressure sensor not trusted: position control on the learned PV curve.
-    "pressure_sensor_dropout": (PRESSURE_OFF, 0.020, T_FAULT),
+    "pressure_sensor_dropout": (PRESSURE_OFF, 0.020, T_FAULT, Fault.PRESSURE_SENSOR_DROPOUT),
     # A drift is found when it has moved the reading monitor.pv_band (0.3 mm of travel) off
     # the level the rod rests at, or off the learned curve by the band plus its uncertainty:
     # at 20 bar/s 0.22 s while holding, 0.33 s during a step (benchmarks/fault_matrix.py).
-    "pressure_sensor_drift": (PRESSURE_OFF, 0.450, T_FAULT),
-    # A valve stuck closed while holding changes nothing until the next apply (1.3 s).
-    "inlet_valve_stuck": (PRESSURE_OFF, 0.250, 1.3),
+    "pressure_sensor_drift": (PRESSURE_OFF, 0.450, T_FAULT, Fault.PRESSURE_SENSOR_DRIFT),
+    # A valve stuck closed while holding changes nothing until the next apply (1.3 s); it is
+    # named by its residual coming with the rod's motion; the sensor stays trusted (OK).
+    "inlet_valve_stuck": (OK, 0.150, 1.3, Fault.INLET_VALVE_STUCK),
 }
 
 
@@ -91,14 +100,15 @@ MATRIX = {
 def test_fault_is_detected_in_time_and_the_pressure_stays_bounded(
     fault: str, plant_params: Any, ctrl_params: Any, mon_params: Any
 ) -> None:
-    level, max_detect, event = MATRIX[fault]
+    level, max_detect, event, code = MATRIX[fault]
     tr = run_fault(fault, plant_params, ctrl_params, mon_params)
     assert tr.detected_at is not None, f"{fault} not detected"
     assert 0.0 < tr.detected_at - T_FAULT and tr.detected_at - event <= max_detect, tr.reasons
     assert tr.level[-1] == level  # latched
-    assert tr.reasons and tr.reasons[0]
+    # Named as the component it is, in the code and the text.
+    assert tr.codes[-1] == code and tr.reasons[0].startswith(FAULT_COMPONENTS[code]), tr.reasons
     # Before the fault nothing tripped; the degraded mode holds to the end.
-    assert all(lv == OK for t, lv in zip(tr.t, tr.level) if t < T_FAULT)
+    assert all(c == Fault.NONE for t, c in zip(tr.t, tr.codes) if t < T_FAULT)
     skip = (0,) if fault == "inlet_valve_stuck" else ()  # the FL wheel is cut off
     # Bound everywhere: never above 1.3 x the target + 5 bar, nor above 160 bar.
     for k, t in enumerate(tr.t):
@@ -118,6 +128,13 @@ def test_fault_is_detected_in_time_and_the_pressure_stays_bounded(
         # step (1.3 s, its latest) reaches 100 bar ~0.55 s later.
         assert all(abs(p - 100 * BAR) <= 10 * BAR for p in wheels(tr, 1.95))
         assert all(abs(p - 30 * BAR) <= 5 * BAR for p in wheels(tr, 2.35))
+    elif level == OK:
+        # A shut inlet valve: pressure control on the (right) sensor goes on, the other
+        # wheels get the target (the inverse model's deceleration feedback makes up for the
+        # lost wheel: test_a_stuck_inlet_valve_is_made_up_by_the_deceleration_feedback).
+        assert not any(tr.backup)
+        assert all(abs(p - 100 * BAR) <= 2 * BAR for p in wheels(tr, 1.95, skip))
+        assert all(abs(p - 30 * BAR) <= 2 * BAR for p in wheels(tr, 2.35, skip))
     else:
         # Position control on the learned PV curve: the drive stays on, no backup.
         assert not any(tr.backup)
@@ -133,7 +150,7 @@ def test_no_false_detection_and_pump_failure_is_not_observable_by_the_booster(
     """The HCU pump runs only in ABS and backup; with a healthy booster a dead pump changes
     nothing the booster's sensors see (the ESC's own pump monitoring must find it)."""
     tr = run_fault(fault, plant_params, ctrl_params, mon_params)
-    assert tr.detected_at is None and max(tr.level) == OK
+    assert tr.detected_at is None and max(tr.level) == OK and not any(tr.codes)
     assert all(abs(p - 100 * BAR) <= 5 * BAR for p in wheels(tr, 1.65))
     assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.35))
 
@@ -144,7 +161,7 @@ def test_no_false_detection_under_abs_on_a_low_mu_road(
     """ABS works the valves (the MC sees a stiffer circuit); the monitor must not trip."""
     sc = make_scenario(ego={"speed": 20.0}, road={"mu": 0.3, "grade": 0.0})
     tr = run_loop(plant_params, ctrl_params, mon_params, sc, lambda t: 80 * BAR, 2.0)
-    assert max(tr.level) == OK, tr.reasons
+    assert max(tr.level) == OK and not any(tr.codes), tr.reasons
 
 
 #: The spread's stiff corner (benchmarks/bench_control.py: PV stiffness +15 %, friction -30 %,
@@ -172,7 +189,7 @@ def test_first_brake_on_a_stiff_circuit_does_not_trip(
         lambda t: prof(t) if t >= 0.1 else 0.0,
         st.duration,
     )
-    assert max(tr.level) == OK, tr.reasons
+    assert max(tr.level) == OK and not any(tr.codes), tr.reasons
     assert not any(tr.backup)
     end = wheels(tr, st.duration - 0.01)
     assert all(abs(p - p_to * BAR) <= 2 * BAR for p in end)
@@ -184,12 +201,12 @@ def test_a_real_fault_on_the_stiff_circuit_is_still_detected(
 ) -> None:
     """The same corner in its first brake with a real fault: found within the matrix's time
     (measured: drift 248 ms, 388 ms with the fixed band; stuck 6 ms after the rod moves)."""
-    level, max_detect, event = MATRIX[fault]
+    level, max_detect, event, _ = MATRIX[fault]
     tr = run_fault(fault, spread_plant(plant_params, STIFF), ctrl_params, mon_params)
     assert tr.detected_at is not None and 0.0 < tr.detected_at - T_FAULT, tr.reasons
     assert tr.detected_at - event <= max_detect, tr.reasons
     assert tr.level[-1] == level
-    assert all(lv == OK for t, lv in zip(tr.t, tr.level) if t < T_FAULT)
+    assert all(c == Fault.NONE for t, c in zip(tr.t, tr.codes) if t < T_FAULT)
 
 
 def test_command_loss_holds_then_ramps_out(inv_params: Any) -> None:
@@ -262,7 +279,7 @@ def test_controller_silent_drive_watchdog_then_hcu_backup_then_recovery(
     assert max(tr.level[: at(tr, 1.6)]) == OK  # a silent controller is not a booster fault
     check_handback(tr, 1.6, 2.0, qualify)
     # The release to 30 bar after the take-over: the surplus goes out through the ports.
-    assert max(tr.level) == OK, tr.reasons
+    assert max(tr.level) == OK and not any(tr.codes), tr.reasons
     assert all(abs(p - 30 * BAR) <= 3 * BAR for p in wheels(tr, 2.35))
 
 
@@ -352,7 +369,7 @@ def test_handback_from_the_backup_is_bumpless(
     )
     assert any(tr.backup)
     check_handback(tr, silent_to, silent_to + 0.7, plant_params.abs.qualify_time)
-    assert max(tr.level) == OK, tr.reasons
+    assert max(tr.level) == OK and not any(tr.codes), tr.reasons
 
 
 #: The band the wheel pressure stays in around the target from a controller's death to 3 s
@@ -379,7 +396,7 @@ def check_restart_band(tr: FaultTrace, t_kill: float, t_end: float) -> tuple[flo
     under = max(tr.target[k] - min(tr.p_wheel[k]) for k in range(k0, k1))
     assert over <= RESTART_BAND, f"{over / BAR:+.2f} bar over the target"
     assert under <= RESTART_BAND, f"{under / BAR:.2f} bar under the target"
-    assert max(tr.level) == OK, tr.reasons
+    assert max(tr.level) == OK and not any(tr.codes), tr.reasons
     return over, under
 
 

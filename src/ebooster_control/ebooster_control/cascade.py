@@ -71,6 +71,38 @@ from ebooster_control.cascade_kernel import TARGET_HOLD as TARGET_HOLD
 from ebooster_control.cascade_kernel import TARGET_RELEASE as TARGET_RELEASE
 from ebooster_control.pid import PI_INTEGRAL, PID_OUTPUT, IncrementalPid, PiController
 
+#: Why a /ebooster/pressure_target is refused (the controller's ``rejected_target.<reason>``).
+TARGET_REJECT_REASONS = ("non_finite", "negative", "mode")
+#: The longest gap between two state samples that is stepped as it is [s]; a longer one, or a
+#: stamp that does not advance, is stepped as one nominal sample (``sample_dt``).
+MAX_SAMPLE_GAP = 0.05
+NOMINAL_SAMPLE = 1e-3  # [s]
+
+
+def target_rejection(pressure: float, mode: int) -> str | None:
+    """Why a pressure target [Pa] with its ``mode`` is refused (one of
+    ``TARGET_REJECT_REASONS``), None when it is taken (a target above ``pressure_max`` is
+    taken and clamped by the step)."""
+    if not math.isfinite(pressure):
+        return "non_finite"
+    if pressure < 0.0:
+        return "negative"
+    if mode not in (TARGET_RELEASE, TARGET_ACTIVE, TARGET_HOLD, TARGET_FALLBACK):
+        return "mode"
+    return None
+
+
+def sample_dt(prev_ns: int | None, t_ns: int) -> tuple[float, bool]:
+    """The step [s] for a state sample stamped ``t_ns`` after one stamped ``prev_ns`` (None:
+    the first), and whether the stamps jumped (back, not at all, or by more than
+    ``MAX_SAMPLE_GAP``): then one nominal sample is assumed."""
+    if prev_ns is None:
+        return NOMINAL_SAMPLE, False
+    dt = (t_ns - prev_ns) * 1e-9
+    if dt <= 0.0 or dt > MAX_SAMPLE_GAP:
+        return NOMINAL_SAMPLE, True
+    return dt, False
+
 
 def interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
     """Linear interpolation in the table ``xs`` -> ``ys``, held at the ends

@@ -104,6 +104,13 @@ REJECT_REASONS = (
 )
 
 
+def decel_from_accel(accel: float) -> float:
+    """The deceleration request [m/s^2] of a /ebooster/accel_cmd ``linear.x`` [m/s^2]
+    (negative brakes, positive asks for no braking); a non-finite one stays non-finite, so
+    ``submit`` refuses it (+inf is no "no braking": it is a broken command)."""
+    return max(0.0, -accel) if math.isfinite(accel) else accel
+
+
 @dataclass(frozen=True)
 class VehicleModel:
     """The inverse model's nominal vehicle (not the plant's truth)."""
@@ -527,6 +534,8 @@ class BrakeRequestManager:
             self._hold_floor = 0.0
         if self.decel <= 0.0 and mode != MODE_HOLD:
             mode = MODE_RELEASE if mode != MODE_FALLBACK else mode
+        if mode == MODE_RELEASE:
+            p = 0.0  # released: no pressure, also where eq. 12 would hold the car downhill
         theta = self.effectiveness
         self._learn(now, dt, p, mode, stopped, limited)
         return TargetOutput(

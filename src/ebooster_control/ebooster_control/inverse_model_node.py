@@ -48,6 +48,7 @@ from ebooster_control.inverse_model import (
     SOURCE_EXTERNAL,
     BrakeRequestManager,
     InverseModelParams,
+    decel_from_accel,
 )
 
 PERIOD = 0.01
@@ -141,7 +142,7 @@ class InverseModelNode(Node):
             stamp_to_ns(msg.header.stamp),
             "accel",
             lambda: self._submit(
-                max(0.0, -ax) if ax == ax else ax, SOURCE_EXTERNAL, "accel_cmd", None, msg.header
+                decel_from_accel(ax), SOURCE_EXTERNAL, "accel_cmd", None, msg.header
             ),
         )
 

@@ -76,6 +76,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import enum
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -101,6 +102,37 @@ OK, PRESSURE_OFF, BOOSTER_OFF = 0, 1, 2
 NOMINAL_PERIOD = 1e-3  # [s] /ebooster/state period
 ABS_SETTLE = 0.2  # [s] after ABS or backup the pressure checks wait this long (valves, LPA)
 LEVEL_NAMES = ("ok", "pressure sensor not trusted", "booster not trusted")
+
+
+class Fault(enum.IntEnum):
+    """What the monitor found, by component: the one table of the machine-readable fault codes
+    (``MonitorResult.code``, ``/ebooster/motor_cmd`` ``monitor_fault``, the controller's
+    ``/diagnostics`` value ``monitor.fault_code``; ebooster_msgs' ``MotorCommand.FAULT_*``
+    constants are these numbers). The latest detection's code is reported."""
+
+    NONE = 0
+    DRIVE = 1  # the motor drive reports DRIVE_FAULT
+    ANGLE_SENSOR = 2  # rotor angle sensor disagrees with the rod-travel sensor
+    DRIVE_TORQUE = 3  # torque deficit: a lost phase or the drive stage
+    PRESSURE_SENSOR_DROPOUT = 4  # MC pressure sensor reads ~0 (open circuit)
+    PRESSURE_SENSOR_STUCK = 5  # MC pressure sensor frozen while the rod moves
+    PRESSURE_SENSOR_DRIFT = 6  # MC pressure reading moves off the PV curve while the rod rests
+    INLET_VALVE_STUCK = 7  # the circuit stiffer with the rod's motion: an inlet valve shut
+    PV_OFFSET = 8  # learned PV offset beyond its limit: pressure sensor offset or hydraulics
+
+
+#: The component each code names, as the diagnostic text and ``monitor.component`` say it.
+FAULT_COMPONENTS = {
+    Fault.NONE: "none",
+    Fault.DRIVE: "motor drive",
+    Fault.ANGLE_SENSOR: "rotor angle sensor",
+    Fault.DRIVE_TORQUE: "motor drive (torque deficit)",
+    Fault.PRESSURE_SENSOR_DROPOUT: "pressure sensor (dropout)",
+    Fault.PRESSURE_SENSOR_STUCK: "pressure sensor (stuck)",
+    Fault.PRESSURE_SENSOR_DRIFT: "pressure sensor (drift)",
+    Fault.INLET_VALVE_STUCK: "inlet valve (stuck closed)",
+    Fault.PV_OFFSET: "pressure sensor offset or hydraulics",
+}
 
 
 @dataclass(frozen=True)
@@ -162,8 +194,8 @@ class MonitorConfig:
 
 @dataclass(frozen=True)
 class MonitorResult:
-    level: int  # OK / PRESSURE_OFF / BOOSTER_OFF (latched)
-    reason: str  # what tripped, with the figures ("" while OK)
+    level: int  # OK / PRESSURE_OFF / BOOSTER_OFF (latched): what is still trusted
+    reason: str  # what tripped, with the figures ("" while nothing did)
     detected_now: bool  # true on the sample a new fault was detected
     pressure_estimate: float  # pressure the cascade gets [Pa] (the sensor, or the PV estimate)
     pv_residual: float  # r - r_0 [m]
@@ -171,6 +203,7 @@ class MonitorResult:
     pv_learned: bool
     travel_offset: float  # surplus travel offset s after an HCU backup phase [m], <= 0
     takeover: bool  # take-over armed (drive off while braking is asked for) or learning
+    code: Fault = Fault.NONE  # the latest detection's component (latched)
 
 
 class PvModel(Protocol):
@@ -201,6 +234,17 @@ class PlausibilityMonitor:
         self._n = nominal.ratio
         self.level = OK
         self.reason = ""
+        self.code = Fault.NONE
+        # A stuck inlet valve (latched): the reading is right, the PV curve no longer is.
+        self.valve_fault = False
+        # Within one brake (from the rod leaving the ports): how the PV residual r changed
+        # across the rod's motions and while it rested (at one target), [m]. A shut inlet
+        # valve makes the circuit stiffer: r moves with the displaced volume, i.e. across a
+        # motion; a drifting reading moves r with time, i.e. also while the rod rests.
+        self._r_prev = math.nan
+        self._moved = False
+        self._dr_motion = 0.0
+        self._dr_rest = 0.0
         self.offset = 0.0
         self._learned_t = 0.0
         self._db = {k: _Debounce() for k in ("angle", "current", "dropout", "pv")}
@@ -255,18 +299,28 @@ class PlausibilityMonitor:
         return ck.pv_pressure(self._pv, self.ref_scale, self.ref_offset, travel)
 
     def _compliance(self, pressure: float) -> float:
-        """dy/dp of the checks' PV curve near ``pressure`` [m/Pa]."""
+        """dy/dp of the checks' PV curve near ``pressure`` [m/Pa] (at its last points above
+        them: a reading far beyond the curve has no slope there, nor a step that resolves)."""
         dp = 1e5
         y = self.travel_for
-        return (y(pressure + dp) - y(max(pressure - dp, 0.0))) / (
-            pressure + dp - max(pressure - dp, 0.0)
-        )
+        lo, hi = max(pressure - dp, 0.0), pressure + dp
+        top = self.nominal.pv_pressure[-1]
+        if hi > top:
+            lo, hi = top - 2.0 * dp, top
+        return (y(hi) - y(lo)) / (hi - lo)
 
-    def _trip(self, level: int, why: str) -> bool:
-        if level <= self.level:
+    def _trip(self, level: int, code: Fault, why: str) -> bool:
+        """Latch a fault: the level it leaves (what is still trusted) and its component. A
+        fault that lowers no trust is latched only as the stuck inlet valve, once."""
+        if code == Fault.INLET_VALVE_STUCK:
+            if self.valve_fault:
+                return False
+            self.valve_fault = True
+        elif level <= self.level:
             return False
-        self.level = level
-        self.reason = why
+        self.level = max(level, self.level)
+        self.code = code
+        self.reason = f"{FAULT_COMPONENTS[code]}: {why}"
         return True
 
     def record_command(self, t: float, current_ref: float) -> None:
@@ -309,7 +363,7 @@ class PlausibilityMonitor:
         static = math.isfinite(u.motor_speed) and abs(u.motor_speed) < p.static_speed
         drive_on = u.drive_state == DRIVE_OK and self.level < BOOSTER_OFF
         if u.drive_state == DRIVE_FAULT:
-            new |= self._trip(BOOSTER_OFF, "motor drive reports a fault (DRIVE_FAULT)")
+            new |= self._trip(BOOSTER_OFF, Fault.DRIVE, "the drive reports DRIVE_FAULT")
         if finite and drive_on:
             new |= self._check_drive(dt, u, current_q, t, static)
         else:
@@ -372,7 +426,8 @@ class PlausibilityMonitor:
         if self._db["angle"].update(abs(mismatch) > p.angle_travel_mismatch, dt, p.angle_debounce):
             new |= self._trip(
                 BOOSTER_OFF,
-                f"rotor angle sensor: angle says {u.motor_angle / self._n * 1e3:.2f} mm, rod "
+                Fault.ANGLE_SENSOR,
+                f"angle says {u.motor_angle / self._n * 1e3:.2f} mm, rod "
                 f"travel sensor {u.rod_travel * 1e3:.2f} mm",
             )
         a = min(1.0, dt / p.current_filter) if dt > 0.0 else 0.0
@@ -398,7 +453,8 @@ class PlausibilityMonitor:
         if self._db["current"].update(deficit, dt, p.current_debounce):
             new |= self._trip(
                 BOOSTER_OFF,
-                f"torque deficit: the drive delivers {self._i_q_f:.1f} A, at least "
+                Fault.DRIVE_TORQUE,
+                f"the drive delivers {self._i_q_f:.1f} A, at least "
                 f"{ref:.1f} A commanded (phase loss or drive stage fault)",
             )
         return new
@@ -413,9 +469,9 @@ class PlausibilityMonitor:
         dropout = pm < p.dropout_pressure and p_travel > p.dropout_travel_pressure
         if self._db["dropout"].update(dropout, dt, p.dropout_debounce):
             new |= self._trip(
-                PRESSURE_OFF,
-                f"pressure sensor dropout: reads {pm / 1e5:.2f} bar, travel "
-                f"{y * 1e3:.2f} mm says {p_travel / 1e5:.1f} bar",
+                self._sensor_level(),
+                Fault.PRESSURE_SENSOR_DROPOUT,
+                f"reads {pm / 1e5:.2f} bar, travel {y * 1e3:.2f} mm says {p_travel / 1e5:.1f} bar",
             )
         # Stuck: a live sensor's quantised reading flickers with its noise, and it must change
         # when the rod moves. Exact equality is deliberate: a frozen value repeats bit for bit.
@@ -428,8 +484,9 @@ class PlausibilityMonitor:
         stuck = self._frozen >= p.stuck_samples and pm > p.pv_min_pressure
         if stuck and implied > p.stuck_pressure_change:
             new |= self._trip(
-                PRESSURE_OFF,
-                f"pressure sensor stuck at {pm / 1e5:.2f} bar for {self._frozen} samples while "
+                self._sensor_level(),
+                Fault.PRESSURE_SENSOR_STUCK,
+                f"frozen at {pm / 1e5:.2f} bar for {self._frozen} samples while "
                 f"the rod moved {(y - self._y_frozen) * 1e3:.3f} mm",
             )
         # PV consistency, quasi-static only (in fast transients the MC pressure leads the
@@ -438,9 +495,18 @@ class PlausibilityMonitor:
         if u.target_pressure != self._level_target:
             self._level, self._static_t = None, 0.0
             self._level_target = u.target_pressure
+            self._moved = True
+        if y_pv < self.nominal.pv_travel[0]:  # behind the ports: a new brake begins
+            self._r_prev, self._moved, self._dr_motion, self._dr_rest = math.nan, False, 0.0, 0.0
         if static and pm > p.pv_min_pressure and self.level == OK:
             r = y_pv - self.travel_for(pm)
             residual = r - self.offset
+            if math.isfinite(self._r_prev):
+                if self._moved:
+                    self._dr_motion += r - self._r_prev
+                else:
+                    self._dr_rest += r - self._r_prev
+            self._r_prev, self._moved = r, False
             if not self.learned:
                 tc = p.pv_learn_fast
                 self._learned_t += dt
@@ -454,7 +520,8 @@ class PlausibilityMonitor:
             k = p.pv_model_sigmas
             a = self._anchor
             band = p.pv_band + k * self._model_sigma(x_p, x_y, None if a is None else (a, a))
-            out = self.learned and abs(residual) > band
+            # With a shut inlet valve the curve is not this circuit's: only the level check.
+            out = self.learned and not self.valve_fault and abs(residual) > band
             what = "of the learned PV curve"
             # The same check against the level the rod rests at (a constant target): a drift
             # that grows while the level holds is judged without the curve's uncertainty
@@ -469,14 +536,8 @@ class PlausibilityMonitor:
                     out, residual, band = True, r - r_l, band_l
                     what = "since the rod came to rest at this level"
             if self._db["pv"].update(out, dt, p.pv_debounce):
-                side = "high" if residual < 0.0 else "low"
-                new |= self._trip(
-                    PRESSURE_OFF,
-                    f"pressure reads {side} for the travel: residual {residual * 1e3:+.2f} mm "
-                    f"beyond +-{band * 1e3:.2f} mm {what} (sensor drift "
-                    "or a hydraulic fault such as a stuck valve)",
-                )
-            elif not out:
+                new |= self._pv_trip(residual, band, what)
+            elif not out and not self.valve_fault:
                 g = min(1.0, dt / tc)
                 self.offset += g * (r - self.offset)
                 if self._anchor is not None:
@@ -484,16 +545,59 @@ class PlausibilityMonitor:
                 if self._level is not None:  # follows as slowly as r_0 once learned
                     r_l, xp_l, xy_l = self._level
                     self._level = (r_l + min(1.0, dt / p.pv_learn_slow) * (r - r_l), xp_l, xy_l)
-            if abs(self.offset) > p.pv_offset_max:
+            if abs(self.offset) > p.pv_offset_max and not self.valve_fault:
                 new |= self._trip(
                     PRESSURE_OFF,
+                    Fault.PV_OFFSET,
                     f"PV curve offset {self.offset * 1e3:.2f} mm beyond "
-                    f"+-{p.pv_offset_max * 1e3:.2f} mm: pressure sensor or hydraulics",
+                    f"+-{p.pv_offset_max * 1e3:.2f} mm",
                 )
         else:
             self._db["pv"].update(False, dt, p.pv_debounce)
             self._level, self._static_t = None, 0.0
+            self._moved = True
         return residual, new
+
+    def _sensor_level(self) -> int:
+        """The level a pressure-sensor fault takes: the PV estimate (PRESSURE_OFF), unless a
+        shut inlet valve has made the PV curve wrong too: then nothing measures the pressure
+        and the drive is released to the HCU backup (BOOSTER_OFF)."""
+        return BOOSTER_OFF if self.valve_fault else PRESSURE_OFF
+
+    def _pv_trip(self, residual: float, band: float, what: str) -> bool:
+        """The PV check tripped: name the part. A reading high for the travel whose residual
+        came with the rod's motions within this brake (at least twice what it moved while the
+        rod rested) is a circuit gone stiffer, a shut inlet valve: the reading is right, the
+        pressure loop keeps it and the other wheels brake (the inverse model's deceleration
+        feedback makes up for the lost one). Anything else moves the reading against the
+        travel: a pressure sensor fault."""
+        side = "high" if residual < 0.0 else "low"
+        figures = (
+            f"pressure reads {side} for the travel: residual {residual * 1e3:+.2f} mm beyond "
+            f"+-{band * 1e3:.2f} mm {what}"
+        )
+        moved, rested = self._dr_motion, self._dr_rest
+        if (
+            not self.valve_fault
+            and residual < 0.0
+            and what.startswith("of the")
+            and moved < 0.0
+            and abs(moved) >= 2.0 * abs(rested)
+        ):
+            self._level, self._static_t = None, 0.0  # the level check starts at this level
+            return self._trip(
+                OK,
+                Fault.INLET_VALVE_STUCK,
+                f"{figures}, {moved * 1e3:+.2f} mm of it with the rod's motions, "
+                f"{rested * 1e3:+.2f} mm while it rested: the circuit is stiffer; pressure "
+                "control on the sensor goes on",
+            )
+        return self._trip(
+            self._sensor_level(),
+            Fault.PRESSURE_SENSOR_DRIFT,
+            f"{figures} ({moved * 1e3:+.2f} mm with the rod's motions, "
+            f"{rested * 1e3:+.2f} mm while it rested)",
+        )
 
     def _model_sigma(self, x_p: float, x_y: float, a: tuple[float, float] | None) -> float:
         """1 sigma [m] of the checks' curve where the residual is judged, from the covariance
@@ -532,6 +636,7 @@ class PlausibilityMonitor:
             self.learned,
             self.surplus,
             self._takeover,
+            self.code,
         )
         self._last = out
         return out

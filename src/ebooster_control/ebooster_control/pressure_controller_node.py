@@ -12,7 +12,6 @@ from a worker thread (a file sync must not stall the 1 kHz loop), and at shutdow
 
 from __future__ import annotations
 
-import math
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -32,9 +31,17 @@ from ebooster_common.node_tools import (
     stamp_to_ns,
 )
 from ebooster_common.nvm import NotStored, StoreError
-from ebooster_control.cascade import ControllerInput, ControllerParams, PressureController
+from ebooster_control.cascade import (
+    TARGET_REJECT_REASONS,
+    ControllerInput,
+    ControllerParams,
+    PressureController,
+    sample_dt,
+    target_rejection,
+)
 from ebooster_control.curve_store import CurveStore
 from ebooster_control.monitor import (
+    FAULT_COMPONENTS,
     LEVEL_NAMES,
     MonitorConfig,
     PlausibilityMonitor,
@@ -72,6 +79,8 @@ class PressureControllerNode(Node):
             "/ebooster/motor_cmd",
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
         )
+        for r in TARGET_REJECT_REASONS:  # by reason on every report from the start
+            self.diag.counts[f"rejected_target.{r}"] = 0
         # Targets before states: with both waiting, the executor serves a target first.
         lean_subscription(
             self, PressureTarget, "/ebooster/pressure_target", self._on_target, QOS_COMMAND
@@ -146,7 +155,9 @@ class PressureControllerNode(Node):
         super().destroy_node()
 
     def _on_target(self, msg: PressureTarget) -> None:
-        if not math.isfinite(msg.pressure) or msg.pressure < 0.0 or msg.mode > 3:
+        why = target_rejection(msg.pressure, msg.mode)
+        if why is not None:
+            self.diag.count(f"rejected_target.{why}")
             self.diag.count("rejected_target", f"pressure target {msg.pressure} / mode {msg.mode}")
             return
         self.lockstep.gate(stamp_to_ns(msg.header.stamp), "target", lambda: self._use(msg))
@@ -174,13 +185,13 @@ class PressureControllerNode(Node):
         self._now_ns = t_ns
         if self.lockstep.enabled:
             self.lockstep.flush(t_ns)
-        dt = 1e-3 if self._last_ns is None else (t_ns - self._last_ns) * 1e-9
+        dt, jumped = sample_dt(self._last_ns, t_ns)
         if self._last_seq >= 0 and msg.seq != self._last_seq + 1:
             self.diag.count("state_samples_missed")
         self._last_seq = msg.seq
-        if dt <= 0.0 or dt > 0.05:
-            self.diag.count("state_time_jumps", f"state sample dt {dt:.4f} s; assuming 1 ms")
-            dt = 1e-3
+        if jumped:
+            gap = (t_ns - (self._last_ns or t_ns)) * 1e-9
+            self.diag.count("state_time_jumps", f"state sample dt {gap:.4f} s; assuming 1 ms")
         self._last_ns = t_ns
         self._rod_travel = msg.rod_travel
         now = self._now_ns or self.get_clock().now().nanoseconds
@@ -204,8 +215,11 @@ class PressureControllerNode(Node):
         out, mon = supervised_step(self.core, self.monitor, dt, u, msg.current_q, t_ns * 1e-9)
         if mon.detected_now:
             self.diag.count("monitor_detections", mon.reason)
-            self.diag.set_fault(f"{LEVEL_NAMES[mon.level]}: {mon.reason}")
+            self.diag.set_fault(f"{mon.reason} ({LEVEL_NAMES[mon.level]})")
             self.diag.values["monitor.level"] = LEVEL_NAMES[mon.level]
+            self.diag.values["monitor.fault_code"] = str(int(mon.code))
+            self.diag.values["monitor.fault"] = mon.code.name
+            self.diag.values["monitor.component"] = FAULT_COMPONENTS[mon.code]
             self.diag.values["monitor.detected_at"] = f"{now * 1e-9:.3f}"
         if out.fault:
             self.diag.count("faults", out.fault)
@@ -227,6 +241,7 @@ class PressureControllerNode(Node):
         cmd.mode = out.mode
         cmd.saturated = out.saturated
         cmd.monitor_level = mon.level
+        cmd.monitor_fault = int(mon.code)
         self.pub.publish(cmd)
 
 

@@ -16,6 +16,18 @@ uint8 MONITOR_OK=0            # booster and sensors trusted
 uint8 MONITOR_PRESSURE_OFF=1  # pressure sensor not trusted: position control on the PV curve
 uint8 MONITOR_BOOSTER_OFF=2   # booster not trusted: zero current, the HCU brakes
 
+# the component the monitor found faulty, latched (the latest detection; ebooster_control's
+# monitor.Fault is the table these mirror)
+uint8 FAULT_NONE=0
+uint8 FAULT_DRIVE=1                    # the drive reports DRIVE_FAULT
+uint8 FAULT_ANGLE_SENSOR=2             # rotor angle sensor
+uint8 FAULT_DRIVE_TORQUE=3             # torque deficit: a lost phase or the drive stage
+uint8 FAULT_PRESSURE_SENSOR_DROPOUT=4  # MC pressure sensor reads ~0
+uint8 FAULT_PRESSURE_SENSOR_STUCK=5    # MC pressure sensor frozen while the rod moves
+uint8 FAULT_PRESSURE_SENSOR_DRIFT=6    # MC pressure reading drifts off the PV curve
+uint8 FAULT_INLET_VALVE_STUCK=7        # an inlet valve shut (stiffer circuit): level stays OK
+uint8 FAULT_PV_OFFSET=8                # PV offset beyond its limit: sensor offset or hydraulics
+
 std_msgs/Header header
 builtin_interfaces/Time state_stamp  # stamp of the /ebooster/state sample this answers
 uint32 state_seq          # sequence number of that sample
@@ -34,3 +46,4 @@ float64 speed_ref         # motor speed reference [rad/s]
 uint8 mode                # one of MODE_*
 bool saturated            # true when the current limit clipped current_ref
 uint8 monitor_level       # one of MONITOR_* (the inverse model stops learning unless OK)
+uint8 monitor_fault       # one of FAULT_*

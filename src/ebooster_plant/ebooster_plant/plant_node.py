@@ -48,6 +48,12 @@ from ebooster_common.node_tools import (
     unsubscribed,
 )
 from ebooster_common.pacing import Pacer
+from ebooster_plant.inputs import (
+    MOTOR_CMD_KEYS,
+    drive_command_rejection,
+    motor_command_rejection,
+    target_rejection,
+)
 from ebooster_plant.params import PlantNodeOptions, PlantParams
 from ebooster_plant.plant import Plant, TickOutput
 
@@ -144,8 +150,15 @@ class PlantNode(Node):
         )
 
     def _on_motor(self, msg: MotorCommand, info: Any) -> None:
-        if not math.isfinite(msg.current_ref):
-            self.diag.count("rejected_motor_cmd", "non-finite current_ref")
+        age = self.now_ns() - stamp_to_ns(msg.state_stamp)
+        why = motor_command_rejection(
+            msg.current_ref,
+            msg.mode == MotorCommand.MODE_FAULT,
+            age,
+            self.plant.params.motor.watchdog_time * 1e9,
+        )
+        if why is not None and why[0] == "non_finite":
+            self.diag.count(MOTOR_CMD_KEYS[why[0]], why[1])
             return
         if self.opts.stats_file and 0 < self._sent_seq - msg.state_seq < len(self._sent_ns):
             # Round trip from this state sample's publication to the answer's arrival (DDS
@@ -156,19 +169,11 @@ class PlantNode(Node):
             self.unanswered_ns.pop(msg.state_seq, None)
             if got - sent > LATE_ANSWER_NS:
                 self.late_answer_ns.append(sent)
-        if msg.mode == MotorCommand.MODE_FAULT:
-            # The controller releases the drive: a fault command is no watchdog refresh, so
-            # the drive zeroes its current and the HCU backup brakes (docs/reliability.md).
-            self.diag.count("motor_cmd_fault_mode")
-            return
-        # Rx-lag check: a command that answers a sample older than the watchdog time is not
-        # applied (a late or re-sent command must not drive the motor); the watchdog trips.
-        age = self.now_ns() - stamp_to_ns(msg.state_stamp)
-        if age > self.plant.params.motor.watchdog_time * 1e9:
-            self.diag.count(
-                "stale_motor_cmd",
-                f"/ebooster/motor_cmd answers a sample {age * 1e-6:.1f} ms old: not applied",
-            )
+        if why is not None:
+            # MODE_FAULT (the controller releases the drive), a stale answer (the rx-lag
+            # check) or one from the future: no watchdog refresh, so the drive zeroes its
+            # current and the HCU backup brakes (docs/reliability.md).
+            self.diag.count(MOTOR_CMD_KEYS[why[0]], "" if why[0] == "fault_mode" else why[1])
             return
         self.plant.command_current(msg.current_ref, msg.target_pressure)
         self._commanded = True
@@ -197,14 +202,16 @@ class PlantNode(Node):
         self.diag.set_fault(f"booster drive {why}; the HCU backup brakes on the pressure target")
 
     def _on_drive(self, msg: DriveCommand) -> None:
-        if not math.isfinite(msg.torque) or msg.torque < 0.0:
-            self.diag.count("rejected_drive_cmd", f"drive torque {msg.torque} invalid")
+        why = drive_command_rejection(msg.torque)
+        if why is not None:
+            self.diag.count("rejected_drive_cmd", why)
             return
         self.plant.command_drive(msg.torque)
 
     def _on_target(self, msg: PressureTarget) -> None:
-        if not math.isfinite(msg.pressure):
-            self.diag.count("rejected_pressure_target", "non-finite pressure")
+        why = target_rejection(msg.pressure)
+        if why is not None:
+            self.diag.count("rejected_pressure_target", why)
             return
         self.plant.request_pressure(
             msg.pressure if msg.mode != PressureTarget.MODE_RELEASE else 0.0
