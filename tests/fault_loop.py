@@ -21,6 +21,11 @@ from ebooster_control.cascade import (
     ControllerParams,
     PressureController,
 )
+from ebooster_control.inverse_model import (
+    SOURCE_EXTERNAL,
+    BrakeRequestManager,
+    InverseModelParams,
+)
 from ebooster_control.monitor import (
     MonitorParams,
     MonitorResult,
@@ -53,6 +58,8 @@ class FaultTrace:
     speed: list[float] = field(default_factory=list)  # motor speed sensor [rad/s]
     i_meas: list[float] = field(default_factory=list)  # the drive's measured i_q [A]
     codes: list[int] = field(default_factory=list)  # the monitor's latched fault code
+    decel: list[float] = field(default_factory=list)  # the car's deceleration, truth [m/s^2]
+    decel_request: list[float] = field(default_factory=list)  # [m/s^2] (with ``decel``)
     detected_at: float | None = None
 
     def first(self, pred: object, after: float = 0.0) -> float | None:
@@ -74,6 +81,7 @@ def run_loop(
     answer_latency: object = None,
     controller_stalled: object = None,
     target_seen: object = None,
+    decel: tuple[InverseModelParams, object] | None = None,
 ) -> FaultTrace:
     """``target(t)`` gives the pressure target [Pa]; ``controller_alive(t)`` False = silent;
     ``commands_lost(t)`` True = the answer the plant would apply at ``t`` is discarded;
@@ -86,7 +94,11 @@ def run_loop(
     and, when it runs again, steps on the newest with dt = the time since its last step (the
     node's rule: 1 ms for a gap over 50 ms); ``target_seen(t)``: the pressure target the
     controller has [Pa] (default ``target``; a restarted node has none, 0, until its
-    subscription has matched the publisher)."""
+    subscription has matched the publisher); ``decel`` (the inverse model's parameters and
+    ``request(t)`` [m/s^2]): the pressure target is the inverse model's instead, stepped at
+    100 Hz as its node is (the request submitted as an external stack's, the vehicle samples
+    and the booster's verdict fed in: its effectiveness estimate and deceleration feedback
+    close the loop on the car's deceleration)."""
     plant = Plant(plant_params, sc)
     ctrl = PressureController(ctrl_params)
     mon = PlausibilityMonitor(mon_params, ctrl_params.nominal)
@@ -100,14 +112,24 @@ def run_loop(
     tr = FaultTrace()
     r: MonitorResult | None = None
     last_step = out.t - period
+    inv = BrakeRequestManager(decel[0]) if decel is not None else None
+    p_inv = 0.0
     for k in range(round(duration / period)):
         t = out.t
+        if inv is not None and decel is not None and k % 10 == 0:
+            d_req = float(decel[1](t))  # type: ignore[operator]
+            inv.submit(t, t, d_req, SOURCE_EXTERNAL, "external", None)
+            b = out.booster
+            inv.set_booster(
+                b.drive_state == 0 and not b.backup_active and (r is None or r.level == 0)
+            )
+            p_inv = inv.step(t, 0.01).pressure
         lost = commands_lost is not None and bool(commands_lost(t))  # type: ignore[operator]
         while inflight and inflight[0][0] <= k:
             _, k_sample, i_ref, mode, p_ref = inflight.popleft()
             if mode != MODE_FAULT and not lost and k - k_sample <= max_age:
                 plant.command_current(i_ref, p_ref)
-        p_t = float(target(t))  # type: ignore[operator]
+        p_t = p_inv if inv is not None else float(target(t))  # type: ignore[operator]
         plant.request_pressure(p_t)
         alive = controller_alive is None or bool(controller_alive(t))  # type: ignore[operator]
         stalled = controller_stalled is not None and bool(controller_stalled(t))  # type: ignore[operator]
@@ -136,6 +158,11 @@ def run_loop(
             pending = None
         out = plant.tick()
         tru = out.truth
+        v = out.vehicle
+        if inv is not None and v is not None:
+            inv.set_vehicle(v.speed, v.grade, v.acceleration, 0.01, v.wheel_speed, v.drive_torque)
+            tr.decel.append(-tru.vehicle_acceleration)
+            tr.decel_request.append(float(decel[1](t)))  # type: ignore[index,operator]
         tr.t.append(t)
         tr.target.append(p_t)
         tr.p_mc.append(tru.mc_pressure)

@@ -12,6 +12,7 @@ import random
 from pathlib import Path
 from typing import Any
 
+import fault_matrix
 import pytest
 from bench_control import Spread, StepTest, spread_plant
 
@@ -556,3 +557,49 @@ def test_controller_death_and_restart_keep_the_wheels_in_the_band(tmp_path: Path
         # The booster had the brake back within the window (the qualification's timing is
         # the core loop's to assert: this observer sees the restart only after discovery).
         assert f["handback_after_restart_s"] is not None, f
+
+
+def test_a_stuck_inlet_valve_is_made_up_by_the_deceleration_feedback(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, inv_params: Any
+) -> None:
+    """A moving car (25 m/s), the FL inlet valve stuck closed while holding 2 m/s^2, then
+    4 m/s^2 asked: the valve is named (the sensor stays trusted), the three other wheels
+    and the inverse model's deceleration feedback make up the lost one: the settled
+    deceleration within 10 % of the request (measured ~1 %, benchmarks/fault_matrix.py).
+    Taken for a pressure sensor fault (the monitor's text said "pressure sensor not
+    trusted"), PV position control put the three wheels ~29 % above the target."""
+    sc = make_scenario(ego={"speed": 25.0}, faults=[{"t": 1.0, "fault": "inlet_valve_stuck"}])
+    req = fault_matrix.decel_request
+    tr = run_loop(plant_params, ctrl_params, mon_params, sc, None, 4.0, decel=(inv_params, req))
+    assert tr.codes[-1] == Fault.INLET_VALVE_STUCK and tr.level[-1] == OK, tr.reasons
+    assert tr.reasons[0].startswith("inlet valve"), tr.reasons
+    late = [(d, r) for t, d, r in zip(tr.t[::10], tr.decel, tr.decel_request) if t >= 3.0]
+    assert late and all(abs(d - r) <= 0.1 * r for d, r in late), late[:3]
+
+
+@pytest.mark.parametrize(
+    ("first", "second", "t2"),
+    fault_matrix.DOUBLE,
+    ids=[f"{a}+{b}" for a, b, _ in fault_matrix.DOUBLE],
+)
+def test_double_faults_are_each_named_and_end_in_the_stated_reaction(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, first: str, second: str, t2: float
+) -> None:
+    """A sensor fault after a stuck valve: the PV estimate is wrong too (the curve is the
+    four-wheel one), so the drive is released to the HCU backup (BOOSTER_OFF), which builds
+    the request on the three working wheels. A drive fault with the HCU pump dead too: the
+    drive is released (named), the backup cannot build: the USVs hold what the wheels had
+    (50 bar of the 100 asked) and the booster cannot see the pump (the ESC's own monitoring
+    must: docs/reliability.md)."""
+    faults = [{"t": 1.0, "fault": first}, {"t": t2, "fault": second}]
+    tr = run_loop(plant_params, ctrl_params, mon_params, make_scenario(faults=faults),
+                  fault_matrix.target, 2.4)  # fmt: skip
+    assert tr.level[-1] == BOOSTER_OFF and any(tr.backup), tr.reasons
+    codes = [c for i, c in enumerate(tr.codes) if c and (i == 0 or c != tr.codes[i - 1])]
+    end = wheels(tr, 2.35, (0,))
+    if first == "inlet_valve_stuck":
+        assert codes == [Fault.INLET_VALVE_STUCK, Fault[fault_matrix.EXPECTED[second]]], codes
+        assert all(90 * BAR <= p <= 105 * BAR for p in end), end  # no over-braking
+    else:
+        assert codes == [Fault[fault_matrix.EXPECTED[first]]], codes
+        assert all(40 * BAR <= p <= 55 * BAR for p in end), end  # held, not built

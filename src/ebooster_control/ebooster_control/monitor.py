@@ -237,14 +237,9 @@ class PlausibilityMonitor:
         self.code = Fault.NONE
         # A stuck inlet valve (latched): the reading is right, the PV curve no longer is.
         self.valve_fault = False
-        # Within one brake (from the rod leaving the ports): how the PV residual r changed
-        # across the rod's motions and while it rested (at one target), [m]. A shut inlet
-        # valve makes the circuit stiffer: r moves with the displaced volume, i.e. across a
-        # motion; a drifting reading moves r with time, i.e. also while the rod rests.
-        self._r_prev = math.nan
-        self._moved = False
-        self._dr_motion = 0.0
-        self._dr_rest = 0.0
+        # The travel r_0 was learned at [m] (low-passed as r_0 is): a residual that grew as
+        # the rod advanced from there is a stiffer circuit (``_pv_trip``).
+        self._y_learned = math.nan
         self.offset = 0.0
         self._learned_t = 0.0
         self._db = {k: _Debounce() for k in ("angle", "current", "dropout", "pv")}
@@ -495,18 +490,9 @@ class PlausibilityMonitor:
         if u.target_pressure != self._level_target:
             self._level, self._static_t = None, 0.0
             self._level_target = u.target_pressure
-            self._moved = True
-        if y_pv < self.nominal.pv_travel[0]:  # behind the ports: a new brake begins
-            self._r_prev, self._moved, self._dr_motion, self._dr_rest = math.nan, False, 0.0, 0.0
         if static and pm > p.pv_min_pressure and self.level == OK:
             r = y_pv - self.travel_for(pm)
             residual = r - self.offset
-            if math.isfinite(self._r_prev):
-                if self._moved:
-                    self._dr_motion += r - self._r_prev
-                else:
-                    self._dr_rest += r - self._r_prev
-            self._r_prev, self._moved = r, False
             if not self.learned:
                 tc = p.pv_learn_fast
                 self._learned_t += dt
@@ -536,10 +522,12 @@ class PlausibilityMonitor:
                     out, residual, band = True, r - r_l, band_l
                     what = "since the rod came to rest at this level"
             if self._db["pv"].update(out, dt, p.pv_debounce):
-                new |= self._pv_trip(residual, band, what)
+                new |= self._pv_trip(residual, band, what, y_pv)
             elif not out and not self.valve_fault:
                 g = min(1.0, dt / tc)
                 self.offset += g * (r - self.offset)
+                y_l = self._y_learned
+                self._y_learned = y_pv if not math.isfinite(y_l) else y_l + g * (y_pv - y_l)
                 if self._anchor is not None:
                     self._anchor += g * (x_p - self._anchor)
                 if self._level is not None:  # follows as slowly as r_0 once learned
@@ -555,7 +543,6 @@ class PlausibilityMonitor:
         else:
             self._db["pv"].update(False, dt, p.pv_debounce)
             self._level, self._static_t = None, 0.0
-            self._moved = True
         return residual, new
 
     def _sensor_level(self) -> int:
@@ -564,40 +551,38 @@ class PlausibilityMonitor:
         and the drive is released to the HCU backup (BOOSTER_OFF)."""
         return BOOSTER_OFF if self.valve_fault else PRESSURE_OFF
 
-    def _pv_trip(self, residual: float, band: float, what: str) -> bool:
-        """The PV check tripped: name the part. A reading high for the travel whose residual
-        came with the rod's motions within this brake (at least twice what it moved while the
-        rod rested) is a circuit gone stiffer, a shut inlet valve: the reading is right, the
-        pressure loop keeps it and the other wheels brake (the inverse model's deceleration
-        feedback makes up for the lost one). Anything else moves the reading against the
-        travel: a pressure sensor fault."""
+    def _pv_trip(self, residual: float, band: float, what: str, y: float) -> bool:
+        """The PV check tripped at travel ``y`` [m]: name the part. A circuit gone stiffer, a
+        shut inlet valve, reads high for the travel by a share of how far the rod advanced
+        since r_0 was learned (the shut wheel's share of the compliance: ~0.56 of the travel
+        for a front wheel, less for a rear one) and the reading is right: the pressure loop
+        keeps it and the other wheels brake (the inverse model's deceleration feedback makes
+        up for the lost one). A drifting reading moves off the travel with time: held at the
+        target by the cascade, it pulls the rod back (reads high) or pushes it on (reads low)
+        by the residual itself, or trips the check against the level the rod rests at: a
+        pressure sensor fault."""
         side = "high" if residual < 0.0 else "low"
         figures = (
             f"pressure reads {side} for the travel: residual {residual * 1e3:+.2f} mm beyond "
             f"+-{band * 1e3:.2f} mm {what}"
         )
-        moved, rested = self._dr_motion, self._dr_rest
+        advanced = y - self._y_learned if math.isfinite(self._y_learned) else 0.0
+        where = f", the rod {advanced * 1e3:+.2f} mm from where the curve was learned"
         if (
             not self.valve_fault
             and residual < 0.0
             and what.startswith("of the")
-            and moved < 0.0
-            and abs(moved) >= 2.0 * abs(rested)
+            and advanced > self.p.pv_band
+            and -residual < advanced
         ):
             self._level, self._static_t = None, 0.0  # the level check starts at this level
             return self._trip(
                 OK,
                 Fault.INLET_VALVE_STUCK,
-                f"{figures}, {moved * 1e3:+.2f} mm of it with the rod's motions, "
-                f"{rested * 1e3:+.2f} mm while it rested: the circuit is stiffer; pressure "
-                "control on the sensor goes on",
+                f"{figures}{where}: the circuit is stiffer; pressure control on the sensor "
+                "goes on",
             )
-        return self._trip(
-            self._sensor_level(),
-            Fault.PRESSURE_SENSOR_DRIFT,
-            f"{figures} ({moved * 1e3:+.2f} mm with the rod's motions, "
-            f"{rested * 1e3:+.2f} mm while it rested)",
-        )
+        return self._trip(self._sensor_level(), Fault.PRESSURE_SENSOR_DRIFT, figures + where)
 
     def _model_sigma(self, x_p: float, x_y: float, a: tuple[float, float] | None) -> float:
         """1 sigma [m] of the checks' curve where the residual is judged, from the covariance

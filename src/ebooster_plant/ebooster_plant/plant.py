@@ -45,6 +45,15 @@ FAULTS = {
 }
 
 
+#: The faults of the booster's sensors (kernels.booster_sense): one at a time.
+SENSOR_FAULTS = (
+    kn.FAULT_PRESSURE_STUCK,
+    kn.FAULT_PRESSURE_DROPOUT,
+    kn.FAULT_PRESSURE_DRIFT,
+    kn.FAULT_ANGLE,
+)
+
+
 @dataclass(frozen=True)
 class BoosterSample:
     seq: int
@@ -198,6 +207,7 @@ class Plant:
         self.pedal = Profile(scenario.pedal) if scenario.pedal else None
         self._faults = sorted(scenario.faults)
         self.fault = 0
+        self.active_faults: set[str] = set()
         self.t = 0.0
         self.ticks = 0
         self._steps = 0
@@ -255,17 +265,25 @@ class Plant:
             self.hcu.backup_request = max(0.0, pressure)
 
     def inject_fault(self, name: str) -> None:
+        """Inject a fault on top of those already in (a double fault: two injections);
+        ``none`` clears them all. The sensor faults replace one another (one sensor kernel
+        fault at a time); ``fault`` is the latest."""
         if name not in FAULTS:
             raise ValueError(f"unknown fault {name!r}; known: {', '.join(FAULTS)}")
         self.fault = FAULTS[name]
-        self.drive.enabled = self.fault != FAULTS["booster_failed"]
-        self.drive.phase_loss = self.fault == FAULTS["phase_loss"]
-        self.hyd.pump_failed = self.fault == FAULTS["pump_failed"]
-        self.hyd.valve_stuck_closed[0] = self.fault == FAULTS["inlet_valve_stuck"]
+        on = self.active_faults
+        if name == "none":
+            on.clear()
+        on.add(name)
+        self.drive.enabled = "booster_failed" not in on
+        self.drive.phase_loss = "phase_loss" in on
+        self.hyd.pump_failed = "pump_failed" in on
+        self.hyd.valve_stuck_closed[0] = "inlet_valve_stuck" in on
         ss = self._ss
-        ss[kn.SS_FAULT] = self.fault
-        ss[kn.SS_P_HOLD] = self.hyd.p_mc
-        ss[kn.SS_ANGLE_HOLD] = self.booster.motor_angle
+        if self.fault in SENSOR_FAULTS or name == "none":
+            ss[kn.SS_FAULT] = self.fault
+            ss[kn.SS_P_HOLD] = self.hyd.p_mc
+            ss[kn.SS_ANGLE_HOLD] = self.booster.motor_angle
 
     # --- dynamics -----------------------------------------------------------------------------
     def pedal_force(self, t: float) -> float:
