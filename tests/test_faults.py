@@ -603,3 +603,19 @@ def test_double_faults_are_each_named_and_end_in_the_stated_reaction(
     else:
         assert codes == [Fault[fault_matrix.EXPECTED[first]]], codes
         assert all(40 * BAR <= p <= 55 * BAR for p in end), end  # held, not built
+
+
+@pytest.mark.parametrize("cond", sorted(fault_matrix.CONDITIONS))
+@pytest.mark.parametrize("fault", ["pressure_sensor_dropout", "pressure_sensor_stuck"])
+def test_a_pressure_sensor_fault_is_handled_within_2_bar_on_the_pv_estimate(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, fault: str, cond: str
+) -> None:
+    """Dropout or stuck reading while holding 50 bar or in the 50 -> 100 bar step: position
+    control on the adapted PV curve as it was at the detection keeps the settled wheels within
+    2 bar of the 100 bar target (measured 1.8-1.9 bar; on the checks' reference curve, learned
+    before the brake, 3.6 bar)."""
+    t_f = fault_matrix.CONDITIONS[cond]
+    sc = make_scenario(faults=[{"t": t_f, "fault": fault}])
+    tr = run_loop(plant_params, ctrl_params, mon_params, sc, fault_matrix.target, 2.4)
+    assert tr.level[-1] == PRESSURE_OFF, tr.reasons
+    assert fault_matrix.error_after(tr, 2.1) <= 2.0

@@ -48,8 +48,15 @@ that level on counts: a drift growing while the level holds is found at ``pv_ban
 
 Degraded modes (latched until the node restarts, as an ECU latches until the next ignition):
   PRESSURE_OFF: the pressure reading is replaced by the learned PV curve's pressure at the
-    measured travel, p_est = PV_ref(y - r_0): the cascade then does position control on the
-    PV curve; the drive stays on.
+    measured travel, p_est = PV_a(y - s): the cascade then does position control on the PV
+    curve; the drive stays on. PV_a is the online adaptation's curve as it was at the
+    detection (it learns only from a trusted sensor, up to the last sample before: the whole
+    brake so far, where the checks' reference holds only what was learned before it); for
+    a drift, which leaks into the adaptation below its gate while it grows, as it was when
+    the rod last came to rest at a level (the level check's reference).
+  A stuck inlet valve (Fault.INLET_VALVE_STUCK) leaves the level OK: the reading is right,
+    pressure control on it goes on; the PV curve checks stop (the curve is the four-wheel
+    one), the level check goes on, and a pressure-sensor fault after it takes BOOSTER_OFF.
   BOOSTER_OFF: the drive is released (the controller sends MODE_FAULT, zero current, which
     does not feed the drive's watchdog) and the HCU's pump backup brakes from
     /ebooster/pressure_target.
@@ -258,6 +265,11 @@ class PlausibilityMonitor:
         # scale-offset, offset-offset) for the band's model uncertainty.
         self.ref_scale, self.ref_offset = self.adaptation.scale, self.adaptation.offset
         self._ref_cov = self._adaptation_cov()
+        # The PV estimate's curve once the sensor is not trusted (``_trip``): the adapted
+        # curve as it was at the detection, or, for a drift (which leaks into the adaptation
+        # below its gate), as it was when the rod last came to rest at a level.
+        self._curve_at_level = (self.adaptation.scale, self.adaptation.offset)
+        self._estimate_curve = self._curve_at_level
         # Where r_0 was learned against this curve: the nominal regressor x (pv_adaptation.py)
         # low-passed as r_0 is; None once r_0 was zeroed by a new curve (no anchor).
         self._anchor: float | None = 0.0
@@ -278,6 +290,7 @@ class PlausibilityMonitor:
         a.p_ss, a.p_so, a.p_oo = v["p_ss"], v["p_so"], v["p_oo"]
         self.ref_scale, self.ref_offset = a.scale, a.offset
         self._ref_cov = self._adaptation_cov()
+        self._curve_at_level = self._estimate_curve = (a.scale, a.offset)
 
     def _adaptation_cov(self) -> tuple[float, float, float]:
         a = self.adaptation
@@ -313,6 +326,10 @@ class PlausibilityMonitor:
             self.valve_fault = True
         elif level <= self.level:
             return False
+        if self.level < PRESSURE_OFF <= level:
+            a = self.adaptation
+            drifting = code == Fault.PRESSURE_SENSOR_DRIFT
+            self._estimate_curve = self._curve_at_level if drifting else (a.scale, a.offset)
         self.level = max(level, self.level)
         self.code = code
         self.reason = f"{FAULT_COMPONENTS[code]}: {why}"
@@ -373,7 +390,8 @@ class PlausibilityMonitor:
             residual, tripped = self._check_pressure(dt, u, static)
             new |= tripped
         if self.level >= PRESSURE_OFF and math.isfinite(y):
-            p_est = self.pressure_for(y - self.surplus - self.offset)
+            scale, off = self._estimate_curve
+            p_est = ck.pv_pressure(self._pv, scale, off, y - self.surplus)
         else:
             p_est = u.mc_pressure
         return self._result(new, p_est, residual)
@@ -515,6 +533,7 @@ class PlausibilityMonitor:
             self._static_t += dt
             if self._level is None and self._static_t >= p.pv_level_settle:
                 self._level = (r, x_p, x_y)
+                self._curve_at_level = (self.adaptation.scale, self.adaptation.offset)
             if self.learned and not out and self._level is not None:
                 r_l, xp_l, xy_l = self._level
                 band_l = p.pv_band + k * self._model_sigma(x_p, x_y, (xp_l, xy_l))
