@@ -19,9 +19,10 @@ the current it delivers (i_q) for the one it was asked for (I*); the checks comp
     pv         r = y - PV_ref^-1(p) leaves r_0 +- (pv_band + the curve's uncertainty), or
                the r of the level the rod rests at likewise (quasi-static, p > pv_min_pressure)
                                                                   for pv_debounce
-               -> pressure reading inconsistent with the travel: sensor drift, or a
-                  hydraulic fault (a stuck-closed inlet valve makes the circuit stiffer)
-                                                                                   PRESSURE_OFF
+               -> pressure reading inconsistent with the travel, named by the rod's
+                  travel since the curve was learned (``_pv_trip``): a circuit gone stiffer,
+                  an inlet valve stuck closed (the reading is right)                  OK
+                  or a pressure sensor drift                                PRESSURE_OFF
 The three pressure checks pause while the HCU's backup or ABS works the valves (and for
 ``ABS_SETTLE`` after), because the MC then no longer sees the whole circuit.
 
