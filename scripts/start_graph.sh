@@ -1,22 +1,28 @@
 #!/usr/bin/env bash
 # Start the whole graph on a scenario, recorded to a bag:
-#   scripts/start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep] [-- PLANT_ROS_ARGS...]
+#   scripts/start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep] [--params FILE]
+#                          [-- PLANT_ROS_ARGS...]
 # Starts recorder, pressure_controller, inverse_model, acc_planner (when the scenario enables
 # ACC, with the scenario's set speed and time gap), emergency_brake (when it enables emergency),
 # command_player (when the scenario has commands) and the plant last (it owns the clock).
 # --lockstep: the plant advances sim time only when every node has answered the last tick
 # (deterministic, as fast as the machine allows; sim time starts at 2026-01-01T00:00:00Z).
+# --params FILE: a params overlay (a ROS 2 params file with sections for some of plant,
+# pressure_controller, inverse_model, ...; e.g. from python -m ebooster_tools.identify), given
+# to every node after its own params file; checked first (an unknown node or key: exit 2).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-usage="usage: start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep] [-- PLANT_ROS_ARGS]"
+usage="usage: start_graph.sh SCENARIO BAG_DIR [--no-record] [--lockstep] [--params FILE] [-- PLANT_ROS_ARGS]"
 scenario="${1:?$usage}"
 bag="${2:?$usage}"
 shift 2
-record=1; lockstep=0; plant_extra=()
+record=1; lockstep=0; plant_extra=(); overlay=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --no-record) record=0 ;;
     --lockstep) lockstep=1 ;;
+    --params) shift; [[ -f "${1:-}" ]] || { echo "[start_graph] --params: no file '${1:-}'" >&2; exit 2; }
+              overlay=(--params-file "$(cd "$(dirname "$1")" && pwd)/$(basename "$1")") ;;
     --) shift; plant_extra=("$@"); break ;;  # e.g. -p plant:stats_file:=timing.json
     *) echo "[start_graph] unknown option $1; $usage" >&2; exit 2 ;;
   esac
@@ -30,12 +36,17 @@ source "$S/env.sh"
 # Validates the file (exit 2 with the reason) and sets acc, emergency, cmds, set_speed, time_gap.
 summary="$(python -m ebooster_common.scenario --shell "$file")" || exit 2
 eval "$summary"
+if (( ${#overlay[@]} )); then
+  python -m ebooster_tools.offline --config "$ROOT/config" --params "${overlay[1]}" --check-params \
+    >&2 || exit 2
+fi
 peers=()
 start() {  # start NODE [program args]: with its lockstep flag when asked
   local node="$1"; shift
   local prog=() ros=()
   while [[ $# -gt 0 && "$1" != "--ros-args" ]]; do prog+=("$1"); shift; done
   [[ $# -gt 0 ]] && { shift; ros=("$@"); }
+  ros+=("${overlay[@]}")
   (( lockstep )) && ros+=(-p "$node:lockstep:=true")
   peers+=("$node")
   "$S/start_node.sh" "$node" "${prog[@]}" --ros-args "${ros[@]}"
@@ -94,7 +105,7 @@ if (( acc )); then
 fi
 if (( emergency )); then EBOOSTER_RT_PRIORITY="$chain" start emergency_brake; fi
 if (( cmds )); then EBOOSTER_RT_PRIORITY=0 start command_player --scenario "$scenario"; fi
-plant_args=(-p "plant:scenario:=$scenario" "${plant_extra[@]}")
+plant_args=(-p "plant:scenario:=$scenario" "${overlay[@]}" "${plant_extra[@]}")
 if (( lockstep )); then
   # The plant's hand-shake waits for every peer to answer its pre-roll tick.
   list="$(IFS=,; echo "${peers[*]}")"

@@ -302,6 +302,29 @@ def read_node_params(path: str | Path, node_name: str) -> dict[str, Any]:
     return flat
 
 
+def read_overlay(path: str | Path) -> dict[str, dict[str, Any]]:
+    """A params overlay: a ROS 2 params file with a section for some of the registered nodes
+    (``plant``, ``pressure_controller``, ...), each key one that node reads (its values are
+    checked when a set is built from it). Returns node -> flat parameters; an unknown node or
+    key is an error naming it."""
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    data = yaml.load(Path(path).read_text(), Loader=loader)
+    if not isinstance(data, dict) or not data:
+        raise ConfigError(f"{path}: not a ROS 2 params file (node: ros__parameters: ...)")
+    out: dict[str, dict[str, Any]] = {}
+    for key, section in data.items():
+        node = str(key).lstrip("/")
+        if node not in _NODES:
+            near = unknown([node], list(_NODES))
+            raise ConfigError(f"{path}: unknown node {near[0]} (known: {sorted(_NODES)})")
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise ConfigError(f"{path}: section '{key}' needs 'ros__parameters:'")
+        flat = flatten(section["ros__parameters"])
+        check_known(flat, node_params(node).names(), f"{path} ({node})")
+        out[node] = flat
+    return out
+
+
 def load(cls: type[T], path: str | Path, node_name: str, prefix: str = "") -> T:
     """Read a parameter set of ``cls`` for ``node_name`` from a params file whose every key the
     node knows."""

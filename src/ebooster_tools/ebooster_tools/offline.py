@@ -123,12 +123,22 @@ T_POSITION, T_TAKEOVER, T_EMERGENCY, T_CURRENT, T_MOTOR_SPEED = range(8, 13)
 T_MOTOR_SPEED_TRUE, T_ELECTRICAL, T_COPPER = range(13, 16)
 T_N = 16
 
+# Columns of the log table, what the nodes publish per tick (``write_bag``): the booster
+# sample delivered at the tick's end (/ebooster/state) and the controller's answer to the
+# sample before it (/ebooster/motor_cmd), with that sample's number.
+L_SEQ, L_ANGLE, L_SPEED, L_IQ, L_ID, L_ROD, L_PEDAL, L_P = range(8)
+L_DRIVE, L_ABS, L_BACKUP = range(8, 11)
+L_CMD_SEQ, L_CURRENT, L_INERTIA, L_FEEDBACK, L_FRICTION, L_LOAD = range(11, 17)
+L_P_REF, L_TARGET, L_POSITION_REF, L_POSITION_FF, L_SPEED_REF, L_MODE, L_SATURATED = range(17, 24)
+L_N = 24
+
 
 @njit_calling(kn, ck, pid_module, pva, tables)
 def run_ticks(
     m: int,
     row: int,
     table: Array,
+    log: Array,
     pending: float,
     current_ref: float,
     last_cmd_t: float,
@@ -204,6 +214,18 @@ def run_ticks(
         )
         pending = co[ck.O_CURRENT_REF]
         motor_speed = sample[kn.SO_SPEED]
+        g = log[row + j]
+        g[L_CMD_SEQ] = sample[kn.SO_SEQ]
+        g[L_CURRENT], g[L_INERTIA] = pending, co[ck.O_CURRENT_INERTIA]
+        g[L_FEEDBACK], g[L_FRICTION] = co[ck.O_CURRENT_FEEDBACK], co[ck.O_CURRENT_FRICTION]
+        g[L_LOAD], g[L_P_REF] = co[ck.O_CURRENT_LOAD], co[ck.O_PRESSURE_REF]
+        g[L_TARGET] = first_target if j == 0 else target
+        g[L_POSITION_REF], g[L_POSITION_FF] = co[ck.O_POSITION_REF], co[ck.O_POSITION_FF]
+        g[L_SPEED_REF], g[L_MODE], g[L_SATURATED] = (
+            co[ck.O_SPEED_REF],
+            co[ck.O_MODE],
+            co[ck.O_SATURATED],
+        )
         f_in = pedal[j * spt : (j + 1) * spt + 1] if pedal.size > 0 else pedal
         kn.plant_tick(
             spt,
@@ -234,6 +256,18 @@ def run_ticks(
         bs, bp = plant_args[8], plant_args[9]
         r[T_MOTOR_SPEED_TRUE] = bs[kn.B_V] * bp[kn.BP_N_RATIO]
         r[T_ELECTRICAL], r[T_COPPER] = plant_args[5][0], plant_args[6][kn.M_COPPER]
+        g[L_SEQ], g[L_ANGLE], g[L_SPEED] = (
+            sample[kn.SO_SEQ],
+            sample[kn.SO_ANGLE],
+            sample[kn.SO_SPEED],
+        )
+        g[L_IQ], g[L_ID], g[L_ROD] = sample[kn.SO_IQ], sample[kn.SO_ID], sample[kn.SO_ROD]
+        g[L_PEDAL], g[L_P] = sample[kn.SO_PEDAL], sample[kn.SO_P]
+        g[L_DRIVE], g[L_ABS], g[L_BACKUP] = (
+            sample[kn.SO_DRIVE_STATE],
+            sample[kn.SO_ABS],
+            sample[kn.SO_BACKUP],
+        )
     return pending, current_ref, last_cmd_t
 
 
@@ -255,18 +289,43 @@ def controller_input(target: float, mode: int, b: BoosterSample) -> ControllerIn
 
 
 def load_configs(
-    config: Path,
+    config: Path, overlay: Path | None = None
 ) -> tuple[PlantParams, ControllerParams, InverseModelParams, AccParams, PvAdaptationParams]:
-    """The parameter sets; the PV-model adaptation's is in the monitor's section of the
-    controller's file (read once for both)."""
-    ctrl = paramspec.read_node_params(config / "pressure_controller.yaml", "pressure_controller")
+    """The parameter sets, each node's file with the params ``overlay``'s section for that
+    node on top (``paramspec.read_overlay``: e.g. what ebooster_tools.identify fitted); the
+    PV-model adaptation's is in the monitor's section of the controller's file (read once for
+    both)."""
+    extra = paramspec.read_overlay(overlay) if overlay is not None else {}
+
+    def flat(node: str) -> dict[str, Any]:
+        f = paramspec.read_node_params(config / f"{node}.yaml", node)
+        f.update(extra.get(node, {}))
+        return f
+
+    ctrl = flat("pressure_controller")
     return (
-        paramspec.load(PlantParams, config / "plant.yaml", "plant"),
+        paramspec.from_flat(PlantParams, flat("plant")),
         paramspec.from_flat(ControllerParams, ctrl),
-        paramspec.load(InverseModelParams, config / "inverse_model.yaml", "inverse_model"),
-        paramspec.load(AccParams, config / "acc_planner.yaml", "acc_planner"),
+        paramspec.from_flat(InverseModelParams, flat("inverse_model")),
+        paramspec.from_flat(AccParams, flat("acc_planner")),
         paramspec.from_flat(PvAdaptationParams, ctrl, "monitor.adaptation."),
     )
+
+
+@dataclass(frozen=True)
+class Run:
+    """An offline run: the trace, what the nodes published per tick (``log``, ``L_*``
+    columns) and the vehicle samples (``vehicle``: one row per /vehicle/state, ``V_*``)."""
+
+    trace: Trace
+    log: Array
+    vehicle: Array
+    period: float
+
+
+# Columns of the vehicle samples (/vehicle/state).
+V_T, V_SPEED, V_ACCEL, V_GRADE, V_WHEEL, V_DRIVE, V_STANDSTILL = 0, 1, 2, 3, 4, 8, 9
+V_N = 10
 
 
 def run(
@@ -275,9 +334,28 @@ def run(
     plant_params: PlantParams | None = None,
     ctrl_params: ControllerParams | None = None,
 ) -> Trace:
-    pp, cp, ip, ap, adaptation = load_configs(config)
+    """The scenario's trace (``simulate``)."""
+    return simulate(sc, config, plant_params, ctrl_params).trace
+
+
+def simulate(
+    sc: scenario_mod.Scenario,
+    config: Path,
+    plant_params: PlantParams | None = None,
+    ctrl_params: ControllerParams | None = None,
+    overlay: Path | None = None,
+    learning: bool = True,
+) -> Run:
+    """Run the scenario on the configuration in ``config`` (with the params ``overlay`` on
+    top; ``plant_params``, ``ctrl_params``: these sets instead). ``learning`` False: neither
+    the PV model's adaptation nor the inverse model's effectiveness estimate learns (the
+    controller runs on its configured models alone)."""
+    pp, cp, ip, ap, adaptation = load_configs(config, overlay)
     pp = plant_params or pp
     cp = ctrl_params or cp
+    if not learning:
+        adaptation = paramspec.replace_flat(adaptation, {"enabled": False})
+        ip = paramspec.replace_flat(ip, {"estimation.enabled": False})
     if sc.acc_enabled:
         ap = paramspec.replace_flat(ap, {"set_speed": sc.set_speed, "time_gap": sc.time_gap})
     plant = Plant(pp, sc)
@@ -308,6 +386,8 @@ def run(
     takeover = False
     n = round(sc.duration / period)
     table = np.zeros((n, T_N))  # the trace, one row per tick
+    log = np.zeros((n, L_N))
+    vehicle_rows: list[list[float]] = []
     # Each node's inputs wait for its first step after their stamp (tick k), as in the
     # lockstep graph (ebooster_common.stamp_gate): one sample of transport per hop.
     to_inv, to_acc, to_aeb = StampGate(), StampGate(), StampGate()
@@ -325,6 +405,10 @@ def run(
         t = plant.t
         if vehicle is not None:
             v = vehicle
+            vehicle_rows.append(
+                [t, v.speed, v.acceleration, v.grade, *v.wheel_speed, v.drive_torque]
+                + [float(v.standstill)]
+            )
             to_inv.put(
                 k,
                 "vehicle",
@@ -419,6 +503,7 @@ def run(
             m,
             k - 1,
             table,
+            log,
             pending,
             plant.current_ref,
             plant.last_command_time,
@@ -441,7 +526,99 @@ def run(
         plant.advanced(m, current_ref, last_cmd_t)
         k += m
         vehicle, radar = plant.samples_due()
-    return Trace.from_table(table)
+    veh = np.array(vehicle_rows, dtype=np.float64).reshape(-1, V_N)
+    return Run(Trace.from_table(table), log, veh, period)
+
+
+#: What ``write_bag`` records: the topics a car logs of the actuator and the vehicle.
+BAG_TOPICS = {
+    "/ebooster/state": ("ebooster_msgs/msg/BoosterState", False),
+    "/ebooster/motor_cmd": ("ebooster_msgs/msg/MotorCommand", True),
+    "/vehicle/state": ("ebooster_msgs/msg/VehicleState", False),
+}
+#: Sim time of scenario time zero in a written bag: the lockstep graph's epoch
+#: (scripts/start_graph.sh, 2026-01-01T00:00:00Z) [ns].
+BAG_EPOCH_NS = 1_767_225_600_000_000_000
+
+
+def write_bag(path: Path, r: Run) -> dict[str, int]:
+    """The run as a rosbag2 MCAP bag of ``BAG_TOPICS``, each message at its stamp (the
+    sample's time for /ebooster/state, the answered sample's for /ebooster/motor_cmd, which
+    the controller answers at once). Returns the message count per topic."""
+    from ebooster_tools.bag import BagWriter, qos_dict
+    from ebooster_tools.synth import block_rows, stamp_columns, template
+    from ebooster_tools.typestore import msgdef, project_typestore
+
+    ts = project_typestore()
+    ns = round(r.period * 1e9)
+    g = r.log[r.log[:, L_SEQ] > 0]
+    seq = g[:, L_SEQ].astype(np.int64)
+    cols: dict[str, dict[str, Any]] = {}
+    st: dict[str, Any] = {
+        "seq": seq,
+        "motor_angle": g[:, L_ANGLE],
+        "motor_speed": g[:, L_SPEED],
+        "current_q": g[:, L_IQ],
+        "current_d": g[:, L_ID],
+        "rod_travel": g[:, L_ROD],
+        "pedal_travel": g[:, L_PEDAL],
+        "mc_pressure": g[:, L_P],
+        "drive_state": g[:, L_DRIVE].astype(np.uint8),
+        "abs_active": g[:, L_ABS] != 0.0,
+        "backup_active": g[:, L_BACKUP] != 0.0,
+    }
+    t_state = BAG_EPOCH_NS + seq * ns
+    stamp_columns(st, t_state)
+    cols["/ebooster/state"] = st
+    answered = g[:, L_CMD_SEQ].astype(np.int64)
+    t_cmd = BAG_EPOCH_NS + answered * ns
+    cmd: dict[str, Any] = {
+        "state_seq": answered,
+        "current_ref": g[:, L_CURRENT],
+        "current_inertia": g[:, L_INERTIA],
+        "current_feedback": g[:, L_FEEDBACK],
+        "current_friction": g[:, L_FRICTION],
+        "current_load": g[:, L_LOAD],
+        "pressure_ref": g[:, L_P_REF],
+        "target_pressure": g[:, L_TARGET],
+        "position_ref": g[:, L_POSITION_REF],
+        "position_ff": g[:, L_POSITION_FF],
+        "speed_ref": g[:, L_SPEED_REF],
+        "mode": g[:, L_MODE].astype(np.uint8),
+        "saturated": g[:, L_SATURATED] != 0.0,
+    }
+    stamp_columns(cmd, t_cmd)
+    stamp_columns(cmd, t_cmd, "state_stamp")
+    cols["/ebooster/motor_cmd"] = cmd
+    v = r.vehicle
+    t_veh = BAG_EPOCH_NS + np.round(v[:, V_T] * 1e9).astype(np.int64)
+    veh: dict[str, Any] = {
+        "speed": v[:, V_SPEED],
+        "acceleration": v[:, V_ACCEL],
+        "grade": v[:, V_GRADE],
+        "wheel_speed": v[:, V_WHEEL : V_WHEEL + 4],
+        "drive_torque": v[:, V_DRIVE],
+        "standstill": v[:, V_STANDSTILL] != 0.0,
+    }
+    stamp_columns(veh, t_veh)
+    cols["/vehicle/state"] = veh
+    times = {"/ebooster/state": t_state, "/ebooster/motor_cmd": t_cmd, "/vehicle/state": t_veh}
+    msgs: list[tuple[int, int, int, bytes]] = []
+    with BagWriter(path, custom_data={"generator": "ebooster_tools.offline"}) as bw:
+        ids = {}
+        for order, (topic, (mt, reliable)) in enumerate(BAG_TOPICS.items()):
+            ids[order] = bw.add_topic(
+                topic, mt, msgdef(ts, mt), ts.hash_rihs01(mt), [qos_dict(reliable)]
+            )
+            tpl, layout = template(ts, mt)
+            rows = block_rows(tpl, layout, len(times[topic]), cols[topic])
+            msgs += [
+                (tn, order, i, rows[i].tobytes()) for i, tn in enumerate(times[topic].tolist())
+            ]
+        msgs.sort(key=lambda m: (m[0], m[1], m[2]))
+        for tn, order, _, raw in msgs:
+            bw.write(ids[order], tn, raw)
+    return {topic: len(times[topic]) for topic in BAG_TOPICS}
 
 
 def figures(sc: scenario_mod.Scenario, tr: Trace, config: Path) -> dict[str, acc_metrics.Figure]:
@@ -485,11 +662,35 @@ def actuator_figures(sc: scenario_mod.Scenario, tr: Trace) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Run a scenario offline (no DDS)")
-    ap.add_argument("scenario")
+    ap.add_argument("scenario", nargs="?")
     ap.add_argument("--config", type=Path, default=Path("config"))
+    ap.add_argument(
+        "--params",
+        type=Path,
+        help="params overlay on top of the config files: a ROS 2 params file with sections "
+        "for plant, pressure_controller, inverse_model, ... (ebooster_tools.identify writes one)",
+    )
+    ap.add_argument(
+        "--check-params", action="store_true", help="only check --params (every key known)"
+    )
+    ap.add_argument("--bag", type=Path, help="also write the run to this bag (BAG_TOPICS)")
     ns = ap.parse_args(argv)
+    if ns.check_params or ns.scenario is None:
+        if ns.params is None:
+            ap.error("a scenario, or --check-params with --params")
+        try:
+            load_configs(ns.config, ns.params)
+        except (paramspec.ConfigError, OSError) as e:
+            print(f"[offline] {e}")
+            return 2
+        print(f"[offline] {ns.params}: ok")
+        return 0
     sc = scenario_mod.load(scenario_mod.find(ns.scenario, ns.config))
-    tr = run(sc, ns.config)
+    r = simulate(sc, ns.config, overlay=ns.params)
+    tr = r.trace
+    if ns.bag is not None:
+        counts = write_bag(ns.bag, r)
+        print(f"[offline] bag {ns.bag}: {counts}")
     figs = figures(sc, tr, ns.config)
     print(f"{sc.name}:")
     for k, x in figs.items():

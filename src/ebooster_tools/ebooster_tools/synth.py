@@ -80,7 +80,7 @@ class Lag:
         return np.asarray(out)
 
 
-def _template(ts: Any, msgtype: str) -> tuple[np.ndarray, Any]:
+def template(ts: Any, msgtype: str) -> tuple[np.ndarray, Any]:
     cls = ts.types[msgtype]
     msg = _default(ts, msgtype, cls)
     raw = bytes(ts.serialize_cdr(msg, msgtype))
@@ -108,7 +108,7 @@ def _default(ts: Any, msgtype: str, cls: Any) -> Any:
     return cls(**kw)
 
 
-def _block(tpl: np.ndarray, layout: Any, n: int, values: dict[str, Any]) -> np.ndarray:
+def block_rows(tpl: np.ndarray, layout: Any, n: int, values: dict[str, Any]) -> np.ndarray:
     rows = np.tile(tpl, (n, 1))
     arr = rows.view(layout.dtype)[:, 0]
     for k, v in values.items():
@@ -116,7 +116,7 @@ def _block(tpl: np.ndarray, layout: Any, n: int, values: dict[str, Any]) -> np.n
     return rows
 
 
-def _stamp(values: dict[str, Any], t_ns: np.ndarray, prefix: str = "header.stamp") -> None:
+def stamp_columns(values: dict[str, Any], t_ns: np.ndarray, prefix: str = "header.stamp") -> None:
     values[f"{prefix}.sec"] = t_ns // 1_000_000_000
     values[f"{prefix}.nanosec"] = t_ns % 1_000_000_000
 
@@ -126,10 +126,10 @@ def signals(
 ) -> dict[str, Any]:
     v: dict[str, Any] = {}
     if topic == "/clock":
-        _stamp(v, t_ns, "clock")
+        stamp_columns(v, t_ns, "clock")
         return v
     if topic != "/diagnostics":
-        _stamp(v, t_ns)
+        stamp_columns(v, t_ns)
     w = 2 * np.pi / PERIOD
     if topic == "/plant/truth":
         pw = lag.run(t)
@@ -177,7 +177,7 @@ def write_synthetic_bag(
 ) -> dict[str, int]:
     """Write the bag; returns the message count per topic. ``writer``: ours | rosbags."""
     ts = project_typestore()
-    tpls = {tp: _template(ts, TOPICS[tp][0]) for tp in topics}
+    tpls = {tp: template(ts, TOPICS[tp][0]) for tp in topics}
     counts = {tp: 0 for tp in topics}
     lag = Lag()
     diag_cls = ts.types["diagnostic_msgs/msg/DiagnosticArray"]
@@ -247,7 +247,7 @@ def write_synthetic_bag(
                 ]
             else:
                 tpl, layout = tpls[tp]
-                rows = _block(tpl, layout, len(k), signals(tp, t, t_ns, duration, lag))
+                rows = block_rows(tpl, layout, len(k), signals(tp, t, t_ns, duration, lag))
                 raws = [r.tobytes() for r in rows]
             block += [(tn, order, tp, raw) for tn, raw in zip(t_ns.tolist(), raws, strict=True)]
             counts[tp] += len(k)

@@ -1,0 +1,30 @@
+name: identification
+description: >
+  The excitation run for ebooster_tools.identify, as a bench engineer would drive it on a closed
+  track (open-loop deceleration requests, no ACC, nothing ahead). While driving from 90 km/h:
+  a coast, three brake levels held 1-1.5 s (1, 2.5, 4 m/s^2) with a coast between them, then a
+  2 m/s^2 stop (brake effectiveness against speed and road load). At standstill (from ~16 s),
+  held by the brake: a slow 3 m/s^3 ramp to 9 m/s^2 (~80 bar) and back (the PV curve and the
+  friction quasi-static, building and releasing, at every load), jerk-limited steps between
+  2 and 8 m/s^2 (inertia, the current-to-pressure dead time), a 1 Hz sine between 2 and
+  6 m/s^2, and short pulses to 2.5 m/s^2 from release (fast rod travel at low load: the
+  viscous friction). Requests stay within the external source's 10 m/s^3 jerk.
+duration: 42.0
+road: {mu: 1.0, grade: 0.0}
+ego: {speed: 25.0}
+commands: [[0.0, 0.0], [1.0, 0.0], [1.2, 1.0], [3.0, 1.0], [3.3, 2.5], [4.5, 2.5], [4.8, 4.0],
+           [5.8, 4.0], [6.3, 0.0], [7.3, 0.0], [7.6, 3.0], [9.0, 3.0], [9.4, 0.0],
+           [10.0, 0.0], [10.2, 2.0], [16.0, 2.0],
+           # standstill: the slow ramp up and down
+           [17.0, 0.5], [20.0, 9.0], [20.5, 9.0], [23.5, 0.5], [23.6, 0.0], [24.0, 0.0],
+           # steps
+           [24.6, 6.0], [25.1, 6.0], [25.5, 2.0], [26.0, 2.0], [26.6, 8.0], [27.1, 8.0],
+           [27.7, 2.0], [28.2, 2.0], [28.8, 8.0], [29.3, 8.0], [30.1, 0.0], [30.6, 0.0],
+           # 1 Hz sine between 2 and 6 m/s^2
+           [31.0, 4.0], [31.25, 6.0], [31.5, 4.0], [31.75, 2.0], [32.0, 4.0], [32.25, 6.0],
+           [32.5, 4.0], [32.75, 2.0], [33.0, 4.0], [33.25, 6.0], [33.5, 4.0], [33.75, 2.0],
+           [34.0, 4.0], [34.4, 0.0], [35.0, 0.0],
+           # pulses from release
+           [35.25, 2.5], [35.6, 2.5], [35.85, 0.0], [36.5, 0.0], [36.75, 2.5], [37.1, 2.5],
+           [37.35, 0.0], [38.0, 0.0], [38.25, 2.5], [38.6, 2.5], [38.85, 0.0], [39.5, 0.0],
+           [39.75, 2.5], [40.1, 2.5], [40.35, 0.0], [42.0, 0.0]]
