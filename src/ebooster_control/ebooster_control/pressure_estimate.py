@@ -50,6 +50,8 @@ njit = njit_calling(tables)
 # confidence [-], started (0 before the first sample)
 E_RESIDUAL, E_INNOVATION, E_PRESSURE, E_CONFIDENCE, E_STARTED = range(5)
 E_N = 5
+#: [Pa] beyond this a reading is no brake pressure (1000 bar): the estimate does not take it.
+E_LIMIT = 1e8
 
 
 @njit
@@ -70,7 +72,18 @@ def estimate_step(
     ``sensor_valid``), the PV curve's pressure at the rod's travel ``p_travel`` [Pa], the
     current's force-balance pressure ``p_current`` [Pa] with its friction half band
     ``current_band`` [Pa] (``current_margin`` [Pa] <= 0: the current is not judged). Returns
-    the estimate [Pa]; ``e[E_CONFIDENCE]`` its confidence."""
+    the estimate [Pa]; ``e[E_CONFIDENCE]`` its confidence.
+
+    A sample the state cannot take (a non-finite input, or magnitudes whose squares overflow)
+    leaves the state as it was and returns the sensor with confidence 0 (the travel when the
+    sensor is not valid), so that one bad sample never poisons the estimates after it."""
+    inputs_ok = math.isfinite(p_travel) and math.isfinite(p_current)
+    if sensor_valid:
+        inputs_ok = inputs_ok and math.isfinite(p_sensor)
+    if not inputs_ok or abs(p_travel) > E_LIMIT or (sensor_valid and abs(p_sensor) > E_LIMIT):
+        e[E_CONFIDENCE] = 0.0
+        fallback = p_sensor if sensor_valid else p_travel
+        return float(fallback) if math.isfinite(fallback) else float(e[E_PRESSURE])
     if e[E_STARTED] == 0.0:
         e[E_RESIDUAL] = p_sensor - p_travel if sensor_valid else 0.0
         e[E_INNOVATION] = sensor_sigma * sensor_sigma
