@@ -11,6 +11,7 @@ Then the controller and the inverse model configured from the overlay, with no o
 (offline closed loop). Also identified: the default ACC run (full_speed_acc) alone.
 
     python benchmarks/bench_identify.py [--quick]   -> docs/identification_benchmark.{json,md}
+    python benchmarks/bench_identify.py --markdown  (the tables again from the JSON)
 """
 
 from __future__ import annotations
@@ -100,6 +101,8 @@ def score(res: idf.Result, pp: PlantParams) -> dict[str, Any]:
         "goal": TOLERANCE["other"],
         "met": bool(ok and pe <= TOLERANCE["other"]),
         "hysteresis_mm": res.estimates["pv_hysteresis"].value * 1e3,
+        "hysteresis_std_mm": res.estimates["pv_hysteresis"].std * 1e3,
+        "range_bar": [x / BAR for x in res.pv_range],
     }
     return out
 
@@ -213,6 +216,22 @@ def markdown(res: dict[str, Any]) -> str:
         )
     lines += [
         "",
+        "PV curve details (build-release hysteresis h of the fit, 1 sigma; the fitted curve's"
+        " offset from the plant's static curve at 40 bar: the fluid the ports trap, which the"
+        " static curve leaves out):",
+        "",
+        "| plant | hysteresis | offset at 40 bar | pressures seen |",
+        "|---|---|---|---|",
+    ]
+    for r in runs:
+        pv = r["scores"]["pv_curve"]
+        lines.append(
+            f"| {r['plant']} ({r['scenario']}) | {pv['hysteresis_mm'] * 1e3:.1f} +- "
+            f"{pv['hysteresis_std_mm'] * 1e3:.1f} um | {pv['offset_mm']:+.2f} mm | "
+            f"{pv['range_bar'][0]:.1f}-{pv['range_bar'][1]:.0f} bar |"
+        )
+    lines += [
+        "",
         "Controller and inverse model configured from each overlay, online learning off (PV"
         " adaptation, effectiveness estimate), on the plant the overlay was fitted on: the"
         " nominal control goals (docs/control_benchmark.md); *config alone*: the same without"
@@ -233,14 +252,48 @@ def markdown(res: dict[str, Any]) -> str:
                 )
                 + " |"
             )
-    lines.append("")
+    lines += [
+        "",
+        "Reading the tables. *Not identifiable*: the parameter's standard error over the run"
+        " exceeds 10 % of its prior (`identification.IDENTIFIABLE`); it is fixed at the prior"
+        " (the configured nominal model) for the other fits and left out of the overlay; the"
+        " error column then has no estimate to score. The viscous friction and the spring rate"
+        " are so on every plant: at the sliding speeds the excitation reaches with the"
+        " controller's own limits the viscous force is a few to ~20 N beside the Coulomb level"
+        " and the loads' hundreds, and the spring's rate over the few millimetres of travel"
+        " with pressure is nearly collinear with its preload and the load. Kept at the prior,"
+        " their error moves into the Coulomb level, which on the friction -30 % plants also"
+        " carries a few newtons that the rod equation leaves out (the hydraulic force acts a"
+        " fraction of a millisecond after the pressure the sensor reads: a free lag in the"
+        " fit takes up part of it): there the Coulomb friction misses its 10 %. Effectiveness"
+        " is mass and pad mu together (a pad 20 % weaker and a car 40 % heavier brake alike on"
+        " the pressure and the accelerometer). The PV curve's offset and its low end are not"
+        " the plant's static ones: the fluid the compensation ports trap as the rod passes"
+        " them moves the curve by the same ~0.7 mm on every plant; the fitted curve is the one"
+        " the controller meets, its shape (the score) the plant's. The build-release"
+        " hysteresis comes out at a few micrometres: the plant's quasi-static curve has none"
+        " (its hysteresis is the valves' flow, which the quasi-static samples leave out). The"
+        " default ACC run brakes smoothly to at most the pressures in its row: it shows the"
+        " torque constant, the effectiveness and the curve up to there (the 80 bar score"
+        " extrapolates), but the rod never slides long enough at load for the friction and"
+        " the inertia.",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="two spread corners instead of eight")
+    ap.add_argument(
+        "--markdown", action="store_true", help="only the tables, from the JSON of the last run"
+    )
     ns = ap.parse_args(argv)
+    docs = ROOT / "docs"
+    if ns.markdown:
+        res = json.loads((docs / "identification_benchmark.json").read_text())
+        (docs / "identification_benchmark.md").write_text(markdown(res))
+        return 0
     pp = bc.load_params()[0]
     corners = bc.spread_corners(ns.quick)
     runs = []
@@ -252,7 +305,6 @@ def main(argv: list[str] | None = None) -> int:
         runs.append(one("nominal", pp, "full_speed_acc", work, False))
     cmd = "python benchmarks/bench_identify.py" + (" --quick" if ns.quick else "")
     res = {"command": cmd, "runs": runs}
-    docs = ROOT / "docs"
     (docs / "identification_benchmark.json").write_text(json.dumps(res, indent=2) + "\n")
     (docs / "identification_benchmark.md").write_text(markdown(res))
     print(

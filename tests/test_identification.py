@@ -205,3 +205,7 @@ def test_offline_bag_identified(tmp_path: Path) -> None:
         out, identify.overlay(res, nom, cp, ip, pp, {"pressure_controller"}), res, [bag]
     )
     assert offline.main(["--params", str(out), "--check-params"]) == 0
+    # The replay through the plant model the run had reproduces the bag (sensor noise apart).
+    v = identify.validate(bag, CONFIG, out, tmp_path / "report")
+    assert v["pressure_bar"]["rms"] < 0.3 and v["rod_travel_mm"]["rms"] < 0.05
+    assert (tmp_path / "report" / "validation.png").stat().st_size > 0

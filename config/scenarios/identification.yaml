@@ -7,9 +7,9 @@ description: >
   held by the brake: a slow 3 m/s^3 ramp to 9 m/s^2 (~80 bar) and back (the PV curve and the
   friction quasi-static, building and releasing, at every load), jerk-limited steps between
   2 and 8 m/s^2 (inertia, the current-to-pressure dead time), a 1 Hz sine between 2 and
-  6 m/s^2, and short pulses to 2.5 m/s^2 from release (fast rod travel at low load: the
-  viscous friction). Requests stay within the external source's 10 m/s^3 jerk.
-duration: 42.0
+  6 m/s^2, short pulses to 1.5-4 m/s^2 from release and a 2 Hz sine between 1 and 3 m/s^2
+  (the rod sliding over a range of speeds at low load: viscous against Coulomb friction). Requests stay within the external source's 10 m/s^3 jerk.
+duration: 50.0
 road: {mu: 1.0, grade: 0.0}
 ego: {speed: 25.0}
 commands: [[0.0, 0.0], [1.0, 0.0], [1.2, 1.0], [3.0, 1.0], [3.3, 2.5], [4.5, 2.5], [4.8, 4.0],
@@ -27,4 +27,12 @@ commands: [[0.0, 0.0], [1.0, 0.0], [1.2, 1.0], [3.0, 1.0], [3.3, 2.5], [4.5, 2.5
            # pulses from release
            [35.25, 2.5], [35.6, 2.5], [35.85, 0.0], [36.5, 0.0], [36.75, 2.5], [37.1, 2.5],
            [37.35, 0.0], [38.0, 0.0], [38.25, 2.5], [38.6, 2.5], [38.85, 0.0], [39.5, 0.0],
-           [39.75, 2.5], [40.1, 2.5], [40.35, 0.0], [42.0, 0.0]]
+           [39.75, 2.5], [40.1, 2.5], [40.35, 0.0], [41.0, 0.0],
+           # pulses to 1.5 and 4 m/s^2, and a 2 Hz sine between 1 and 3 m/s^2
+           [41.15, 1.5], [41.5, 1.5], [41.65, 0.0], [42.2, 0.0], [42.6, 4.0], [42.9, 4.0],
+           [43.3, 0.0], [43.9, 0.0], [44.05, 1.5], [44.4, 1.5], [44.55, 0.0], [45.1, 0.0],
+           [45.5, 4.0], [45.8, 4.0], [46.2, 0.0], [46.8, 0.0], [47.0, 2.0], [47.125, 3.0],
+           [47.25, 2.0], [47.375, 1.0], [47.5, 2.0], [47.625, 3.0], [47.75, 2.0],
+           [47.875, 1.0], [48.0, 2.0], [48.125, 3.0], [48.25, 2.0], [48.375, 1.0],
+           [48.5, 2.0], [48.625, 3.0], [48.75, 2.0], [48.875, 1.0], [49.0, 2.0], [49.2, 0.0],
+           [50.0, 0.0]]

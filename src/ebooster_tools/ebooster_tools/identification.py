@@ -10,9 +10,10 @@ value, the configured nominal) is reported as not identifiable, fixed at that pr
 others refitted without it.
 
 * Dead time: the lag L [samples] that best explains the measured current by I* (least squares
-  of i_q[k] on I*[k - L], I*[k - L - 1] and i_q[k - 1]); the dead time from the sample a
-  command answers to the drive applying it is (L - 1) samples (the last sample of L is the
-  tick in which the drive follows). It is the sensor delay plus the ECU's hop together.
+  of i_q[k] on I*[k - L] and a constant; the current loop settles within a sample); the dead
+  time from the sample a command answers to the drive applying it is (L - 1) samples (the
+  last sample of L is the tick in which the drive follows). It is the sensor delay plus the
+  ECU's hop together.
 * Rod mechanics (paper eq. (5)-(6) at the rod, x = motor angle / N):
       N K_t i_q = m_eq x'' + A p + F_0 + k x + sgn(x') (F_c + mu_l A p) + b x'
   over the samples that slide (|x'| above ``SLIDE_SPEED``, off the end stops), every column
@@ -115,11 +116,11 @@ class Estimate:
 
     def as_dict(self) -> dict[str, Any]:
         return {
-            "value": self.value,
-            "std": self.std,
+            "value": float(self.value),
+            "std": float(self.std),
             "unit": self.unit,
-            "identifiable": self.identifiable,
-            "prior": self.prior,
+            "identifiable": bool(self.identifiable),
+            "prior": float(self.prior),
         }
 
 
@@ -185,34 +186,28 @@ def _linear_fit(
 
 def dead_time(records: list[Record], max_lag: int = 10) -> tuple[float, float, int]:
     """(dead time [s], its standard error [s], samples used): see the module docstring."""
-    best: tuple[float, int] | None = None
-    used = 0
+    best: tuple[float, int, int] | None = None
     for lag in range(1, max_lag + 1):
         rss = 0.0
         used = 0
         for r in records:
-            k = np.arange(lag + 1, len(r.t))
-            ok = (
-                r.ok[k]
-                & r.ok[k - lag - 1]
-                & np.isfinite(r.cmd[k - lag])
-                & np.isfinite(r.cmd[k - lag - 1])
-            )
+            k = np.arange(lag, len(r.t))
+            ok = r.ok[k] & r.ok[k - lag] & np.isfinite(r.cmd[k - lag])
             ok &= np.abs(r.cmd[k - lag]) > 1.0
             k = k[ok]
             if len(k) < 50:
                 continue
-            x = np.column_stack([r.cmd[k - lag], r.cmd[k - lag - 1], r.iq[k - 1]])
+            x = np.column_stack([r.cmd[k - lag], np.ones(len(k))])
             sol, *_ = np.linalg.lstsq(x, r.iq[k], rcond=None)
             e = r.iq[k] - x @ sol
-            rss += float(e @ e)
+            rss += float(e @ e) / len(k)
             used += len(k)
         if used and (best is None or rss < best[0]):
-            best = (rss, lag)
+            best = (rss, lag, used)
     if best is None:
         return math.nan, math.nan, 0
     period = records[0].period
-    return (best[1] - 1) * period, 0.5 * period, used
+    return (best[1] - 1) * period, 0.5 * period, best[2]
 
 
 def fit_rod(records: list[Record], nom: Nominal) -> tuple[dict[str, Estimate], int]:
@@ -358,7 +353,7 @@ def fit_pv(records: list[Record], nom: Nominal) -> tuple[dict[str, Estimate], Ar
         ok = sd <= IDENTIFIABLE * max(abs(pr), 1e-4)
         if n == "pv_travel_80bar":
             ok = ok and p_hi >= 70 * BAR
-        out[n] = Estimate(n, val, sd, u, ok, pr)
+        out[n] = Estimate(n, val, sd, u, bool(ok), pr)
     return out, q, len(x), np.array([float(np.min(p)), p_hi])
 
 

@@ -9,12 +9,14 @@ model in pressure_controller.yaml, the inverse model's vehicle) and writes a par
 (``paramspec.read_overlay``; ``scripts/start_graph.sh --params`` and
 ``python -m ebooster_tools.offline --params`` take it) with a section per node
 (``--target``): ``pressure_controller`` (its nominal model), ``inverse_model`` (the brake
-factors), ``plant`` (the simulated plant's parameters: the PV curve and the brake as the ratio
-of the fitted to the plant file's own curve and effectiveness, since an MC sensor cannot tell
-front from rear nor a pad from a payload). A parameter the bags do not excite is left out of
-the overlay and listed as not identifiable.
+factors), ``plant`` (the simulated plant's parameters: the PV terms scaled by the fitted
+stiff slope over the plant file's own, the brake by the fitted effectiveness over the plant
+file's, since an MC sensor cannot tell front from rear nor a pad from a payload; not the dead
+travel and the take-up on their own, since the port point and take-up a run shows include the
+fluid the ports trapped, which the plant models itself). A parameter the bags do not excite
+is left out of the overlay and listed as not identifiable.
 
-``--validate`` replays the bag's I* (with the fitted dead time) and drive torque through the
+``--validate`` replays the bag's I* (after the bag's dead time) and drive torque through the
 plant model configured with the overlay, from the bag's first speed, and reports the RMS and
 largest errors of MC pressure, rod travel and vehicle speed, with a plot.
 """
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -223,13 +226,13 @@ def overlay(
         if e("pv_travel_10bar") is not None and res.pv_q is not None:
             q, qc = res.pv_q, pv_params_of(pp)
             h = pp.hydraulics
-            soft, ps, stiff = q[2] / qc[2], q[3] / qc[3], q[4] / qc[4]
+            # One compliance scale (the stiff slope's ratio, which the fluid the ports trap
+            # does not touch) for every PV term, the take-up volume included: the take-up
+            # the run shows is the caliper's less what the ports trapped on the way in.
+            stiff = q[4] / qc[4]
             pl["hydraulics"] = {
-                "mc_dead_travel": max(h.mc_dead_travel + q[0] - qc[0], 0.0),
-                "front_pv_soft_volume": h.front_pv_soft_volume * soft,
-                "rear_pv_soft_volume": h.rear_pv_soft_volume * soft,
-                "front_pv_soft_pressure": h.front_pv_soft_pressure * ps,
-                "rear_pv_soft_pressure": h.rear_pv_soft_pressure * ps,
+                "front_pv_soft_volume": h.front_pv_soft_volume * stiff,
+                "rear_pv_soft_volume": h.rear_pv_soft_volume * stiff,
                 "front_pv_stiffness": h.front_pv_stiffness / stiff,
                 "rear_pv_stiffness": h.rear_pv_stiffness / stiff,
                 "mc_compliance": h.mc_compliance * stiff,
@@ -287,12 +290,10 @@ def validate(bag: Path, config: Path, params: Path | None, report: Path | None) 
 
     rec = read_record(bag)
     pp = offline.load_configs(config, params)[0]
-    lag = 3
-    if params is not None:
-        text = params.read_text()
-        for line in text.splitlines():
-            if line.startswith("#   dead_time:"):
-                lag = round(float(line.split(":")[1].split()[0]) / rec.period) + 1
+    # Each I* reaches the model's drive after the bag's own dead time (the hop of the ECU that
+    # ran it is not the model's).
+    d, _, _ = idf.dead_time([rec])
+    lag = round(d / rec.period) + 1 if math.isfinite(d) else 2
     pp = paramspec.replace_flat(pp, {"sensors.seed": 7})
     v0 = float(rec.speed[0]) if len(rec.speed) else 0.0
     sc = scenario_mod.parse(

@@ -46,6 +46,10 @@ bit for bit (tests/test_offline_blocks.py).
 
     python -m ebooster_tools.offline SCENARIO   (prints the figures and the limits' verdicts;
                                                 exit status 1 when a limit is broken)
+        [--params OVERLAY]   a params overlay on the config files (paramspec.read_overlay)
+        [--bag DIR]          also the bag a car would log (write_bag: /ebooster/state,
+                             /ebooster/motor_cmd, /vehicle/state, each at its stamp)
+    python -m ebooster_tools.offline --params OVERLAY --check-params   (exit 2: bad overlay)
 """
 
 from __future__ import annotations
