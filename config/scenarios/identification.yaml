@@ -36,3 +36,9 @@ commands: [[0.0, 0.0], [1.0, 0.0], [1.2, 1.0], [3.0, 1.0], [3.3, 2.5], [4.5, 2.5
            [47.875, 1.0], [48.0, 2.0], [48.125, 3.0], [48.25, 2.0], [48.375, 1.0],
            [48.5, 2.0], [48.625, 3.0], [48.75, 2.0], [48.875, 1.0], [49.0, 2.0], [49.2, 0.0],
            [50.0, 0.0]]
+limits:
+  max_envelope_decel_ratio: 1.0  # the driving part stays within the ISO comfort envelope
+  max_envelope_jerk_ratio: 1.0
+  max_hold_drift: 0.05           # [m] the car stays put while the booster is worked at standstill
+  max_pressure_rms_error_bar: 3.0  # [bar] a gate against a broken chain (its requests are
+                                   # steps and a sine at standstill, targets the rod lags)
