@@ -55,6 +55,7 @@ from ebooster_control.monitor import (
 )
 from ebooster_plant.params import PlantParams
 from ebooster_plant.plant import Plant
+from ebooster_plant.spread import Spread, spread_plant
 from ebooster_tools import offline
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -101,47 +102,6 @@ def baseline(cp: ControllerParams) -> ControllerParams:
     return paramspec.replace_flat(
         cp, {**{f"features.{k}": False for k in FEATURES}, **BASELINE_GAINS}
     )
-
-
-@dataclass(frozen=True)
-class Spread:
-    """Relative changes of the plant's true parameters (1.0 = nominal)."""
-
-    stiffness: float = 1.0
-    friction: float = 1.0
-    pad_mu: float = 1.0
-    mass: float = 1.0
-
-    @property
-    def label(self) -> str:
-        return (
-            f"k{self.stiffness - 1:+.0%} f{self.friction - 1:+.0%} "
-            f"mu{self.pad_mu - 1:+.0%} m{self.mass - 1:+.0%}"
-        )
-
-
-def spread_plant(pp: PlantParams, s: Spread) -> PlantParams:
-    """The plant with its PV stiffness, friction, pad mu and mass scaled.
-
-    Stiffness scales the wheel PV curves (the stiff slope and, inversely, the take-up volume) and
-    the MC/line compliances; friction scales every rod friction term."""
-    h, tr, b, v = pp.hydraulics, pp.transmission, pp.brakes, pp.vehicle
-    ch: dict[str, Any] = {
-        "hydraulics.front_pv_stiffness": h.front_pv_stiffness * s.stiffness,
-        "hydraulics.rear_pv_stiffness": h.rear_pv_stiffness * s.stiffness,
-        "hydraulics.front_pv_soft_volume": h.front_pv_soft_volume / s.stiffness,
-        "hydraulics.rear_pv_soft_volume": h.rear_pv_soft_volume / s.stiffness,
-        "hydraulics.mc_compliance": h.mc_compliance / s.stiffness,
-        "hydraulics.line_compliance": h.line_compliance / s.stiffness,
-        "transmission.coulomb_friction": tr.coulomb_friction * s.friction,
-        "transmission.static_friction": tr.static_friction * s.friction,
-        "transmission.load_friction": tr.load_friction * s.friction,
-        "transmission.viscous_friction": tr.viscous_friction * s.friction,
-        "brakes.front_pad_mu": b.front_pad_mu * s.pad_mu,
-        "brakes.rear_pad_mu": b.rear_pad_mu * s.pad_mu,
-        "vehicle.mass": v.mass * s.mass,
-    }
-    return paramspec.replace_flat(pp, ch)
 
 
 def spread_corners(quick: bool) -> list[Spread]:

@@ -7,10 +7,13 @@ noise seed, then runs offline (the ROS-free cores, no DDS) the 0->80 bar step, t
 Fig. 10 trapezoid, with the controller's nominal model untouched (not retuned). The pressure
 tests run as bench_control's *this controller* column: with the monitor and the PV model's
 adaptation, which starts from what it learned on that plant in one earlier brake
-(``bench_control.learned``). The samples run in a process pool over all cores. Prints the
+(``bench_control.learned``). The samples run on the campaign engine
+(``ebooster_tools.campaign.execute``): a Dask LocalCluster of ``--workers`` processes, or the
+cluster at ``--scheduler`` (whose workers need this folder on their PYTHONPATH). Prints the
 distribution of each figure.
 
     python benchmarks/monte_carlo.py [--samples 16] [--workers N] [--seed 1]
+                                     [--scheduler tcp://HOST:8786]
 """
 
 from __future__ import annotations
@@ -21,16 +24,17 @@ import os
 import random
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
 import bench_control as bc  # noqa: E402  (the figures of issue #4, one definition)
 
 from ebooster_common import paramspec  # noqa: E402
 from ebooster_common import scenario as scenario_mod  # noqa: E402
+from ebooster_tools import campaign  # noqa: E402
 
 #: Units of the figures bench_control computes, by the last word of their name.
 UNITS = {
@@ -86,14 +90,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=16)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--scheduler", help="a Dask scheduler (default: a LocalCluster here)")
     ns = ap.parse_args(argv)
     rng = random.Random(ns.seed)
     draws = [draw(rng) for _ in range(ns.samples)]
     t0 = time.monotonic()
-    with ProcessPoolExecutor(max_workers=ns.workers) as pool:
-        results = list(pool.map(sample, draws))
+    # The LocalCluster's worker processes import this script's modules from its folder.
+    os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), os.getenv("PYTHONPATH")]))
+    done = campaign.execute(sample, draws, scheduler=ns.scheduler, workers=ns.workers)
+    results = [r for _, r in sorted(done, key=lambda x: x[0])]
     wall = time.monotonic() - t0
-    print(f"{ns.samples} samples on {ns.workers} workers in {wall:.1f} s (seed {ns.seed})")
+    where = ns.scheduler or f"{ns.workers} workers"
+    print(f"{ns.samples} samples on {where} in {wall:.1f} s (seed {ns.seed})")
     print()
     print("| figure | mean | p5 | p50 | p95 | max |")
     print("|---|---|---|---|---|---|")

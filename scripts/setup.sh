@@ -71,7 +71,7 @@ if [[ ! -x "$VENV/bin/python" || "$(cat "$VENV/.req-stamp" 2>/dev/null)" != "$re
     "$VENV/bin/python" -m pip install --disable-pip-version-check --progress-bar off \
       -r requirements.txt | pip_progress
   fi
-  "$VENV/bin/python" -c 'import rclpy, numpy, scipy, rosbags, mcap, yaml, matplotlib' \
+  "$VENV/bin/python" -c 'import rclpy, numpy, scipy, rosbags, mcap, yaml, matplotlib, distributed, pyarrow' \
     || die "the Python packages did not install (see above)."
   echo "$req_hash" > "$VENV/.req-stamp"
 else

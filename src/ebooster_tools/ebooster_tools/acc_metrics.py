@@ -275,7 +275,10 @@ def figures(
     out["decel_2s"] = float(d2.max())
     # Windows touched by the emergency source are not the ACC's to answer for.
     if emg is not None:
-        aeb = np.convolve((emg > 0.0).astype(float), np.ones(2 * k2 + 1), "same") > 0.0
+        # The centred n samples of the full convolution ("same" gives the kernel's length
+        # when the run is shorter than the kernel).
+        full = np.convolve((emg > 0.0).astype(float), np.ones(2 * k2 + 1))
+        aeb = full[k2 : k2 + n] > 0.0
     else:
         aeb = np.zeros(n, dtype=bool)
     ok = ~aeb

@@ -269,6 +269,14 @@ def load_configs(
     )
 
 
+def acc_params(ap: AccParams, sc: scenario_mod.Scenario) -> AccParams:
+    """The ACC's parameters with the scenario's set speed and time gap (as start_graph.sh
+    passes them to the node); raises ConfigError for a value the ACC does not take."""
+    if not sc.acc_enabled:
+        return ap
+    return paramspec.replace_flat(ap, {"set_speed": sc.set_speed, "time_gap": sc.time_gap})
+
+
 def run(
     sc: scenario_mod.Scenario,
     config: Path,
@@ -278,8 +286,7 @@ def run(
     pp, cp, ip, ap, adaptation = load_configs(config)
     pp = plant_params or pp
     cp = ctrl_params or cp
-    if sc.acc_enabled:
-        ap = paramspec.replace_flat(ap, {"set_speed": sc.set_speed, "time_gap": sc.time_gap})
+    ap = acc_params(ap, sc)
     plant = Plant(pp, sc)
     ctrl = PressureController(cp)
     pv_model = PvAdaptation(adaptation, cp.nominal.pv_travel, cp.nominal.pv_pressure)
