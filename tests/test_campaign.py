@@ -188,7 +188,11 @@ def test_distributed_run_equals_serial(small_file: Path, serial: pa.Table, tmp_p
                 assert dirs[names["external"]] == 1
         finally:
             os.killpg(worker.pid, signal.SIGTERM)
-            worker.wait(timeout=30)
+            try:
+                worker.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(worker.pid, signal.SIGKILL)
+                worker.wait()
     dist = campaign.read_results(out)
     assert same_bits(dist, serial) == []
     assert len(list((out / "parts").glob("*.parquet"))) == 5  # 20 variants, batches of 4

@@ -356,7 +356,7 @@ def run_campaign(
         f"({where}); results in {out}",
         flush=True,
     )
-    progress = Progress(len(variants), n_done)
+    progress = Progress(n_done + len(todo), n_done)
     rows: list[dict[str, Any]] = []
     last_flush = time.monotonic()
     old_term = signal.signal(signal.SIGTERM, _on_term)

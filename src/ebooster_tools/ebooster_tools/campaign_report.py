@@ -269,7 +269,9 @@ def _map(
     facets = sorted({get(r, m.facet) for r in rows}) if m.facet else [None]
     ncol = min(len(facets), 4)
     nrow = math.ceil(len(facets) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.6 * nrow), squeeze=False)
+    fig, axes = plt.subplots(
+        nrow, ncol, figsize=(3.6 * ncol + 1.2, 3.4 * nrow), squeeze=False, layout="constrained"
+    )
     mesh = None
     for ax, fv in zip(axes.flat, facets):
         rs = [r for r in rows if fv is None or get(r, m.facet) == fv]
