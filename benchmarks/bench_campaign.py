@@ -18,6 +18,7 @@ processes on the cores slow both measurements, the campaign's more (it needs eve
 
     python benchmarks/bench_campaign.py [--file config/campaigns/bench_lead_brake.yaml]
         [--limit N] [--sample 12] [--workers N]     -> docs/campaign_benchmark.{json,md}
+    python benchmarks/bench_campaign.py --markdown  # the .md again from the .json
 """
 
 from __future__ import annotations
@@ -76,6 +77,8 @@ def markdown(r: dict[str, Any]) -> str:
         f"after the start {100 * r['efficiency_after_start']:.0f} % |",
         f"| CPU efficiency: variants' CPU / ((wall - start) x cores) | "
         f"{100 * r['cpu_efficiency']:.0f} % |",
+        f"| CPU per simulated second: one core / the workers | "
+        f"{1e3 * s['cpu_s'] / s['sim_s']:.1f} ms / {1e3 * c['cpu_s'] / c['sim_s']:.1f} ms |",
         f"| load average (1 min) before / between / after | {r['load']['before']:.2f} / "
         f"{r['load']['between']:.2f} / {r['load']['after']:.2f} |",
         "",
@@ -87,7 +90,9 @@ def markdown(r: dict[str, Any]) -> str:
             "campaign competed with them for the cores, the campaign (which needs all of them) "
             "the more. The efficiency measured under that load is lower than on a quiet "
             "machine; the CPU efficiency says how much of the cores' time the workers got and "
-            "spent in the variants.",
+            "spent in the variants, and the CPU per simulated second whether a variant costs "
+            "a worker more than it costs one core alone (scheduling, transfers and Parquet "
+            "run outside the variants' CPU time, in the client and the scheduler).",
             "",
         ]
     if c["variants"] < r["variants_in_file"]:
@@ -107,7 +112,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--config", type=Path, default=ROOT / "config")
     ap.add_argument("--out", type=Path, default=DOCS)
+    ap.add_argument("--markdown", action="store_true", help="rewrite the .md from the .json")
     ns = ap.parse_args(argv)
+    if ns.markdown:
+        res = json.loads((ns.out / "campaign_benchmark.json").read_text())
+        (ns.out / "campaign_benchmark.md").write_text(markdown(res))
+        return 0
     if ns.sample < 2 or ns.workers < 1 or (ns.limit is not None and ns.limit < 1):
         ap.error("--sample must be >= 2, --workers and --limit >= 1")
     camp = campaign_spec.load(ns.file, ns.config)

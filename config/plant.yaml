@@ -126,6 +126,10 @@ plant:
       current_noise: 0.2         # [A]
       current_resolution: 0.05   # [A]
       travel_noise: 5.0e-06      # [m]
+      # Calibration offsets of the booster's sensors (0: calibrated; the campaigns' spread
+      # sets them, config/campaigns/): added to every reading after the noise [E]
+      pressure_offset: 0.0       # [Pa] -5..5 bar
+      travel_offset: 0.0         # [m] rod travel, -1..1 mm
       wheel_speed_noise: 0.02    # [rad/s]
       accel_noise: 0.02          # [m/s^2]
       delay_samples: 1           # [-] one 1 ms sample late

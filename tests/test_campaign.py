@@ -17,13 +17,12 @@ import pyarrow as pa
 import pytest
 import yaml
 
+from conftest import CONFIG, make_scenario
 from ebooster_common import paramspec
 from ebooster_plant.params import PlantParams
+from ebooster_plant.plant import Plant
 from ebooster_tools import campaign, campaign_spec
 from ebooster_tools.campaign_spec import CampaignError
-
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / "config"
 
 #: 20 short variants: 10 Latin-hypercube points x 2 seeds, over the scene's speed, mu, the
 #: plant's spread and a fault at a sampled time (the cut-out is at 4 s, the run ends at 4.5 s).
@@ -237,3 +236,19 @@ def test_rerun_command(small_file: Path, tmp_path: Path) -> None:
     assert args["sensors.seed"] == str(v.seed)
     assert "brakes.front_pad_mu" not in args  # unchanged parameters are not passed
     assert campaign.ros_value(1e-05) == "1.0e-05" and campaign.ros_value(2.0) == "2.0"
+
+
+def test_sensor_offsets_reach_the_booster_samples() -> None:
+    """The spread's calibration offsets (sensors.pressure_offset, travel_offset) shift what the
+    booster's sensors report, and nothing else: the same seed, the same noise."""
+    pp = paramspec.load(PlantParams, CONFIG / "plant.yaml", "plant")
+    shifted = paramspec.replace_flat(
+        pp, {"sensors.pressure_offset": 2.0e5, "sensors.travel_offset": 5e-4}
+    )
+    a, b = Plant(pp, make_scenario()), Plant(shifted, make_scenario())
+    for _ in range(20):
+        sa, sb = a.tick().booster, b.tick().booster
+    res = pp.sensors.pressure_resolution
+    assert abs(sb.mc_pressure - sa.mc_pressure - 2.0e5) <= res
+    assert sb.rod_travel - sa.rod_travel == pytest.approx(5e-4, abs=1e-12)
+    assert sb.motor_angle == sa.motor_angle

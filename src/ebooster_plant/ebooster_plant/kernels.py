@@ -838,7 +838,8 @@ SS_N = 6
 SP_ANGLE_STEP, SP_PERIOD, SP_P_NOISE, SP_P_RES, SP_I_NOISE, SP_I_RES, SP_TRAVEL_NOISE = range(7)
 SP_DISC_RATIO, SP_DISC_STIFFNESS, SP_MAX_RELATIVE = range(7, 10)  # the reaction disc (pedal)
 SP_WHEEL_NOISE, SP_ACCEL_NOISE = 10, 11  # the vehicle sample (vehicle_sense)
-SP_N = 12
+SP_P_OFFSET, SP_TRAVEL_OFFSET = 12, 13  # calibration offsets (added after the noise)
+SP_N = 14
 SO_ANGLE, SO_SPEED, SO_IQ, SO_ID, SO_ROD, SO_P, SO_DRIVE_STATE, SO_ABS, SO_BACKUP = range(9)
 SO_PEDAL, SO_SEQ = 9, 10  # input-rod travel [m]; the sample's tick number
 SO_N = 11
@@ -901,7 +902,7 @@ def booster_sense(
     raw_speed = (angle - ss[SS_ANGLE_PREV]) / period
     ss[SS_ANGLE_PREV] = angle
     ss[SS_SPEED_FILT] += 0.5 * (raw_speed - ss[SS_SPEED_FILT])
-    p = hs[H_PMC] + sp[SP_P_NOISE] * noise[i]
+    p = hs[H_PMC] + sp[SP_P_NOISE] * noise[i] + sp[SP_P_OFFSET]
     if fault == FAULT_PRESSURE_STUCK:
         p = ss[SS_P_HOLD]
     elif fault == FAULT_PRESSURE_DROPOUT:
@@ -915,7 +916,7 @@ def booster_sense(
     i_noise, i_res = sp[SP_I_NOISE], sp[SP_I_RES]
     so[SO_IQ] = quantise(ms[M_IQ] + i_noise * noise[i + 1], i_res)
     so[SO_ID] = quantise(ms[M_ID] + i_noise * noise[i + 2], i_res)
-    so[SO_ROD] = bs[B_Y] + sp[SP_TRAVEL_NOISE] * noise[i + 3]
+    so[SO_ROD] = bs[B_Y] + sp[SP_TRAVEL_NOISE] * noise[i + 3] + sp[SP_TRAVEL_OFFSET]
     state = DRIVE_OK
     if ms[M_ENABLED] == 0.0:
         state = DRIVE_FAULT

@@ -201,6 +201,8 @@ class SensorParams:
     current_noise: float = param("A", "phase-current measurement noise", 0, 10)
     current_resolution: float = param("A", "current quantisation step", 0, 1)
     travel_noise: float = param("m", "rod/pedal travel sensor noise", 0, 1e-3)
+    pressure_offset: float = param("Pa", "master-cylinder pressure sensor offset", -5e5, 5e5)
+    travel_offset: float = param("m", "rod travel sensor offset", -1e-3, 1e-3)
     wheel_speed_noise: float = param("rad/s", "wheel-speed sensor noise", 0, 1)
     accel_noise: float = param("m/s^2", "accelerometer noise", 0, 1)
     delay_samples: int = param("-", "booster sensor delay in 1 ms samples", 0, 10)

@@ -214,6 +214,7 @@ class Plant:
         sp[kn.SP_P_NOISE], sp[kn.SP_P_RES] = s.pressure_noise, s.pressure_resolution
         sp[kn.SP_I_NOISE], sp[kn.SP_I_RES] = s.current_noise, s.current_resolution
         sp[kn.SP_TRAVEL_NOISE] = s.travel_noise
+        sp[kn.SP_P_OFFSET], sp[kn.SP_TRAVEL_OFFSET] = s.pressure_offset, s.travel_offset
         sp[kn.SP_DISC_RATIO], sp[kn.SP_DISC_STIFFNESS] = ped.disc_area_ratio, ped.disc_stiffness
         sp[kn.SP_MAX_RELATIVE] = ped.max_relative_travel
         sp[kn.SP_WHEEL_NOISE], sp[kn.SP_ACCEL_NOISE] = s.wheel_speed_noise, s.accel_noise

@@ -328,7 +328,12 @@ def run_campaign(
     camp = campaign_spec.load(file, config)
     out = out or Path("campaigns") / camp.name
     texts = config_texts(config)
-    meta = {"campaign": text, "file": str(file), "config": str(config), "config_hash": ""}
+    meta = {
+        "campaign": text,
+        "file": str(file),
+        "config": str(config.resolve()),
+        "config_hash": "",
+    }
     meta["config_hash"] = config_hash(texts)
     meta_path = out / "campaign.json"
     if meta_path.exists():

@@ -21,7 +21,8 @@ Keys (anything else is an error, as in scenario files):
         stiffness, friction, pad_mu, mass, sensor_noise: factors on the nominal plant
             (ebooster_plant.spread: 1.0 = nominal),
         params: {DOTTED: DIM}: any parameter of config/plant.yaml's plant section, absolute
-            (e.g. sensors.radar_dropout), applied after the factors
+            (e.g. the sensors' calibration offsets sensors.pressure_offset and
+            sensors.travel_offset, or sensors.radar_dropout), applied after the factors
     faults: (optional) list of "none" or {fault: NAME, t: DIM [s]} (ebooster_plant.plant.FAULTS);
         each variant gets one of them (default: none)
     seeds: N (seeds 1..N) or a list of seeds: the plant's sensor-noise seed; every sampled point
