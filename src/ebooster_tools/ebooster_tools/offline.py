@@ -333,6 +333,14 @@ V_T, V_SPEED, V_ACCEL, V_GRADE, V_WHEEL, V_DRIVE, V_STANDSTILL = 0, 1, 2, 3, 4, 
 V_N = 10
 
 
+def acc_params(ap: AccParams, sc: scenario_mod.Scenario) -> AccParams:
+    """The ACC's parameters with the scenario's set speed and time gap (as start_graph.sh
+    passes them to the node); raises ConfigError for a value the ACC does not take."""
+    if not sc.acc_enabled:
+        return ap
+    return paramspec.replace_flat(ap, {"set_speed": sc.set_speed, "time_gap": sc.time_gap})
+
+
 def run(
     sc: scenario_mod.Scenario,
     config: Path,
@@ -361,8 +369,7 @@ def simulate(
     if not learning:
         adaptation = paramspec.replace_flat(adaptation, {"enabled": False})
         ip = paramspec.replace_flat(ip, {"estimation.enabled": False})
-    if sc.acc_enabled:
-        ap = paramspec.replace_flat(ap, {"set_speed": sc.set_speed, "time_gap": sc.time_gap})
+    ap = acc_params(ap, sc)
     plant = Plant(pp, sc)
     ctrl = PressureController(cp)
     pv_model = PvAdaptation(adaptation, cp.nominal.pv_travel, cp.nominal.pv_pressure)
