@@ -87,6 +87,7 @@ O_N = 13
 #: O_FAULT: none, a non-finite input (``-code - 1``: bit i set for ``INPUT_NAMES[i]``), the
 #: drive faulted.
 FAULT_NONE, FAULT_DRIVE = 0, 1
+SENSOR_LIMIT = 1e9  # [Pa, rad, rad/s, m] no sensor of the booster reads more in magnitude
 INPUT_NAMES = (
     "target_pressure",
     "mc_pressure",
@@ -330,7 +331,9 @@ def controller_step(
     bad = 0
     inputs = (target_pressure, mc_pressure, motor_angle, motor_speed, pedal_travel, rod_travel)
     for k in range(6):
-        if not math.isfinite(inputs[k]):
+        # a sensor far beyond any physical value (|x| > SENSOR_LIMIT) is as broken as a NaN:
+        # carried through the loops it overflows them
+        if not math.isfinite(inputs[k]) or (k > 0 and abs(inputs[k]) > SENSOR_LIMIT):
             bad |= 1 << k
     if bad:
         fault(s, o, -bad - 1)
