@@ -32,6 +32,8 @@ ROSDEP_KEYS: dict[str, str | None] = {
     # PyPI only: rosdep's pip keys
     "rosbags": "python3-rosbags-pip",
     "mcap": "python3-mcap-pip",
+    "distributed": "python3-distributed-pip",
+    "pyarrow": "python3-pyarrow-pip",
 }
 #: ROS packages outside the workspace the code imports (their rosdep key is their name).
 ROS_PACKAGES = {

@@ -28,6 +28,9 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- campaigns: Dask distributed and Parquet -->
+  <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-pyarrow-pip</exec_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>
