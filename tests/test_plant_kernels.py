@@ -27,6 +27,9 @@ floor (kernels.hyd_step: the release onto the end stop had pulled it to -0.82 ba
 -0.80 with a cavity; deviations up to 3.3e-4 of a field's range from 1.07 s on); the other two
 runs were bit-identical before and after.
 
+All three are recorded (``NUMBA_DISABLE_JIT=1``) with the drive's clamping anti-windup
+(kernels.motor_prepare: a clipped axis does not integrate into the clip).
+
 The port must change the arithmetic at most in the last bits: max |new - ref| per field, over
 the largest |ref| of that field, <= 1e-9. Regenerate (only with a plant whose physics you mean
 to be the reference) with ``NUMBA_DISABLE_JIT=1 python tests/test_plant_kernels.py --write``.

@@ -28,3 +28,16 @@ commands: [[0.0, 0.0], [1.0, 0.0], [1.2, 1.0], [3.0, 1.0], [3.3, 2.5], [4.5, 2.5
            [35.25, 2.5], [35.6, 2.5], [35.85, 0.0], [36.5, 0.0], [36.75, 2.5], [37.1, 2.5],
            [37.35, 0.0], [38.0, 0.0], [38.25, 2.5], [38.6, 2.5], [38.85, 0.0], [39.5, 0.0],
            [39.75, 2.5], [40.1, 2.5], [40.35, 0.0], [42.0, 0.0]]
+# The run is an excitation, not a driving task: its limits say the data are worth fitting (the
+# pressure chain followed the requests, the car stopped and stayed held, nothing beyond the
+# requests). The open-loop tracking figures (speed_tracking_error, decel_tracking_error) do not
+# apply: from ~16 s the requests brake a car at standstill, which cannot decelerate.
+limits:
+  max_pressure_rms_error_bar: 1.5  # [bar] wheels against the target (1 Hz sine, steps and
+                                   # pulses included; measured 0.9): a chain that lags or
+                                   # rings spoils the fit
+  max_decel: 4.5                # [m/s^2] the levels while driving top at 4 (measured 4.0)
+  max_envelope_decel_ratio: 1.0 # [-] the driving part within ISO 15622's comfort envelope
+  max_envelope_jerk_ratio: 1.0  # [-]
+  max_hold_drift: 0.05          # [m] held at standstill through the ramps, steps and pulses
+  max_end_speed: 0.05           # [m/s] stopped at the end

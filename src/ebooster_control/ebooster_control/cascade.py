@@ -475,7 +475,7 @@ class PressureController:
                 why = "motor drive faulted: HCU backup brakes"
             elif code < 0:
                 bad = [k for i, k in enumerate(ck.INPUT_NAMES) if (-code - 1) >> i & 1]
-                why = f"non-finite input: {', '.join(bad)}"
+                why = f"non-finite or out-of-range input: {', '.join(bad)}"
             self._last = record(
                 ControllerOutput,
                 current_ref=o[ck.O_CURRENT_REF],

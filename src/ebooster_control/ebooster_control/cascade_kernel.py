@@ -90,9 +90,14 @@ O_CURRENT_REF, O_CURRENT_INERTIA, O_CURRENT_FEEDBACK, O_CURRENT_FRICTION = range
 O_CURRENT_LOAD, O_PRESSURE_REF, O_POSITION_REF, O_POSITION_FF, O_SPEED_REF = range(4, 9)
 O_MODE, O_SATURATED, O_FAULT, O_STEP = 9, 10, 11, 12  # O_STEP: outputs written so far
 O_N = 13
-#: O_FAULT: none, a non-finite input (``-code - 1``: bit i set for ``INPUT_NAMES[i]``), the
-#: drive faulted.
+#: O_FAULT: none, a non-finite or out-of-range input (``-code - 1``: bit i set for
+#: ``INPUT_NAMES[i]``), the drive faulted.
 FAULT_NONE, FAULT_DRIVE = 0, 1
+#: [m] a travel (the motor angle's, the rod's, the pedal's) beyond this is no reading of the
+#: mechanism (its stroke is 25 mm): the sample is refused as a non-finite one is. Kept, such
+#: a value would go into the travel states (the take-over's trajectory start, the ABS hold)
+#: and overflow the next sample's trajectory speed (n (y_ff - y_prev) / dt).
+TRAVEL_LIMIT = 1.0
 INPUT_NAMES = (
     "target_pressure",
     "mc_pressure",
@@ -387,6 +392,10 @@ def controller_step(
     for k in range(6):
         if not math.isfinite(inputs[k]):
             bad |= 1 << k
+    travels = (motor_angle / p[P_RATIO], pedal_travel, rod_travel)
+    for k in range(3):
+        if abs(travels[k]) > TRAVEL_LIMIT:
+            bad |= 1 << (2, 4, 5)[k]
     if bad:
         fault(s, o, -bad - 1)
         return
@@ -499,9 +508,12 @@ def controller_step(
         # a sine, not a comfort request) adds its own travel speed (no lag on it; on slower
         # ramps the extrapolation's sawtooth would pass to the rod). Steps
         # larger than v_ff approach_time keep the full speed until the braking curve takes
-        # over.
+        # over. A goal on the PV curve's first point (no pressure: the rest stop, or the
+        # ports' edge where fluid the HCU backup left is vented) is landed on at full speed:
+        # approached first-order the rod would hover just short of the ports, which then stay
+        # shut, and the pressure would not come down.
         t_app = p[P_APPROACH_TIME]
-        if t_app > 0.0:
+        if t_app > 0.0 and y_goal > pv_first:
             ramp = 0.0
             if s[S_REQ_AGE] <= 1.5 * s[S_REQ_HORIZON]:  # extrapolating: the stream goes on
                 if abs(s[S_REQ_RATE]) > p[P_APPROACH_RAMP]:
@@ -514,8 +526,11 @@ def controller_step(
         )
         # The pressure the nominal model expects at the feed-forward travel: comparing the
         # sensor with it (not with the step) makes the PID see model error, not lag.
+        # Never above pressure_max: a trajectory that starts beyond the limit's travel (a
+        # take-over from a rod further forward) asks for no more than the limit on its way.
         if abs(y_goal - y_ff) > 1e-9:
             p_ref = pressure_for(s, p, y_ff - offset)
+            p_ref = p_max if p_max < p_ref else p_ref
         else:
             arrived = True
     c_pt = p_ref if p[P_SCHEDULING] != 0.0 else p[P_BASELINE_PT]

@@ -129,8 +129,16 @@ def motor_prepare(
     vq_max = math.sqrt(max(umax * umax - vd_s * vd_s, 0.0))
     vq_s = vq_max if vq > vq_max else (-vq_max if vq < -vq_max else vq)
     ki = mp[MP_KI]
-    ms[M_INT_D] += ki * ed * dt + (vd_s - vd)
-    ms[M_INT_Q] += ki * eq * dt + (vq_s - vq)
+    # Anti-windup by clamping: an axis whose voltage is clipped does not integrate an error
+    # that drives it further into the clip, and its integrator keeps the voltage the windings
+    # took before (about R i). Back-calculation with a tracking time of one step would set the
+    # integrator to the clipped voltage less the P term and the feed-forward instead (+10 V
+    # under a -90 A reference at the back-EMF limit): leaving the clip on a reversal, the
+    # current overshot the limit by ~20 %.
+    if not (vd_s != vd and ed * (vd - vd_s) > 0.0):
+        ms[M_INT_D] += ki * ed * dt
+    if not (vq_s != vq and eq * (vq - vq_s) > 0.0):
+        ms[M_INT_Q] += ki * eq * dt
     ms[M_UD] = vd_s
     ms[M_UQ] = vq_s
     ms[M_VLIM] = 1.0 if (vd_s != vd or vq_s != vq) else 0.0

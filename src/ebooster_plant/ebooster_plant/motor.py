@@ -7,8 +7,8 @@ Electrical model (rotor frame, L_d = L_q = L, omega_e = p_n omega_m):
 The drive runs a PI loop per axis at the plant step (>= 10 kHz) with the cross-coupling and the
 back-EMF fed forward, i_d* = 0, the q-axis reference clipped to the inverter's current limit, and
 the voltage vector clipped to the circle the inverter can make, |u| <= m V_bus / sqrt(3) (d-axis
-first). Integrators stop winding when the voltage is clipped (back-calculation with a tracking
-time of one step).
+first). Integrators stop winding when the voltage is clipped (clamping: a clipped axis does not
+integrate an error that drives it further into the clip).
 
 Windings and rotor are integrated together (``prepare`` -> rod step -> ``finish``): the resistive
 term and the back-EMF are implicit, the latter at the new speed, so that the q-axis current and
