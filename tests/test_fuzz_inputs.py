@@ -371,6 +371,15 @@ def test_target_and_state_streams_stay_in_the_envelope(ctrl_params: Any) -> None
     # ZeroDivisionError in the monitor's stuck check (the curve's slope taken over a step
     # that does not resolve at that magnitude): the controller node would have died.
     @example(ops=[{**HEALTHY_SAMPLE, "mc_pressure": 1.0985613415291639e88}] * STREAM)
+    # Found by this test: a finite motor angle of -1e308 rad under ABS with the drive off went
+    # into the take-over's trajectory start and the ABS hold, and the next sample's
+    # trajectory speed overflowed (ValueError "non-finite controller input" in the speed PI).
+    @example(
+        ops=[{"kind": "target", "pressure": 5e6, "mode": 1, "repeat": 1}]
+        + [HEALTHY_SAMPLE] * 5
+        + [{**HEALTHY_SAMPLE, "motor_angle": -1e308, "abs_active": True, "drive_state": 1}]
+        + [{**HEALTHY_SAMPLE, "abs_active": True, "drive_state": 1}] * STREAM
+    )
     def check(ops: list[dict[str, Any]]) -> None:
         run_controller_stream(ctrl_params, mon_params, ops, counted)
 
@@ -444,6 +453,19 @@ def test_motor_command_streams_drive_only_accepted_commands(plant_params: Any) -
         ops=[{"kind": "cmd", "current": 40.0, "mode": 1, "age_ns": -1, "target": 0.0, "repeat": 1}]
         + [{"kind": "tick"}] * STREAM
     )
+    # Found by this test: the rotor running back at the back-EMF limit under -90 A, then 0 A
+    # for a tick and +90 A: the drive's integrator, wound against the clipped voltage, sent the
+    # current to 110 A.
+    @example(
+        ops=[{"kind": "cmd", "current": 1e308, "mode": 1, "age_ns": 0, "target": 0.0, "repeat": 1}]
+        + [{"kind": "tick"}] * 20
+        + [{"kind": "cmd", "current": -1e308, "mode": 1, "age_ns": 0, "target": 0.0, "repeat": 1}]
+        + [{"kind": "tick"}] * 10
+        + [{"kind": "cmd", "current": 0.0, "mode": 1, "age_ns": 0, "target": 0.0, "repeat": 1}]
+        + [{"kind": "tick"}]
+        + [{"kind": "cmd", "current": 1e308, "mode": 1, "age_ns": 0, "target": 0.0, "repeat": 1}]
+        + [{"kind": "tick"}] * STREAM
+    )  # fmt: skip
     def check(ops: list[dict[str, Any]]) -> None:
         run_plant_stream(Plant(plant_params, sc), ops, counted)
 

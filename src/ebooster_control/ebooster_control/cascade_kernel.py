@@ -526,11 +526,8 @@ def controller_step(
         )
         # The pressure the nominal model expects at the feed-forward travel: comparing the
         # sensor with it (not with the step) makes the PID see model error, not lag.
-        # Never above pressure_max: a trajectory that starts beyond the limit's travel (a
-        # take-over from a rod further forward) asks for no more than the limit on its way.
         if abs(y_goal - y_ff) > 1e-9:
             p_ref = pressure_for(s, p, y_ff - offset)
-            p_ref = p_max if p_max < p_ref else p_ref
         else:
             arrived = True
     c_pt = p_ref if p[P_SCHEDULING] != 0.0 else p[P_BASELINE_PT]
