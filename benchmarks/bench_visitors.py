@@ -280,8 +280,13 @@ def markdown(out: dict[str, Any]) -> str:
         f"1-minute load {m['load_1min_at_end']:.1f} at the end). Each run: 120 s of "
         "`tests/data/visitors.yaml` in real time; in its second phase visitors "
         "(`ebooster_tools.visitor`: what the stock tools do) come one after another. `udp`: "
-        "the project's transport profile (`config/dds/loopback_udp.xml`); `shared_memory`: the "
-        "same graph on Fast DDS's default shared-memory transport, for comparison.",
+        "the project's transport profile (`config/dds/loopback_udp.xml`)"
+        + (
+            "; `shared_memory`: the same graph on Fast DDS's default shared-memory transport, "
+            "for comparison."
+            if "shared_memory" in out["runs"]
+            else " (`--no-shared-memory-run`: no comparison run on shared memory)."
+        ),
         "",
     ]
     for name, res in out["runs"].items():
@@ -300,7 +305,18 @@ def markdown(out: dict[str, Any]) -> str:
             f"Whole run: state -> motor command latency p50 {lat['p50']:.2f} ms, p99 "
             f"{lat['p99']:.2f} ms, max {lat['max']:.1f} ms; {run['answers_later_than_2ms']} "
             f"answers later than 2 ms; worst tick lag {run['worst_tick_lag_ms']:.1f} ms. "
-            f"Trips during: {', '.join(res['drive_watchdog_trips_during']) or 'none'}.",
+            f"Trips during: {', '.join(res['drive_watchdog_trips_during']) or 'none'}. "
+            f"/ebooster/state samples recorded: {100 * run['state_samples_recorded']:.2f} %.",
+            "",
+            "CPU [% of one CPU] with visitors, all threads / SCHED_FIFO threads: "
+            + ", ".join(
+                f"{node} {v['all']} / {v['fifo']}"
+                for node, v in res["cpu_share_with_visitors"].items()
+                if isinstance(v, dict)
+            )
+            + " (the kernel's real-time budget: "
+            + f"{res['cpu_share_with_visitors']['kernel_rt_budget_percent_per_cpu']} % of each "
+            + "CPU).",
             "",
         ]
     return "\n".join(lines)
