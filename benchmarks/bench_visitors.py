@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from graph_run import ROOT, graph_env, wait_for_exit
+from graph_run import ROOT, graph_env, log_times, wait_for_exit
 
 from ebooster_common.realtime import StealRecorder
 
@@ -42,21 +42,6 @@ STOCK_UNSET = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_BUILTIN_TRANSPORTS")
 #: steal counter moves in 4 ms steps, sampled every 4 ms; a trip is logged after the 10 ms
 #: watchdog time).
 STEAL_WINDOW = (0.1, 0.03)
-
-
-def _count_lines(log: Path, text: str) -> list[float]:
-    """The wall times [s since the epoch] of the log lines holding ``text`` (rclpy's
-    ``[LEVEL] [time] [node]: ...`` format)."""
-    out = []
-    if not log.exists():
-        return out
-    for line in log.read_text(errors="replace").splitlines():
-        if text in line:
-            try:
-                out.append(float(line.split("[", 2)[2].split("]", 1)[0]))
-            except (IndexError, ValueError):
-                out.append(float("nan"))
-    return out
 
 
 def visited_run(
@@ -170,8 +155,8 @@ def _figures(
     at = np.array(stats["late_ticks_at_s"])
     missed = np.array(stats["ticks_missed_there"])
     logs = run_dir / "logs"
-    trips = np.array(_count_lines(logs / "plant.log", "booster drive watchdog")) - start_s
-    future = np.array(_count_lines(logs / "inverse_model.log", "in the future")) - start_s
+    trips = np.array(log_times(logs / "plant.log", "booster drive watchdog")) - start_s
+    future = np.array(log_times(logs / "inverse_model.log", "in the future")) - start_s
     with BagReader(bag) as r:
         data = r.read(
             {

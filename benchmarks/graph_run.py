@@ -25,6 +25,21 @@ def graph_env(run_dir: Path, domain: int = 0) -> dict[str, str]:
     return env
 
 
+def log_times(log: Path, text: str) -> list[float]:
+    """The wall times [s since the epoch] of the lines of a node's log holding ``text``
+    (rclpy's ``[LEVEL] [time] [node]: ...`` format; NaN where a line has no time)."""
+    out = []
+    if not log.exists():
+        return out
+    for line in log.read_text(errors="replace").splitlines():
+        if text in line:
+            try:
+                out.append(float(line.split("[", 2)[2].split("]", 1)[0]))
+            except (IndexError, ValueError):
+                out.append(float("nan"))
+    return out
+
+
 def wait_for_exit(pid: int, timeout: float, poll: float = 0.2) -> bool:
     """Wait until process ``pid`` has exited; False if it still runs after ``timeout`` [s]."""
     deadline = time.monotonic() + timeout

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from graph_run import ROOT, graph_env, wait_for_exit
+from graph_run import ROOT, graph_env, log_times, wait_for_exit
 
 from ebooster_common.realtime import StealRecorder
 
@@ -179,19 +179,6 @@ def _bag_figures(bag: Path) -> dict[str, Any]:
     return out
 
 
-def _log_times(log: Path, text: str) -> list[float]:
-    """Wall times [s] of the log lines holding ``text`` (rclpy's ``[LEVEL] [time] ...``)."""
-    out = []
-    if log.exists():
-        for line in log.read_text(errors="replace").splitlines():
-            if text in line:
-                try:
-                    out.append(float(line.split("[", 2)[2].split("]", 1)[0]))
-                except (IndexError, ValueError):
-                    continue
-    return out
-
-
 def _figures(
     run_dir: Path,
     bag: Path,
@@ -220,8 +207,8 @@ def _figures(
     def with_steal(times: list[float]) -> int:
         return sum(steal.stolen(t - STEAL_WINDOW[0], t + STEAL_WINDOW[1]) > 0.0 for t in times)
 
-    trips = _log_times(logs / "plant.log", "booster drive watchdog")
-    monitor = _log_times(logs / "pressure_controller.log", "not trusted")
+    trips = log_times(logs / "plant.log", "booster drive watchdog")
+    monitor = log_times(logs / "pressure_controller.log", "not trusted")
     return {
         "command": "python benchmarks/soak.py",
         "minutes": minutes,
