@@ -1,6 +1,7 @@
 """Soak: the real-time graph with the recorder for a long drive, with a CPU hog beside it.
 
-    python benchmarks/soak.py [--minutes 60] [--seed 1] [--no-hog] [--out docs/soak_benchmark.json]
+    python benchmarks/soak.py [--minutes 60] [--seed 1] [--no-hog] [--keep DIR]
+        [--out docs/soak_benchmark.json]
 
 The drive is generated from ``--seed`` (:func:`drive`): the ACC follows a lead car that cruises
 at random speeds between 30 and 110 km/h, slows down and stops at random (0.8-3 m/s^2, stops
@@ -270,9 +271,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--no-hog", action="store_true", help="no CPU hog beside the graph")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--keep", type=Path, help="keep the run (scenario, logs, bag) in this folder")
     a = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as d:
-        out = run(a.minutes, a.seed, not a.no_hog, Path(d))
+    if a.keep:
+        a.keep.mkdir(parents=True, exist_ok=True)
+        out = run(a.minutes, a.seed, not a.no_hog, a.keep)
+    else:
+        with tempfile.TemporaryDirectory() as d:
+            out = run(a.minutes, a.seed, not a.no_hog, Path(d))
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(out, indent=1) + "\n")
     a.out.with_suffix(".md").write_text(markdown(out))
