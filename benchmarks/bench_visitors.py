@@ -70,7 +70,7 @@ def visited_run(
     stock["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     reports: list[dict[str, Any]] = []
     threads: dict[str, list[str]] = {}
-    steal = StealRecorder().__enter__()  # left in the finally clause
+    steal = StealRecorder().start()  # stopped in the finally clause
     try:
         subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
         plant_pid = int((run_dir / "plant.pid").read_text())
@@ -102,7 +102,7 @@ def visited_run(
         if not wait_for_exit(plant_pid, 180.0):
             raise TimeoutError("the plant did not finish the scenario")
     finally:
-        steal.__exit__()
+        steal.stop()
         subprocess.run(
             [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
         )

@@ -107,7 +107,7 @@ def run(minutes: float, seed: int, hog: bool, tmp: Path, domain: int = 0) -> dic
     hog_proc = None
     rss: dict[str, list[tuple[float, float]]] = {}
     alive_at_end: dict[str, bool] = {}
-    steal = StealRecorder().__enter__()  # left in the finally clause
+    steal = StealRecorder().start()  # stopped in the finally clause
     try:
         if hog:
             hog_proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
@@ -129,7 +129,7 @@ def run(minutes: float, seed: int, hog: bool, tmp: Path, domain: int = 0) -> dic
             run_dir / "logs" / "plant.log"
         ).read_text(errors="replace")
     finally:
-        steal.__exit__()
+        steal.stop()
         if hog_proc is not None:
             hog_proc.kill()
             hog_proc.wait()

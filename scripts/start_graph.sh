@@ -51,57 +51,47 @@ start() {  # start NODE [program args]: with its lockstep flag when asked
   peers+=("$node")
   "$S/start_node.sh" "$node" "${prog[@]}" --ros-args "${ros[@]}"
 }
-# EBOOSTER_LOOP_CPUS=LIST (e.g. 1): the 1 kHz pair on those CPUs, every other node on the rest,
-# so that no other process's kernel work (this kernel does not preempt it) runs under the loop.
-loop_cpus="${EBOOSTER_LOOP_CPUS:-}"; rest_cpus=""
-if [[ -n "$loop_cpus" ]]; then
-  rest_cpus="$(python - "$loop_cpus" <<'PY'
-import os, sys
-def cpus(spec):
-    out = set()
-    for part in spec.split(","):
-        lo, _, hi = part.partition("-")
-        out.update(range(int(lo), int(hi or lo) + 1))
-    return out
-mine = os.sched_getaffinity(0)
-try:
-    loop = cpus(sys.argv[1])
-except ValueError:
-    sys.exit(f"[start_graph] EBOOSTER_LOOP_CPUS={sys.argv[1]!r}: not a CPU list (e.g. 1 or 0,2-3)")
-if not loop <= mine or not mine - loop:
-    sys.exit(
-        f"[start_graph] EBOOSTER_LOOP_CPUS={sys.argv[1]!r}: must name some, not all, of the "
-        f"CPUs this may use ({','.join(map(str, sorted(mine)))})"
-    )
-print(",".join(str(c) for c in sorted(mine - loop)))
-PY
-)" || exit 2
-fi
-export EBOOSTER_CPUS="$rest_cpus"
 # Real-time runs: the loop threads (not the middleware's) of the 1 kHz pair (plant, controller)
 # at SCHED_FIFO priority 20 where allowed (EBOOSTER_RT_PRIORITY=0 turns it off), each on a CPU
 # of its own when there are two: the plant's on the last CPU the graph may use, the
-# controller's on the one before. The 100 Hz / 50 Hz chain (inverse model, ACC planner,
-# emergency brake) at normal priority with nice -10 where allowed: real-time threads have a
-# budget of 95 % of each CPU, and a CPU over it stops them all for up to 50 ms
-# (ebooster_common/realtime.py). The recorder too runs at nice -10: at nice 0 beside a loaded
-# machine's other processes it kept 57-63 % of the 1 kHz samples, at -10 95 %. The command
-# player stays at normal priority; lockstep runs need none of it.
+# controller's on the one before (EBOOSTER_PIN_LOOPS=0: no pinning). The 100 Hz / 50 Hz chain
+# (inverse model, ACC planner, emergency brake) at normal priority with nice -10 where allowed:
+# real-time threads have a budget of 95 % of each CPU, and a CPU over it stops them all for up
+# to 50 ms (ebooster_common/realtime.py). The recorder too runs at nice -10: at nice 0 beside a
+# loaded machine's other processes it kept 57-63 % of the 1 kHz samples, at -10 95 %. The
+# command player stays at normal priority; lockstep runs need none of it.
 rt="${EBOOSTER_RT_PRIORITY-20}"; (( lockstep )) && rt=0
 chain_nice=0; (( rt > 0 )) && chain_nice=-10
-plant_cpu=""; ctrl_cpu=""
-if (( rt > 0 )) && [[ "${EBOOSTER_PIN_LOOPS:-1}" != 0 ]]; then  # EBOOSTER_PIN_LOOPS=0: no pinning
-  read -r plant_cpu ctrl_cpu < <(python - "$loop_cpus" <<'PY'
+pin=0; (( rt > 0 )) && [[ "${EBOOSTER_PIN_LOOPS:-1}" != 0 ]] && pin=1
+# EBOOSTER_LOOP_CPUS=LIST (e.g. 1 or 0,2-3): the 1 kHz pair's processes on those CPUs, every
+# other node on the rest. Prints the rest ("-": all) and the pair's loop CPUs ("-": none).
+loop_cpus="${EBOOSTER_LOOP_CPUS:-}"
+read -r rest_cpus plant_cpu ctrl_cpu < <(python - "$loop_cpus" "$pin" <<'PY' || echo "error"
 import os, sys
-cpus = set()
-for part in filter(None, sys.argv[1].split(",")):
-    lo, _, hi = part.partition("-")
-    cpus.update(range(int(lo), int(hi or lo) + 1))
-cpus = sorted(cpus or os.sched_getaffinity(0))
-print(*(cpus[-1], cpus[-2]) if len(cpus) >= 2 else ("", ""))
+spec, pin = sys.argv[1], sys.argv[2] == "1"
+mine = os.sched_getaffinity(0)
+loop = set()
+try:
+    for part in filter(None, spec.split(",")):
+        lo, _, hi = part.partition("-")
+        loop.update(range(int(lo), int(hi or lo) + 1))
+except ValueError:
+    sys.exit(f"[start_graph] EBOOSTER_LOOP_CPUS={spec!r}: not a CPU list (e.g. 1 or 0,2-3)")
+if spec and (not loop <= mine or not mine - loop):
+    sys.exit(
+        f"[start_graph] EBOOSTER_LOOP_CPUS={spec!r}: must name some, not all, of the "
+        f"CPUs this may use ({','.join(map(str, sorted(mine)))})"
+    )
+rest = ",".join(str(c) for c in sorted(mine - loop)) if spec else "-"
+pair = sorted(loop or mine)
+print(rest, *((pair[-1], pair[-2]) if pin and len(pair) >= 2 else ("-", "-")))
 PY
-  )
-fi
+)
+[[ "$rest_cpus" == error || -z "$rest_cpus" ]] && exit 2
+[[ "$rest_cpus" == - ]] && rest_cpus=""
+[[ "$plant_cpu" == - ]] && plant_cpu=""
+[[ "$ctrl_cpu" == - ]] && ctrl_cpu=""
+export EBOOSTER_CPUS="$rest_cpus"
 if (( record )); then
   EBOOSTER_RT_PRIORITY=0 EBOOSTER_NICE="$chain_nice" start recorder --ros-args \
     -p "recorder:output:=$bag"

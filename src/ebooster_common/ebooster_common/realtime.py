@@ -163,6 +163,9 @@ def promote_receivers(priority: int, domain: int, pid: int = 0) -> list[str]:
     return raised
 
 
+CLK_TCK = os.sysconf("SC_CLK_TCK")  # /proc's time unit [1/s]
+
+
 @dataclass(frozen=True)
 class ThreadSched:
     """One thread's scheduling, as /proc shows it."""
@@ -198,9 +201,6 @@ def thread_scheduling(pid: int) -> list[ThreadSched]:
     return out
 
 
-CLK_TCK = os.sysconf("SC_CLK_TCK")
-
-
 def cpu_steal() -> dict[int, float]:
     """[s] per CPU that the hypervisor did not run this machine's virtual CPU although it had
     work (the steal column of /proc/stat; 0 on bare metal). A loop whose CPU is stolen stalls
@@ -224,13 +224,19 @@ class StealRecorder:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="steal", daemon=True)
 
-    def __enter__(self) -> StealRecorder:
+    def start(self) -> StealRecorder:
         self._thread.start()
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def stop(self) -> None:
         self._stop.set()
         self._thread.join()
+
+    def __enter__(self) -> StealRecorder:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
 
     def _run(self) -> None:
         last = cpu_steal()
