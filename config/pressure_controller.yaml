@@ -106,6 +106,7 @@ pressure_controller:
       pv_model_sigmas: 2.0            # [-] + 2 sigma of the checks' curve between the levels (first brake: 0.225 x the travel; a +15 % stiff
                                       #     plant is 19 % off the nominal shape, the nominal one 7 %; 1.0 trips the stiff one's 10->100 bar)
       pv_level_settle: 0.05           # [s] a level's own residual is taken after 50 ms at rest on a constant target
+      port_margin: 3.0e-04            # [m] the ports' closing travel is known to +-0.3 mm (the nominal curve's first point, 1.40 mm, is an end-of-line fit)
       takeover_tolerance: 2.0e+05     # [Pa] 2 bar (0..10 bar): after a backup phase the travel offset is learned up to here
       # Online adaptation of the cascade's PV model (ebooster_control/pv_adaptation.py):
       # y(p) = y_0 + offset + scale (PV_nom^-1(p) - y_0), a Kalman filter on quasi-static samples.

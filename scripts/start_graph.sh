@@ -117,6 +117,11 @@ if (( emergency )); then
 fi
 if (( cmds )); then EBOOSTER_RT_PRIORITY=0 start command_player --scenario "$scenario"; fi
 plant_args=(-p "plant:scenario:=$scenario" "${overlay[@]}" "${plant_extra[@]}")
+if (( ! lockstep )); then
+  # Real time: the clock starts once the controller can answer the first sample (before
+  # that, the HCU backup would brake the first 0.3-2 s on fluid from the reservoir).
+  plant_args+=(-p plant:start_after_commanding:=pressure_controller)
+fi
 if (( lockstep )); then
   # The plant's hand-shake waits for every peer to answer its pre-roll tick.
   list="$(IFS=,; echo "${peers[*]}")"

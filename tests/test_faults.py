@@ -524,6 +524,58 @@ def test_a_stall_in_the_probation_puts_the_brake_back_with_the_backup(
     assert not any(tr.backup[at(tr, t_stall + qualify + 0.7) :])
 
 
+def _first_brake_after_backup(lo: float, hi: float) -> Any:
+    """The soak's first brake (benchmarks/soak.py, seed 1): the drive has had no command yet
+    (the controller's first answer comes 1.8 s in), so the HCU backup fills the wheels for a
+    16 bar target from the reservoir; the booster takes over and raises it to 21 bar, releases
+    to ``lo`` bar and, after 1.8 s there, applies ``hi`` bar [Pa]."""
+
+    def target(t: float) -> float:
+        if t < 0.05:
+            return 0.0
+        if t < 1.8:
+            return 16 * BAR
+        if t < 4.3:
+            return (16 + 5 * (t - 1.8) / 2.5) * BAR
+        if t < 5.1:
+            return 21 * BAR
+        if t < 5.7:
+            return (21 - (21 - lo) * (t - 5.1) / 0.6) * BAR
+        if t < 7.5:
+            return lo * BAR
+        if t < 8.0:
+            return (lo + (hi - lo) * (t - 7.5) / 0.5) * BAR
+        return hi * BAR
+
+    return target
+
+
+@pytest.mark.parametrize(("lo", "hi"), [(11.0, 11.0), (5.0, 30.0)])
+def test_a_release_behind_the_ports_after_a_backup_is_no_sensor_fault(
+    plant_params: Any, ctrl_params: Any, mon_params: Any, lo: float, hi: float
+) -> None:
+    """After a backup phase the circuit holds the fluid the pump drew from the reservoir: the
+    rod stands at 1.5-1.7 mm with 11-21 bar, where the compensation ports are about to open,
+    and a release vents part of that fluid back. The PV checks pause there and the surplus
+    follows the venting (monitor.port_margin). Checking the PV curve there latched a false
+    "pressure sensor (drift): reads low for the travel" in the soak, and the position control
+    on the PV estimate then vented the brake to 0 bar against an 11 bar target (a 30 bar one
+    after a release to 5 bar)."""
+    target = _first_brake_after_backup(lo, hi)
+    tr = run_loop(
+        plant_params,
+        ctrl_params,
+        mon_params,
+        make_scenario(),
+        target,
+        9.5,
+        controller_alive=lambda t: t >= 1.8,
+    )
+    assert tr.detected_at is None, tr.reasons
+    for t_hold, p in ((7.4, lo), (9.4, hi)):
+        assert all(abs(w - p * BAR) <= 1.0 * BAR for w in wheels(tr, t_hold)), (t_hold, p)
+
+
 # --- real processes: the pressure controller dies and comes back --------------------------------
 #: Kill-and-restart runs of benchmarks/restart_series.py in the suite (its 30-run series is
 #: in docs/reliability.md): each with a CPU hog, a target of 5-100 bar and a random restart.

@@ -78,6 +78,17 @@ check above reads the travel as y - s. ``s`` goes back towards zero only where f
 the rod behind the ports (y < the nominal curve's zero-pressure travel): it follows the
 residual up as the ports vent the surplus, and is zero once the pressure is released there.
 Learned only while the pressure sensor is trusted.
+
+With a surplus the rod brakes close to the compensation ports (11-21 bar at 1.5-1.7 mm after
+a backup phase), and a release can take it to where they open: the MC vents part of the
+surplus, and the pressure falls with the rod still. Where the ports may be open (the rod less
+than ``port_margin`` past the nominal curve's zero-pressure travel; the ports' position is not
+known better than that) no PV check runs, since any reading from the PV curve's down to zero
+is consistent with the travel there. Once the rod is past them again and has rested
+``pv_level_settle``, the residual that reads low for the travel is taken as vented, up to the
+surplus there was (``vented``: the checks and the PV estimate read the travel as
+y - min(0, s + vented); the cascade's offset stays ``s``, its pressure trim takes the rest). A
+sensor drifting low by no more than the surplus during such a release is taken as venting.
 """
 
 from __future__ import annotations
@@ -181,6 +192,13 @@ class MonitorParams:
     pv_level_settle: float = param(
         "s", "a level's residual is taken once the rod rests this long, the target constant", 0, 1
     )
+    port_margin: float = param(
+        "m",
+        "the compensation ports may be open this far past the nominal curve's zero-pressure "
+        "travel: the PV checks wait until the rod is past them, the surplus vents before",
+        0,
+        5e-3,
+    )
     takeover_tolerance: float = param(
         "Pa",
         "take-over after a backup: offset learned until p is this close to the target",
@@ -258,6 +276,11 @@ class PlausibilityMonitor:
         self._y_frozen = 0.0
         self._abs_quiet = ABS_SETTLE
         self.surplus = 0.0
+        # What of the surplus the checks found vented where the ports may be open [m], >= 0
+        # (``_check_pressure``); the cascade's offset stays ``surplus`` (its trim takes it).
+        self.vented = 0.0
+        self._vent_zone = False  # pressure held there since the checks last ran
+        self._vent_t = 0.0  # [s] at rest past the ports since
         self._takeover = False
         self._last: MonitorResult | None = None
         self.adaptation = PvAdaptation(p.adaptation, nominal.pv_travel, nominal.pv_pressure)
@@ -392,7 +415,7 @@ class PlausibilityMonitor:
             new |= tripped
         if self.level >= PRESSURE_OFF and math.isfinite(y):
             scale, off = self._estimate_curve
-            p_est = ck.pv_pressure(self._pv, scale, off, y - self.surplus)
+            p_est = ck.pv_pressure(self._pv, scale, off, y - self._surplus_left())
         else:
             p_est = u.mc_pressure
         return self._result(new, p_est, residual)
@@ -423,13 +446,14 @@ class PlausibilityMonitor:
             elif y >= ports and pm > first:
                 # Approach (the ports shut, the MC meets the wheels): the offset only grows,
                 # so the feed-forward never pushes the rod past where the MC met them.
-                self.surplus = min(self.surplus, r)
+                self.surplus, self.vented = min(self.surplus, r), 0.0
                 if abs(w) < p.static_speed and pm >= u.target_pressure - p.takeover_tolerance:
                     self.surplus = min(0.0, r)  # settled at the target: the static residual
                     self._takeover = False
         elif y < ports:
             # Behind the ports: the surplus vents to the reservoir.
             self.surplus = 0.0 if pm < first else min(0.0, max(self.surplus, r))
+            self.vented = 0.0
 
     def _check_drive(
         self, dt: float, u: ControllerInput, i_q: float, t: float, static: bool
@@ -476,7 +500,7 @@ class PlausibilityMonitor:
     def _check_pressure(self, dt: float, u: ControllerInput, static: bool) -> tuple[float, bool]:
         p = self.p
         y, pm = u.rod_travel, u.mc_pressure
-        y_pv = y - self.surplus  # the travel without the fluid a backup phase left
+        y_pv = y - self._surplus_left()  # the travel without the fluid a backup phase left
         new = False
         # Dropout: the sensor reads (about) nothing while the travel says there is pressure.
         p_travel = self.pressure_for(y_pv - self.offset)
@@ -509,8 +533,26 @@ class PlausibilityMonitor:
         if u.target_pressure != self._level_target:
             self._level, self._static_t = None, 0.0
             self._level_target = u.target_pressure
-        if static and pm > p.pv_min_pressure and self.level == OK:
+        # Only past the compensation ports: behind them (where the rod stands with pressure
+        # only on the fluid a backup phase left) the MC vents to the reservoir, and any
+        # reading from there down to zero is consistent with the travel.
+        past_ports = y >= self.nominal.pv_travel[0] + p.port_margin
+        if not past_ports and pm > self.nominal.pv_pressure[1] and self._surplus_left() < 0.0:
+            self._vent_zone = True
+        if static and past_ports and pm > p.pv_min_pressure and self.level == OK:
             r = y_pv - self.travel_for(pm)
+            if self._vent_zone:
+                # Past the ports again after pressure was held where they may be open: what
+                # vented meanwhile is taken as vented (the travel reading more for the
+                # pressure, up to the surplus there was) once the rod has rested.
+                self._vent_t += dt
+                if self._vent_t < p.pv_level_settle:
+                    self._db["pv"].update(False, dt, p.pv_debounce)
+                    return 0.0, new
+                vented = min(max(self.vented + r - self.offset, 0.0), -self.surplus)
+                r -= vented - self.vented
+                y_pv -= vented - self.vented
+                self.vented, self._vent_zone, self._vent_t = vented, False, 0.0
             residual = r - self.offset
             if not self.learned:
                 tc = p.pv_learn_fast
@@ -562,8 +604,12 @@ class PlausibilityMonitor:
                 )
         else:
             self._db["pv"].update(False, dt, p.pv_debounce)
-            self._level, self._static_t = None, 0.0
+            self._level, self._static_t, self._vent_t = None, 0.0, 0.0
         return residual, new
+
+    def _surplus_left(self) -> float:
+        """The surplus travel offset [m], <= 0, less what the checks found vented."""
+        return min(0.0, self.surplus + self.vented)
 
     def _sensor_level(self) -> int:
         """The level a pressure-sensor fault takes: the PV estimate (PRESSURE_OFF), unless a

@@ -9,5 +9,11 @@ def _plant() -> tuple[type, ...]:
     return PlantNodeOptions, PlantParams
 
 
-# lockstep_peers and start_after_subscribed: set by scripts/start_graph.sh (plant_node.py).
-register(NodeParams("plant", _plant, extra=("lockstep_peers", "start_after_subscribed")))
+# Set by scripts/start_graph.sh (plant_node.py).
+register(
+    NodeParams(
+        "plant",
+        _plant,
+        extra=("lockstep_peers", "start_after_subscribed", "start_after_commanding"),
+    )
+)

@@ -105,13 +105,21 @@ class PlantNode(Node):
         )
         recorders = str(self.declare_parameter("start_after_subscribed", "", recorders_desc).value)
         self.start_after = [r for r in recorders.replace(",", " ").split() if r]
+        commanders_desc = ParameterDescriptor(
+            description="real time: start the clock once these nodes (comma-separated) "
+            "subscribe to /ebooster/state and their /ebooster/motor_cmd has matched the "
+            "plant's, 30 s at most; lockstep's pre-roll does this by itself [-]",
+            read_only=True,
+        )
+        commanders = str(self.declare_parameter("start_after_commanding", "", commanders_desc).value)
+        self.commanders = [c for c in commanders.replace(",", " ").split() if c]
         self.diag = Diagnostics(self, "ebooster_plant")
         self.pub_clock = lean_publisher(self, Clock, "/clock", QoSProfile(depth=1))
         self.pub_state = lean_publisher(self, BoosterState, "/ebooster/state", QOS_SENSOR_OUT)
         self.pub_truth = lean_publisher(self, PlantTruth, "/plant/truth", QOS_SENSOR_OUT)
         self.pub_vehicle = lean_publisher(self, VehicleState, "/vehicle/state", QOS_SENSOR_OUT)
         self.pub_radar = lean_publisher(self, RadarTarget, "/vehicle/radar", QOS_SENSOR_OUT)
-        lean_subscription(
+        self.sub_motor = lean_subscription(
             self,
             MotorCommand,
             "/ebooster/motor_cmd",
@@ -405,8 +413,49 @@ def await_subscribers(node: PlantNode, names: list[str], timeout: float = 30.0) 
             node.get_logger().warning(f"starting without: {', '.join(missing)}")
             break
         time.sleep(0.05)
-    if node.opts.epoch <= 0.0:  # the wall clock at the start, as without the wait
+    restart_epoch(node)
+
+
+def restart_epoch(node: PlantNode) -> None:
+    """After a wait before the first tick: sim time starts from now (unless ``epoch`` fixes
+    it), as without the wait."""
+    if node.opts.epoch <= 0.0:
         node.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
+
+
+def uncommanded(node: PlantNode, names: list[str]) -> list[str]:
+    """Which of ``names`` cannot command the drive yet: not subscribed to /ebooster/state or
+    not publishing /ebooster/motor_cmd in this node's view of the graph, or (for all of them)
+    no publisher matched on the plant's subscription, no reader on its state publisher."""
+    readers = {s.node_name for s in node.get_subscriptions_info_by_topic("/ebooster/state")}
+    writers = {p.node_name for p in node.get_publishers_info_by_topic("/ebooster/motor_cmd")}
+    out = [n for n in names if n not in readers or n not in writers]
+    if not out and (
+        node.sub_motor.get_publisher_count() < len(names)
+        or node.pub_state.get_subscription_count() < len(names) + len(node.start_after)
+    ):
+        out = ["(matching)"]
+    return out
+
+
+def await_commanders(node: PlantNode, names: list[str], timeout: float = 30.0) -> None:
+    """Real time, before the first tick: wait until ``names`` (the pressure controller) can
+    answer the first sample. Started before that, the drive has no command for the
+    first 0.3-2 s of a run (discovery), and the HCU backup brakes meanwhile on the pressure
+    target with fluid drawn from the reservoir: the booster then takes over a circuit with a
+    surplus, where its rod brakes close to the compensation ports."""
+    deadline = time.monotonic() + timeout
+    while rclpy.ok():
+        missing = uncommanded(node, names)
+        if not missing:
+            break
+        if time.monotonic() > deadline:
+            node.get_logger().warning(
+                f"starting without a drive command from: {', '.join(missing)}; the HCU "
+                "backup brakes until the first one"
+            )
+            break
+        time.sleep(0.02)
 
 
 def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
@@ -418,6 +467,9 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
     takes from its system clock stay comparable, and the drive's watchdog and the sensors'
     gap see the stall as the physics would: the commands in force are held meanwhile."""
     plant, opts = node.plant, node.opts
+    if node.commanders:
+        await_commanders(node, node.commanders)
+        restart_epoch(node)
     if node.start_after:
         await_subscribers(node, node.start_after)
     period = plant.params.sim.state_period

@@ -1,0 +1,37 @@
+"""The soak, shortened: 2 minutes of the real-time graph with the recorder on the seeded random
+ACC drive of benchmarks/soak.py, with one CPU hog beside it (the hour and its figures:
+``python benchmarks/soak.py``, docs/soak_benchmark.md). Asserted: what holds by construction,
+not timing figures of a noisy machine."""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+
+import pytest
+import soak
+
+MINUTES = 2.0
+
+
+@pytest.mark.graph
+def test_a_two_minute_soak_under_a_hog_is_complete_and_trips_nothing(tmp_path: Path) -> None:
+    """No node crashes or leaves a traceback; every /ebooster/state sample the plant published
+    is in the bag (read with the mcap package and mcap_ros2's decoder, by sequence number);
+    the monitor does not trip and the drive's watchdog trips only while the host stole a CPU
+    (bench_visitors.STEAL_WINDOW: the watchdog doing its job on a loop that could not run).
+    The drive starts braking at once, after an HCU backup phase when the controller's first
+    answer came late: the first brake's release there latched a false "pressure sensor
+    (drift): reads low for the travel" (tests/test_faults.py, the release behind the ports)."""
+    domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(233, 234)
+    out = soak.run(MINUTES, seed=1, hog=True, tmp=tmp_path, domain=domain)
+    assert out["crashed"] == [], out["crashed"]
+    assert out["tracebacks"] == [], out["tracebacks"]
+    state = out["bag"]["/ebooster/state"]
+    # 2 minutes of 1 kHz samples, less the ticks a late wake integrated without publishing
+    assert state["published"] is not None and state["published"] >= 0.99 * 60_000 * MINUTES
+    assert state["recorded"] == state["published"], state
+    assert out["monitor_trips"] == 0, out
+    own_trips = out["drive_watchdog_trips"] - out["drive_watchdog_trips_with_host_steal"]
+    assert own_trips == 0, out
