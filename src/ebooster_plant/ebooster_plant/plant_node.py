@@ -111,7 +111,9 @@ class PlantNode(Node):
             "plant's, 30 s at most; lockstep's pre-roll does this by itself [-]",
             read_only=True,
         )
-        commanders = str(self.declare_parameter("start_after_commanding", "", commanders_desc).value)
+        commanders = str(
+            self.declare_parameter("start_after_commanding", "", commanders_desc).value
+        )
         self.commanders = [c for c in commanders.replace(",", " ").split() if c]
         self.diag = Diagnostics(self, "ebooster_plant")
         self.pub_clock = lean_publisher(self, Clock, "/clock", QoSProfile(depth=1))
