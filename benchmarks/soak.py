@@ -150,6 +150,7 @@ def _bag_figures(bag: Path) -> dict[str, Any]:
 
     seqs: dict[str, list[int]] = {t: [] for t in SEQ_TOPICS}
     silent = 0
+    gc_pauses: dict[str, dict[str, float]] = {}
     for f in sorted(bag.glob("*.mcap")):
         with open(f, "rb") as fh:
             reader = make_reader(fh, decoder_factories=[DecoderFactory()])
@@ -159,10 +160,15 @@ def _bag_figures(bag: Path) -> dict[str, Any]:
                     seqs[channel.topic].append(int(msg.seq))
                     continue
                 for st in msg.status:
+                    kv = {v.key: v.value for v in st.values}
+                    if "gc_worst_ms" in kv:
+                        gc_pauses[st.name.lstrip("/")] = {
+                            "worst_ms": float(kv["gc_worst_ms"]),
+                            "over_1ms": int(kv["gc_over_1ms"]),
+                        }
                     if st.name.endswith("plant"):
-                        kv = {v.key: v.value for v in st.values}
                         silent = int(kv.get("late_ticks", silent))
-    out: dict[str, Any] = {"silent_ticks": silent}
+    out: dict[str, Any] = {"silent_ticks": silent, "gc_pauses": gc_pauses}
     for topic, s in seqs.items():
         if not s:
             out[topic] = {"recorded": 0, "published": None, "largest_gap": None}
@@ -244,7 +250,7 @@ def markdown(out: dict[str, Any]) -> str:
         f"| logs with a traceback | {', '.join(out['tracebacks']) or 'none'} |",
     ]
     for topic, b in out["bag"].items():
-        if topic == "silent_ticks":
+        if topic in ("silent_ticks", "gc_pauses"):
             continue
         lines.append(
             f"| {topic} recorded / published | {b['recorded']} / {b['published']} "
@@ -254,6 +260,11 @@ def markdown(out: dict[str, Any]) -> str:
         lines.append(
             f"| RSS of {node} | {g['first_mb']} -> {g['last_mb']} MB, "
             f"{g['mb_per_hour']:+.1f} MB/h |"
+        )
+    for node, g in sorted(out["bag"].get("gc_pauses", {}).items()):
+        lines.append(
+            f"| garbage-collector pauses of {node} | longest {g['worst_ms']:.2f} ms, "
+            f"{g['over_1ms']} over 1 ms |"
         )
     lines += [
         f"| drive-watchdog trips (with host steal) | {out['drive_watchdog_trips']} "

@@ -317,6 +317,10 @@ def ns_to_stamp(ns: int) -> TimeMsg:
     return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+#: This process's garbage-collector pauses, reported by every Diagnostics (set in ``main``).
+GC_PAUSES: realtime.GcPauses | None = None
+
+
 class Diagnostics:
     """Counters and a health level for one node, published on /diagnostics at a fixed rate.
 
@@ -374,6 +378,11 @@ class Diagnostics:
         self._warn.clear()
         st.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
         st.values += [KeyValue(key=k, value=v) for k, v in sorted(self.values.items())]
+        if GC_PAUSES is not None:
+            st.values += [
+                KeyValue(key="gc_worst_ms", value=f"{GC_PAUSES.worst * 1e3:.2f}"),
+                KeyValue(key="gc_over_1ms", value=str(GC_PAUSES.over)),
+            ]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(msg)
@@ -789,6 +798,8 @@ def spin_node(
         # collection in the plant took up to 35 ms, a stall in a 1 kHz loop.
         gc.collect()
         gc.freeze()
+        global GC_PAUSES  # noqa: PLW0603 - one per process, as the collector is
+        GC_PAUSES = realtime.GcPauses().install()
         executor.add_node(node)
         _real_time_loop(node)
         peer = getattr(node, "lockstep", None)

@@ -250,3 +250,31 @@ class StealRecorder:
     def stolen(self, t0: float, t1: float) -> float:
         """[s] stolen from any CPU, recorded between wall times ``t0`` and ``t1``."""
         return sum(d for t, _, d in self.events if t0 <= t <= t1)
+
+
+class GcPauses:
+    """The garbage collector's pauses in this process (``gc.callbacks``): the longest one and
+    how many took over ``threshold`` [s]. A collection runs in whichever thread allocates when
+    a generation fills, the loop thread included, and holds it meanwhile; what the process
+    built before its loop is frozen (``gc.freeze`` in node_tools.main), so only what came later
+    is scanned. Every node's /diagnostics reports these (``gc_worst_ms``, ``gc_over_1ms``)."""
+
+    def __init__(self, threshold: float = 1e-3) -> None:
+        self.threshold = threshold
+        self.worst = 0.0  # [s]
+        self.over = 0
+        self._t0 = 0.0
+
+    def install(self) -> GcPauses:
+        import gc
+
+        gc.callbacks.append(self._callback)
+        return self
+
+    def _callback(self, phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter()
+            return
+        d = time.perf_counter() - self._t0
+        self.worst = max(self.worst, d)
+        self.over += d > self.threshold
