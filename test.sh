@@ -13,5 +13,7 @@ echo "[test] ruff format --check"
 ruff format --check src tests scripts benchmarks
 echo "[test] mypy --strict (every module of the packages, pyproject.toml)"
 mypy
+echo "[test] the benchmark tables in docs/ against their JSON"
+python benchmarks/render_docs.py --check
 echo "[test] pytest"
 python -m pytest "$@"

@@ -243,7 +243,7 @@ def goals(rows: list[dict[str, Any]], dec: list[dict[str, Any]]) -> dict[str, An
         r["detected_after_2bar_drift_ms"] for r in rows if "detected_after_2bar_drift_ms" in r
     ]
     late = [
-        (r["fault"], r["injected"], r["detected_after_effect_ms"])
+        f"{r['fault']} ({r['injected']}) {r['detected_after_effect_ms']} ms"
         for r in rows
         if r["detected_after_effect_ms"] is not None and r["detected_after_effect_ms"] > 50
     ]
@@ -257,6 +257,15 @@ def goals(rows: list[dict[str, Any]], dec: list[dict[str, Any]]) -> dict[str, An
         "drift_le_100ms_after_2bar": {"met": max(drift) <= 100, "figures_ms": drift},
         "detection_le_50ms_after_1bar_effect": {"met": not late, "late": late},
     }
+
+
+def _figure(v: Any) -> str:
+    """A goal's figures as the table shows them (the same from the run and from its JSON)."""
+    if isinstance(v, dict):
+        return ", ".join(f"{a} {_figure(b)}" for a, b in v.items()) or "none"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_figure(x) for x in v) or "none"
+    return str(v)
 
 
 def markdown(data: dict[str, Any]) -> str:
@@ -310,7 +319,7 @@ def markdown(data: dict[str, Any]) -> str:
         )
     out += ["", "Goals (issue 17, goal 2):", "", "| goal | met | figures |", "|---|---|---|"]
     for k, g in data["goals"].items():
-        figs = {a: b for a, b in g.items() if a != "met"}
+        figs = "; ".join(f"{a}: {_figure(b)}" for a, b in g.items() if a != "met")
         out.append(f"| {k} | {'yes' if g['met'] else 'no'} | {figs} |")
     out += ["", "| hand-back case | target | backup for | hand-back starts after "
             "| USVs open after | overshoot | dip |", "|---|---|---|---|---|---|---|"]  # fmt: skip

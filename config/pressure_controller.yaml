@@ -98,6 +98,7 @@ pressure_controller:
       stuck_pressure_change: 5.0e+04  # [Pa] while the rod moved 0.5 bar's worth (8 LSB)
       pv_band: 3.0e-04                # [m] noise and transients at one level (+-0.03 mm measured); the shape error: pv_model_sigmas
       pv_min_pressure: 5.0e+05        # [Pa] 5 bar
+      pv_level_band: 1.2e-04          # [m] at the level the rod rests at: 4 x the noise and hysteresis there (+-0.03 mm measured)
       pv_debounce: 0.02               # [s]
       pv_learn_time: 0.3              # [s] of quasi-static braking to learn the offset
       pv_learn_fast: 0.05             # [s]

@@ -87,10 +87,12 @@ MATRIX = {
     "pressure_sensor_stuck": (PRESSURE_OFF, 0.020, 1.3, Fault.PRESSURE_SENSOR_STUCK),
     # Pressure sensor not trusted: position control on the learned PV curve.
     "pressure_sensor_dropout": (PRESSURE_OFF, 0.020, T_FAULT, Fault.PRESSURE_SENSOR_DROPOUT),
-    # A drift is found when it has moved the reading monitor.pv_band (0.3 mm of travel) off
-    # the level the rod rests at, or off the learned curve by the band plus its uncertainty:
-    # at 20 bar/s 0.22 s while holding, 0.33 s during a step (benchmarks/fault_matrix.py).
-    "pressure_sensor_drift": (PRESSURE_OFF, 0.450, T_FAULT, Fault.PRESSURE_SENSOR_DRIFT),
+    # A drift is found when it has moved the reading monitor.pv_level_band (0.12 mm of travel)
+    # off the level the rod rests at, or off the learned curve by pv_band plus its
+    # uncertainty. Injected at 20 bar/s while holding 50 bar it crosses 2 bar after 0.1 s; the
+    # goal is found <= 0.1 s after that (measured 0.103 s from the injection; the stiff and
+    # soft corners 0.117 / 0.103 s). During a step: 0.22 s (benchmarks/fault_matrix.py).
+    "pressure_sensor_drift": (PRESSURE_OFF, 0.200, T_FAULT, Fault.PRESSURE_SENSOR_DRIFT),
     # A valve stuck closed while holding changes nothing until the next apply (1.3 s); it is
     # named by its residual coming with the rod's motion; the sensor stays trusted (OK).
     "inlet_valve_stuck": (OK, 0.150, 1.3, Fault.INLET_VALVE_STUCK),
@@ -201,7 +203,7 @@ def test_a_real_fault_on_the_stiff_circuit_is_still_detected(
     plant_params: Any, ctrl_params: Any, mon_params: Any, fault: str
 ) -> None:
     """The same corner in its first brake with a real fault: found within the matrix's time
-    (measured: drift 248 ms, 388 ms with the fixed band; stuck 6 ms after the rod moves)."""
+    (measured: drift 117 ms; stuck 6 ms after the rod moves)."""
     level, max_detect, event, _ = MATRIX[fault]
     tr = run_fault(fault, spread_plant(plant_params, STIFF), ctrl_params, mon_params)
     assert tr.detected_at is not None and 0.0 < tr.detected_at - T_FAULT, tr.reasons

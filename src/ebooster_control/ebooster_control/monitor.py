@@ -181,6 +181,9 @@ class MonitorParams:
     )
     pv_band: float = param("m", "travel residual band around the learned PV offset", 1e-5, 0.01)
     pv_min_pressure: float = param("Pa", "PV check runs above this pressure", 0.0, 5e6)
+    pv_level_band: float = param(
+        "m", "travel residual band around the level the rod rests at", 1e-5, 0.01
+    )
     pv_debounce: float = param("s", "PV residual out of band this long", 0.0, 1.0)
     pv_learn_time: float = param("s", "qualified time of fast PV-offset learning", 0.0, 10.0)
     pv_learn_fast: float = param("s", "time constant of the fast learning", 1e-3, 10.0)
@@ -579,7 +582,7 @@ class PlausibilityMonitor:
                 self._curve_at_level = (self.adaptation.scale, self.adaptation.offset)
             if self.learned and not out and self._level is not None:
                 r_l, xp_l, xy_l = self._level
-                band_l = p.pv_band + k * self._model_sigma(x_p, x_y, (xp_l, xy_l))
+                band_l = p.pv_level_band + k * self._model_sigma(x_p, x_y, (xp_l, xy_l))
                 if abs(r - r_l) > band_l:
                     out, residual, band = True, r - r_l, band_l
                     what = "since the rod came to rest at this level"
