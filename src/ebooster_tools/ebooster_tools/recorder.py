@@ -56,6 +56,14 @@ class RecorderOptions:
     chunk_interval_s: float = param(
         "s", "close a chunk after this much wall time", 0.01, 60.0, default=1.0
     )
+    queue_depth: int = param(
+        "-",
+        "messages each subscription holds until the recorder takes them: how long it may fall "
+        "behind (5 s of a 1 kHz topic) before it loses any",
+        10,
+        100000,
+        default=5000,
+    )
 
     def validate(self) -> None:
         if not self.output:
@@ -68,9 +76,9 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         # In a lockstep run the plant waits until the recorder has drained each tick's data.
-        # (answers every 0.1 s of sim time: far within its queues' depth of 1000)
+        # (answers every 0.1 s of sim time: far within its queues' depth)
         self.lockstep = LockstepPeer(self, every_tick=False, answer_period=0.1)
-        opts = declare_params(self, RecorderOptions)
+        opts = self.opts = declare_params(self, RecorderOptions)
         self.only = [t for t in opts.topics if t]
         self.path = Path(opts.output)
         if self.path.exists():
@@ -124,7 +132,7 @@ class Recorder(Node):
                 i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos
             )
             qos = QoSProfile(
-                depth=1000,
+                depth=self.opts.queue_depth,
                 reliability=ReliabilityPolicy.BEST_EFFORT
                 if best_effort
                 else ReliabilityPolicy.RELIABLE,
@@ -195,7 +203,7 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    # Batched wake-ups (every 2 ms at most): the queues (depth 1000) hold far more.
+    # Batched wake-ups (every 2 ms at most): the queues (queue_depth) hold far more.
     return spin_node(Recorder, args, run=lambda node, ex: node.lockstep.spin(ex, batch=0.002))
 
 
