@@ -30,7 +30,7 @@ def test_a_two_minute_soak_under_a_hog_is_complete_and_trips_nothing(tmp_path: P
     The drive starts braking at once, after an HCU backup phase when the controller's first
     answer came late: the first brake's release there latched a false "pressure sensor
     (drift): reads low for the travel" (tests/test_faults.py, the release behind the ports)."""
-    domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(233, 234)
+    domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(221, 230)
     out = soak.run(MINUTES, seed=1, hog=True, tmp=tmp_path, domain=domain)
     assert out["crashed"] == [], out["crashed"]
     assert out["tracebacks"] == [], out["tracebacks"]
