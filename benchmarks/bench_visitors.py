@@ -2,8 +2,9 @@
 
     python benchmarks/bench_visitors.py [--visitors N] [--quiet S] [--no-shared-memory-run]
 
-A real-time run of ``tests/data/visitors.yaml`` (120 s: the ACC follows a lead that brakes and
-speeds up again every 15 s). For the first ``--quiet`` seconds nobody visits; then
+A real-time run of ``tests/data/visitors.yaml`` (the ACC follows a lead that brakes and speeds
+up again every 15 s; stopped ``AFTER_VISITS`` after the last visitor, as a user stops the graph).
+For the first ``--quiet`` seconds nobody visits; then
 ``--visitors`` processes of ``ebooster_tools.visitor`` (what the stock tools do: a node, a
 subscription to every topic, commands on /ebooster/decel_cmd and /ebooster/accel_cmd, every
 node's parameter and type-description services) come one after another, with a stock shell's
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -35,6 +37,8 @@ from graph_run import ROOT, graph_env, log_times, wait_for_exit
 from ebooster_common.realtime import StealRecorder
 
 SCENARIO = ROOT / "tests" / "data" / "visitors.yaml"
+#: [s] the graph runs on this long after the last visitor has left, then it is stopped
+AFTER_VISITS = 5.0
 RESULTS = ROOT / "docs" / "visitors_benchmark.json"
 #: What scripts/env.sh sets for the project's processes that a stock shell has not.
 STOCK_UNSET = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_BUILTIN_TRANSPORTS")
@@ -99,8 +103,13 @@ def visited_run(
             reports.append(rep)
         last_visit = time.time()
         cpu_share = _cpu_share(cpu_before, pids, last_visit - first_visit)
-        if not wait_for_exit(plant_pid, 180.0):
-            raise TimeoutError("the plant did not finish the scenario")
+        # A while after the last visitor has left, then the graph is stopped as a user stops
+        # it (the plant writes its figures up to there; the scenario is long enough for the
+        # visits on a slow machine and need not run out).
+        if not wait_for_exit(plant_pid, AFTER_VISITS):  # else the scenario ran out first
+            os.kill(plant_pid, signal.SIGINT)
+            if not wait_for_exit(plant_pid, 30.0):
+                raise TimeoutError("the plant did not stop on SIGINT")
     finally:
         steal.stop()
         subprocess.run(
@@ -108,6 +117,7 @@ def visited_run(
         )
     out = _figures(run_dir, bag, stats, reports, threads, first_visit, last_visit, steal)
     out["cpu_share_with_visitors"] = cpu_share
+    out["run_s"] = round(json.loads(stats.read_text())["wall_time_s"], 1)
     return out
 
 
@@ -262,8 +272,9 @@ def markdown(out: dict[str, Any]) -> str:
         "# Visitors joining a braking real-time graph",
         "",
         f"Made by `{out['command']}` from `docs/visitors_benchmark.json` ({m['cpus']} CPUs, "
-        f"1-minute load {m['load_1min_at_end']:.1f} at the end). Each run: 120 s of "
-        "`tests/data/visitors.yaml` in real time; in its second phase visitors "
+        f"1-minute load {m['load_1min_at_end']:.1f} at the end). Each run: "
+        f"{max(r.get('run_s', 120) for r in out['runs'].values()):.0f} s of"
+        " `tests/data/visitors.yaml` in real time; in its second phase visitors "
         "(`ebooster_tools.visitor`: what the stock tools do) come one after another. `udp`: "
         "the project's transport profile (`config/dds/loopback_udp.xml`)"
         + (

@@ -14,6 +14,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: [% of one CPU] the plant's SCHED_FIFO threads may take for a real-time run's timing to be
+#: judged. On the reference machine they take 40-41 % (docs/visitors_benchmark.md); on a
+#: machine (or a host sharing it) half as fast again they took 63-68 %, the 1 kHz pair and
+#: their receptions then ~75-80 % of each CPU, and every start of a Python process (a visitor,
+#: the hog) pushed a CPU past the kernel's real-time budget: the loop was held 40-53 ms at
+#: once, about once a second, and the drive's watchdog tripped (the watchdog doing its job).
+#: Above this share the graph tests still check what they check but the trip counts, which
+#: then measure the machine, are reported as an expected failure with the figure.
+SLOW_LOOP_SHARE = 55.0
+
 
 def graph_env(run_dir: Path, domain: int = 0) -> dict[str, str]:
     """The environment of a graph run: its run directory (PID files, logs) and a ROS domain
@@ -23,6 +33,24 @@ def graph_env(run_dir: Path, domain: int = 0) -> dict[str, str]:
     env["ROS_DOMAIN_ID"] = str(domain or random.randint(102, 119))
     env["EBOOSTER_RUN_DIR"] = str(run_dir)
     return env
+
+
+def fifo_cpu_seconds(pid: int) -> float:
+    """[s] of CPU the SCHED_FIFO threads of process ``pid`` have run so far (0 when gone)."""
+    from ebooster_common.realtime import thread_scheduling
+
+    return sum(t.cpu_time for t in thread_scheduling(pid) if t.policy == os.SCHED_FIFO)
+
+
+def too_slow(plant_fifo_share: float) -> str | None:
+    """The reason a run's trip counts measure the machine (``SLOW_LOOP_SHARE``), or None."""
+    if plant_fifo_share <= SLOW_LOOP_SHARE:
+        return None
+    return (
+        f"the plant's loop took {plant_fifo_share:.0f} % of its CPU (reference machine 40-41 %,"
+        f" judged up to {SLOW_LOOP_SHARE:.0f} %): this machine is too slow for the real-time"
+        " graph's timing, and its trip counts measure the machine"
+    )
 
 
 def log_times(log: Path, text: str) -> list[float]:

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from graph_run import ROOT, graph_env, log_times, wait_for_exit
+from graph_run import ROOT, fifo_cpu_seconds, graph_env, log_times, wait_for_exit
 
 from ebooster_common.realtime import StealRecorder
 
@@ -111,13 +111,19 @@ def run(minutes: float, seed: int, hog: bool, tmp: Path, domain: int = 0) -> dic
     try:
         if hog:
             hog_proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        stats = run_dir / "plant_stats.json"
         start = [str(ROOT / "scripts/start_graph.sh"), str(scenario), str(bag)]
+        start += ["--", "-p", f"plant:stats_file:={stats}"]
         subprocess.run(start, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
         pids = {f.stem: int(f.read_text()) for f in run_dir.glob("*.pid")}
         t0 = time.monotonic()
         plant = pids["plant"]
+        fifo0, fifo_t = fifo_cpu_seconds(plant), (t0, 0.0)
         while _alive(plant) and time.monotonic() - t0 < 60.0 * minutes + 120.0:
             now = time.monotonic() - t0
+            fifo = fifo_cpu_seconds(plant)
+            if fifo > 0.0:
+                fifo_t = (time.monotonic(), fifo - fifo0)
             for node, pid in pids.items():
                 mb = _rss_mb(pid)
                 if mb is not None:
@@ -136,15 +142,28 @@ def run(minutes: float, seed: int, hog: bool, tmp: Path, domain: int = 0) -> dic
         subprocess.run(
             [str(ROOT / "scripts/stop_graph.sh")], env=env, cwd=ROOT, stdout=subprocess.DEVNULL
         )
-    return _figures(run_dir, bag, rss, alive_at_end, steal, minutes, seed, hog)
+    out = _figures(run_dir, bag, rss, alive_at_end, steal, minutes, seed, hog)
+    out["plant_loop_share"] = round(100.0 * fifo_t[1] / max(fifo_t[0] - t0, 1e-9), 1)
+    return out
 
 
-def _bag_figures(bag: Path) -> dict[str, Any]:
+def _silent_in(stats: dict[str, Any], first: int, last: int) -> int:
+    """The silent samples (seqs never published) within ``first``..``last``, from the plant's
+    stats file: each stall's first silent seq and its count."""
+    n = 0
+    for seq, count in zip(stats["silent_from_seq"], stats["ticks_missed_there"], strict=True):
+        lo, hi = max(seq, first), min(seq + count - 1, last)
+        n += max(0, hi - lo + 1)
+    return n
+
+
+def _bag_figures(bag: Path, stats_file: Path) -> dict[str, Any]:
     """Recorded against published for each topic of SEQ_TOPICS, read with the mcap package's
     reader and mcap_ros2's decoder (the user's tools, not the project's). A sample's sequence
     number is its tick: the ticks a late wake integrated without publishing
-    (ebooster_common/pacing.py) are in the span but were never published; the plant's last
-    /diagnostics report counts them (``late_ticks``)."""
+    (ebooster_common/pacing.py) are in the span but were never published; the plant's stats
+    file says which (a stall before the recorder's first sample is not in the span), else its
+    last /diagnostics report counts them all (``late_ticks``)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
@@ -169,12 +188,16 @@ def _bag_figures(bag: Path) -> dict[str, Any]:
                     if st.name.endswith("plant"):
                         silent = int(kv.get("late_ticks", silent))
     out: dict[str, Any] = {"silent_ticks": silent, "gc_pauses": gc_pauses}
+    stats = json.loads(stats_file.read_text()) if stats_file.exists() else None
     for topic, s in seqs.items():
         if not s:
             out[topic] = {"recorded": 0, "published": None, "largest_gap": None}
             continue
         a = np.unique(np.array(s))
         gaps = np.diff(a) - 1
+        if stats is not None:
+            silent = _silent_in(stats, int(a[0]), int(a[-1]))
+            out["silent_ticks"] = silent
         published = int(a[-1] - a[0] + 1) - silent
         out[topic] = {
             "recorded": int(a.size),
@@ -223,7 +246,7 @@ def _figures(
         "hog": hog,
         "crashed": sorted(n for n, ok in alive.items() if not ok),
         "tracebacks": sorted(tracebacks),
-        "bag": _bag_figures(bag),
+        "bag": _bag_figures(bag, run_dir / "plant_stats.json"),
         "rss": growth,
         "drive_watchdog_trips": len(trips),
         "drive_watchdog_trips_with_host_steal": with_steal(trips),

@@ -181,7 +181,7 @@ SCENARIO = {
 GRAPH_NODES = (*NODES, "command_player")
 #: rclpy's own parameters, and the ones the nodes declare outside the specs (lockstep wiring)
 ROS_OWN = {"use_sim_time", "start_type_description_service"}
-WIRING = {"lockstep", "lockstep_peers", "start_after_subscribed"}
+WIRING = {"lockstep", "lockstep_peers", "start_after_subscribed", "start_after_commanding"}
 #: Parameters rclpy applies at run time itself.
 RCLPY_LIVE = {"use_sim_time"}
 

@@ -15,6 +15,7 @@ import random
 from pathlib import Path
 
 import bench_visitors
+import graph_run
 import pytest
 
 VISITORS = 10
@@ -26,6 +27,27 @@ ALWAYS_FLOWING = ("/clock", "/ebooster/state", "/ebooster/motor_cmd", "/ebooster
 def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
     domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(231, 232)
     res = bench_visitors.visited_run(tmp_path, VISITORS, quiet=5.0, domain=domain)
+    # the 1 kHz pair: the loop thread alone at SCHED_FIFO 20, on a CPU of its own, the
+    # middleware's threads below it; the 100 / 50 Hz chain and the recorder at normal
+    # priority, nice -10
+    threads = res["realtime_threads"]
+    loop_cpus = []
+    for node in ("plant", "pressure_controller"):
+        at_top = [t for t in threads[node] if ":FIFO:20:" in t]
+        assert len(at_top) == 1, (node, threads[node])
+        assert all(t.startswith(("dds.", "nice=")) for t in threads[node] if t not in at_top)
+        loop_cpus.append(at_top[0].rpartition("cpus=")[2])
+    if len(os.sched_getaffinity(0)) >= 2:
+        assert "," not in "".join(loop_cpus) and loop_cpus[0] != loop_cpus[1], loop_cpus
+    for node in ("inverse_model", "acc_planner", "recorder"):
+        assert threads[node] == ["nice=-10"], (node, threads[node])
+    share = res["cpu_share_with_visitors"]
+    assert all(share[n]["fifo"] == 0.0 for n in ("inverse_model", "acc_planner", "recorder"))
+    slow = graph_run.too_slow(share["plant"]["fifo"])
+    if slow:
+        # a visitor then starts in ~30 s and waits for answers: how many came, and what
+        # tripped, measures the machine
+        pytest.xfail(f"{slow}: {res['visitors']} visitors, {res['with_visitors']}")
     assert res["visitors"] == VISITORS, "the scenario ended before every visitor had come"
     for rep in res["visitor_reports"]:
         who = rep.get("node", "a visitor")
@@ -53,19 +75,3 @@ def test_visitors_do_not_disturb_the_brake(tmp_path: Path) -> None:
     assert visited["rejected_future_stamps"] == 0, visited
     assert res["without_visitors"]["monitor_not_ok_commands"] == 0, res["without_visitors"]
     assert res["drive_watchdog_trips_first_second"] == 0, "a trip reported at power-up"
-    # the 1 kHz pair: the loop thread alone at SCHED_FIFO 20, on a CPU of its own, the
-    # middleware's threads below it; the 100 / 50 Hz chain and the recorder at normal
-    # priority, nice -10
-    threads = res["realtime_threads"]
-    loop_cpus = []
-    for node in ("plant", "pressure_controller"):
-        at_top = [t for t in threads[node] if ":FIFO:20:" in t]
-        assert len(at_top) == 1, (node, threads[node])
-        assert all(t.startswith(("dds.", "nice=")) for t in threads[node] if t not in at_top)
-        loop_cpus.append(at_top[0].rpartition("cpus=")[2])
-    if len(os.sched_getaffinity(0)) >= 2:
-        assert "," not in "".join(loop_cpus) and loop_cpus[0] != loop_cpus[1], loop_cpus
-    for node in ("inverse_model", "acc_planner", "recorder"):
-        assert threads[node] == ["nice=-10"], (node, threads[node])
-    share = res["cpu_share_with_visitors"]
-    assert all(share[n]["fifo"] == 0.0 for n in ("inverse_model", "acc_planner", "recorder"))

@@ -145,6 +145,7 @@ class PlantNode(Node):
         self.unanswered_ns: dict[int, int] = {}  # seq -> sent, until its answer comes
         self.late_tick_ns: list[int] = []
         self.stalls: list[int] = []  # the ticks missed at each of late_tick_ns
+        self.stall_seqs: list[int] = []  # the seq the first of them would have had
         self._drive_state = BoosterState.DRIVE_OK
         self._commanded = False  # a motor command has been applied since the start
         # One message per topic, refilled every tick (publish() serialises before returning;
@@ -489,6 +490,7 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
                 if opts.stats_file:
                     node.late_tick_ns.append(time.time_ns())
                     node.stalls.append(missed)
+                    node.stall_seqs.append(node._sent_seq)  # the first silent sample's seq
                 for _ in range(missed):
                     plant.tick_samples()
         out = plant.tick()
@@ -515,6 +517,10 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
                 node.late_ticks = pacer.late_ticks
                 write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
             break
+    else:  # stopped before the scenario's end (SIGINT, SIGTERM): the figures up to here
+        if opts.stats_file:
+            node.late_ticks = pacer.late_ticks
+            write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
 
 
 def write_stats(node: PlantNode, elapsed: float, worst_lag: float, start_ns: int) -> None:
@@ -546,6 +552,7 @@ def write_stats(node: PlantNode, elapsed: float, worst_lag: float, start_ns: int
         "late_answers_at_s": [(t - start_ns) * 1e-9 for t in node.late_answer_ns],
         "late_ticks_at_s": [(t - start_ns) * 1e-9 for t in node.late_tick_ns],
         "ticks_missed_there": node.stalls,
+        "silent_from_seq": node.stall_seqs,
         "unanswered_at_s": sorted((t - start_ns) * 1e-9 for t in unanswered),
         "start_ns": start_ns,
         "system_minus_monotonic_ns": time.time_ns() - time.monotonic_ns(),

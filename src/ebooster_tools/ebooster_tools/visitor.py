@@ -15,10 +15,10 @@ Like ``ros2 topic echo``, ``ros2 topic pub``, ``ros2 param list/describe/get/set
   /ebooster/accel_cmd (AccelStamped) at 10 Hz, stamped with its own wall clock as
   ``ros2 topic pub`` with ``stamp: now`` does, requesting no deceleration (0 m/s^2: the
   graph's own request stays the strongest, so the brake must not change);
-- calls every node's list_parameters, describe_parameters, get_parameters and
-  get_type_description services, and set_parameters twice: every writable parameter to the
-  value it has (an unchanged configuration) and one read-only parameter (which must be
-  refused with a reason);
+- ends those subscriptions (the echo is over) and calls every node's list_parameters,
+  describe_parameters, get_parameters and get_type_description services, and set_parameters
+  twice: every writable parameter to the value it has (an unchanged configuration) and one
+  read-only parameter (which must be refused with a reason);
 - destroys its node and exits.
 
 It prints (or writes, ``--json``) what it saw: messages per topic, the nodes whose services
@@ -210,6 +210,7 @@ def visit(listen: float, publish: float, wait_graph: float = 10.0) -> dict[str, 
                     break
         phases["subscribe"] = time.time_ns()
         counts: dict[str, int] = {}
+        subs = []
         for topic, types in node.get_topic_names_and_types():
             cls = _msg_type(types[0])
             if cls is None:
@@ -219,7 +220,7 @@ def visit(listen: float, publish: float, wait_graph: float = 10.0) -> dict[str, 
             def cb(_msg: Any, topic: str = topic) -> None:
                 counts[topic] += 1
 
-            node.create_subscription(cls, topic, cb, _echo_qos(node, topic))
+            subs.append(node.create_subscription(cls, topic, cb, _echo_qos(node, topic)))
         pub_decel = node.create_publisher(DecelerationCommand, "/ebooster/decel_cmd", 10)
         pub_accel = node.create_publisher(AccelStamped, "/ebooster/accel_cmd", 10)
         phases["publish"] = time.time_ns()
@@ -238,6 +239,11 @@ def visit(listen: float, publish: float, wait_graph: float = 10.0) -> dict[str, 
                 pub_accel.publish(a)
                 next_pub = now + 0.1
             rclpy.spin_once(node, timeout_sec=0.02)
+        # The echo ends before the parameter calls, as two stock commands run one after the
+        # other: a process that kept 3 kHz of subscriptions while calling would queue each
+        # answer behind them (calls of 0.2-5 s on a 2-core machine beside the 1 kHz pair).
+        for sub in subs:
+            node.destroy_subscription(sub)
         graph = [
             f"{ns.rstrip('/')}/{n}"
             for n, ns in node.get_node_names_and_namespaces()
