@@ -26,8 +26,8 @@ UNEXPLAINED_TRIPS = 1
 def test_a_two_minute_soak_under_a_hog_is_complete_and_trips_nothing(tmp_path: Path) -> None:
     """No node crashes or leaves a traceback; on a machine fast enough for the real-time graph
     (``graph_run.SLOW_LOOP_SHARE``; else an expected failure with the figures) every
-    /ebooster/state sample the plant published is in the bag (read with the mcap package and mcap_ros2's decoder, by sequence number);
-    the monitor does not trip and the drive's watchdog trips only while the host stole a CPU
+    /ebooster/state sample the plant published is in the bag (read with the mcap package and
+    mcap_ros2's decoder, by sequence number); the monitor does not trip and the drive's watchdog trips only while the host stole a CPU
     (bench_visitors.STEAL_WINDOW: the watchdog doing its job on a loop that could not run).
     The drive starts braking at once, after an HCU backup phase when the controller's first
     answer came late: the first brake's release there latched a false "pressure sensor
