@@ -24,14 +24,13 @@ UNEXPLAINED_TRIPS = 1
 
 @pytest.mark.graph
 def test_a_two_minute_soak_under_a_hog_is_complete_and_trips_nothing(tmp_path: Path) -> None:
-    """No node crashes or leaves a traceback; on a machine fast enough for the real-time graph
-    (``graph_run.SLOW_LOOP_SHARE``; else an expected failure with the figures) every
+    """No node crashes or leaves a traceback. On a machine fast enough for the real-time graph
+    (``graph_run.SLOW_LOOP_SHARE``; else an expected failure with the figures): every
     /ebooster/state sample the plant published is in the bag (read with the mcap package and
-    mcap_ros2's decoder, by sequence number); the monitor does not trip and the drive's watchdog trips only while the host stole a CPU
-    (bench_visitors.STEAL_WINDOW: the watchdog doing its job on a loop that could not run).
-    The drive starts braking at once, after an HCU backup phase when the controller's first
-    answer came late: the first brake's release there latched a false "pressure sensor
-    (drift): reads low for the travel" (tests/test_faults.py, the release behind the ports)."""
+    mcap_ros2's decoder, by sequence number), the monitor does not trip (a release behind the
+    ports after an HCU backup phase must not read as a sensor drift: tests/test_faults.py), and
+    the drive's watchdog trips only while the host stole a CPU (bench_visitors.STEAL_WINDOW: the
+    watchdog doing its job on a loop that could not run)."""
     domain = int(os.environ.get("EBOOSTER_GRAPH_DOMAIN") or 0) or random.randint(221, 230)
     out = soak.run(MINUTES, seed=1, hog=True, tmp=tmp_path, domain=domain)
     assert out["crashed"] == [], out["crashed"]
