@@ -29,7 +29,12 @@ and the kernel kept both loops on one CPU while they hand each other their sampl
 use, the controller's the one before), and the 100 / 50 Hz chain runs at normal priority with
 a raised weight (``nice -10``) instead of SCHED_FIFO. No CPU then carries more than ~60 % of
 real-time work, under visitors too (``benchmarks/bench_visitors.py`` reports each node's
-share).
+share), where a loop takes ~40 % of its CPU. On a host where Python runs 1.5 x slower the loops
+take 63-68 % and a CPU 75-80 % with the receptions: the budget is then exceeded whenever a
+process starts beside the graph, and the holds come back (``benchmarks/graph_run.py``,
+``SLOW_LOOP_SHARE``). Making the middleware's other threads normal (nice -15) or the
+receptions normal (nice -20) instead was measured there and is worse: the holds stay, and the
+controller's answers come late (137 drive trips in 120 s with visitors).
 """
 
 from __future__ import annotations

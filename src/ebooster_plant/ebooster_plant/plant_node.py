@@ -482,43 +482,46 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
     start_ns = time.time_ns()
     pacer = Pacer(start, wall_period, n_end - 1)
     next_report = 1000
-    while rclpy.ok():
-        lean.poll()  # the commands that arrived during the last period act from this tick
-        if opts.real_time:
-            missed = pacer.missed(time.monotonic(), plant.ticks)
-            if missed:
+    written = False
+    try:
+        while rclpy.ok():
+            lean.poll()  # the commands that arrived during the last period act from this tick
+            if opts.real_time:
+                missed = pacer.missed(time.monotonic(), plant.ticks)
+                if missed:
+                    if opts.stats_file:
+                        node.late_tick_ns.append(time.time_ns())
+                        node.stalls.append(missed)
+                        node.stall_seqs.append(node._sent_seq)  # the first silent sample's seq
+                    for _ in range(missed):
+                        plant.tick_samples()
+            out = plant.tick()
+            node.publish(out)
+            if opts.real_time:
+                ahead = pacer.wait(time.monotonic(), plant.ticks)
+                if ahead > 0.0:
+                    time.sleep(ahead)
+            if plant.ticks >= next_report:
+                next_report += 1000
+                node.diag.values["sim_time"] = f"{plant.t:.1f}"
+                node.diag.values["late_ticks"] = str(pacer.late_ticks)
+                node.diag.values["worst_lag_ms"] = f"{pacer.worst_lag * 1e3:.2f}"
+                elapsed = time.monotonic() - start
+                node.diag.values["real_time_ratio"] = f"{plant.t / max(elapsed, 1e-9):.3f}"
+            if opts.exit_at_end and plant.ticks >= n_end:
+                node.get_logger().info(
+                    f"scenario done at t={plant.t:.2f} s; late ticks {pacer.late_ticks}, "
+                    f"worst lag {pacer.worst_lag * 1e3:.2f} ms"
+                )
+                node.diag.publish()
                 if opts.stats_file:
-                    node.late_tick_ns.append(time.time_ns())
-                    node.stalls.append(missed)
-                    node.stall_seqs.append(node._sent_seq)  # the first silent sample's seq
-                for _ in range(missed):
-                    plant.tick_samples()
-        out = plant.tick()
-        node.publish(out)
-        if opts.real_time:
-            ahead = pacer.wait(time.monotonic(), plant.ticks)
-            if ahead > 0.0:
-                time.sleep(ahead)
-        if plant.ticks >= next_report:
-            next_report += 1000
-            node.diag.values["sim_time"] = f"{plant.t:.1f}"
-            node.diag.values["late_ticks"] = str(pacer.late_ticks)
-            node.diag.values["worst_lag_ms"] = f"{pacer.worst_lag * 1e3:.2f}"
-            elapsed = time.monotonic() - start
-            node.diag.values["real_time_ratio"] = f"{plant.t / max(elapsed, 1e-9):.3f}"
-        if opts.exit_at_end and plant.ticks >= n_end:
-            node.get_logger().info(
-                f"scenario done at t={plant.t:.2f} s; late ticks {pacer.late_ticks}, "
-                f"worst lag {pacer.worst_lag * 1e3:.2f} ms"
-            )
-            node.diag.publish()
-            if opts.stats_file:
-                lean.poll(2_000_000)  # the answers to the last samples, taken as in the loop
-                node.late_ticks = pacer.late_ticks
-                write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
-            break
-    else:  # stopped before the scenario's end (SIGINT, SIGTERM): the figures up to here
-        if opts.stats_file:
+                    lean.poll(2_000_000)  # the answers to the last samples, taken as in the loop
+                    node.late_ticks = pacer.late_ticks
+                    write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
+                    written = True
+                break
+    finally:  # stopped before the scenario's end (SIGINT, SIGTERM): the figures up to here
+        if opts.stats_file and not written:
             node.late_ticks = pacer.late_ticks
             write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
 
