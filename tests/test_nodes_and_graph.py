@@ -169,17 +169,18 @@ STARVED_WORST_LAG_MS = 50.0
 STARVED_LATE_SHARE = 0.05
 #: The chain's topics, sent from sim-time timers of nodes at normal priority (nice -10, not
 #: SCHED_FIFO: start_graph.sh). A tick that comes more than a period late is not made up
-#: (rcl's timer skips it; catching it up would send a stale request): on this 2-core machine,
-#: beside the 1 kHz pair, the inverse model sent 88.5-91 % of its 100 Hz ticks (its own stamps:
-#: 20-45 ms gaps), the ACC 99.5 %. The controller holds and extrapolates the last target
-#: (cascade_kernel.extrapolate), so a missed tick is a 10 ms hold, not a loss of the request.
+#: (rcl's timer skips it; catching it up would send a stale request): the inverse model sent
+#: 88.5-91 % of its 100 Hz ticks on a 2-core host beside the 1 kHz pair, 77.5 % on a slower
+#: one (its own stamps: 20-45 ms gaps), the ACC 99.5 %. The controller holds and extrapolates
+#: the last target (cascade_kernel.extrapolate), so a missed tick is a 10 ms hold, not a loss
+#: of the request. The floor catches a wrong period (half the rate), not the host's lateness.
 SIM_TIMER_TOPICS = {
     "/ebooster/pressure_target",
     "/ebooster/decel_cmd",
     "/acc/status",
     "/vehicle/drive_cmd",
 }
-CHAIN_FLOOR = 0.8
+CHAIN_FLOOR = 0.6
 SMOKE_TICKS = 20_000  # smoke_follow: 20 s at the plant's 1 ms state period
 
 

@@ -166,17 +166,19 @@ def test_lean_spinner_looks_answer_parameter_services() -> None:
 
 # --- the real processes ----------------------------------------------------------------------
 #: Every node of the graph: ACC and the emergency brake on, an open-loop command profile of
-#: zero deceleration for the whole run (the command player stays up).
+#: zero deceleration for the whole run (the command player stays up). Long enough for every
+#: check here on a slow host (the module's tests took over 120 s there; the fixture stops the
+#: graph when they are done).
 SCENARIO = {
     "name": "parameters",
     "description": "every node up, for the parameter services test",
-    "duration": 120.0,
+    "duration": 600.0,
     "road": {"mu": 1.0, "grade": 0.0},
     "ego": {"speed": 15.0},
-    "vehicles": [{"id": 1, "gap": 40.0, "speed": [[0, 15.0], [120, 15.0]]}],
+    "vehicles": [{"id": 1, "gap": 40.0, "speed": [[0, 15.0], [600, 15.0]]}],
     "acc": {"enabled": True, "set_speed": 20.0, "time_gap": 1.8},  # 1.8: a time_gap option
     "emergency": {"enabled": True},
-    "commands": [[0.0, 0.0], [120.0, 0.0]],
+    "commands": [[0.0, 0.0], [600.0, 0.0]],
 }
 GRAPH_NODES = (*NODES, "command_player")
 #: rclpy's own parameters, and the ones the nodes declare outside the specs (lockstep wiring)
