@@ -482,7 +482,6 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
     start_ns = time.time_ns()
     pacer = Pacer(start, wall_period, n_end - 1)
     next_report = 1000
-    written = False
     try:
         while rclpy.ok():
             lean.poll()  # the commands that arrived during the last period act from this tick
@@ -516,12 +515,9 @@ def run_real_time(node: PlantNode, lean: LeanSpinner) -> None:
                 node.diag.publish()
                 if opts.stats_file:
                     lean.poll(2_000_000)  # the answers to the last samples, taken as in the loop
-                    node.late_ticks = pacer.late_ticks
-                    write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
-                    written = True
                 break
-    finally:  # stopped before the scenario's end (SIGINT, SIGTERM): the figures up to here
-        if opts.stats_file and not written:
+    finally:  # at the scenario's end, or stopped before it (SIGINT, SIGTERM): the figures so far
+        if opts.stats_file:
             node.late_ticks = pacer.late_ticks
             write_stats(node, time.monotonic() - start, pacer.worst_lag, start_ns)
 
